@@ -1,0 +1,203 @@
+"""PID tracking layer of paper 000: eqs. (9)-(14) (spec 000 Sec. 7).
+
+Per follower: position PID (9) on the virtual state -> virtual input ``U``;
+thrust (11) and desired roll/pitch (12) by inverting the translational model (10);
+attitude PID (13) with derivative on measurement; torques (14) by inverting (4).
+
+Safeguards (RECONSTRUCTED, spec 000 Sec. 7, options): floor ``U_bar_z >= uz_min``,
+tilt cone ``|phi_d|, |theta_d| <= tilt_max`` applied by scaling ``(U_bar_x, U_bar_y)``,
+conditional-integration clamp ``|int e| <= clamp``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._jit import njit
+from ..vehicles.euler_drag import (
+    V_ARM,
+    V_CYAW,
+    V_G,
+    V_IX,
+    V_IY,
+    V_IZ,
+    V_K1,
+    V_K2,
+    V_K3,
+    V_K4,
+    V_K5,
+    V_K6,
+    V_MASS,
+)
+
+# columns of a tracking parameter row
+T_KP = 0         # position PID k_p, 1/s^2
+T_KI = 1         # position PID k_i, 1/s^3
+T_KD = 2         # position PID k_d, 1/s
+T_FF = 3         # 1.0: add v_hat_dot feed-forward to (9)
+T_KP_ATT = 4     # attitude PID k'_p
+T_KI_ATT = 5     # attitude PID k'_i
+T_KD_ATT = 6     # attitude PID k'_d
+T_TILT_MAX = 7   # rad; <= 0 disables the tilt limit
+T_UZ_MIN = 8     # m/s^2; floor on U_bar_z (-inf disables)
+T_INT_CLAMP = 9  # m s; clamp on the position integrator (inf disables)
+T_PSI_D = 10     # desired yaw, rad
+T_ATT_INT_CLAMP = 11  # rad s; clamp on the attitude integrator (inf disables)
+N_TRACK = 12
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    """Gains and safeguards of the tracking layer (spec 000 Sec. 7, 11)."""
+
+    kp: float = 49.0
+    ki: float = 0.0
+    kd: float = 14.0
+    feedforward: bool = True
+    kp_att: float = 500.0
+    ki_att: float = 300.0
+    kd_att: float = 30.0
+    tilt_max_deg: float | None = 70.0
+    uz_min_g: float | None = 0.1
+    integrator_clamp: float | None = 0.5
+    psi_d: float = 0.0
+    attitude_integrator_clamp: float | None = None
+
+    def row(self, g: float) -> np.ndarray:
+        """Parameter row for the compiled kernel, shape ``(N_TRACK,)``; ``g`` in m/s^2."""
+        return np.array([
+            self.kp, self.ki, self.kd, 1.0 if self.feedforward else 0.0,
+            self.kp_att, self.ki_att, self.kd_att,
+            math.radians(self.tilt_max_deg) if self.tilt_max_deg else 0.0,
+            self.uz_min_g * g if self.uz_min_g is not None else -np.inf,
+            self.integrator_clamp if self.integrator_clamp is not None else np.inf,
+            self.psi_d,
+            self.attitude_integrator_clamp if self.attitude_integrator_clamp is not None else np.inf,
+        ])
+
+
+@njit
+def clamped_rate(integral: float, error: float, clamp: float) -> float:
+    """Conditional integration: stop integrating outward once ``|integral| >= clamp``."""
+    if abs(integral) >= clamp and integral * error > 0.0:
+        return 0.0
+    return error
+
+
+@njit
+def thrust_and_attitude(ux, uy, uz, vel, psi_d, vp, tp):
+    """Eqs. (10)-(12): thrust and desired roll/pitch that realise ``U`` on model (3).
+
+    Parameters
+    ----------
+    ux, uy, uz : float
+        Virtual input ``U`` (m/s^2), the commanded acceleration.
+    vel : (3,) float
+        Real velocity (m/s), for the drag compensation of (11).
+    psi_d : float
+        Desired yaw (rad).
+    vp, tp
+        Vehicle and tracking parameter rows.
+
+    Returns
+    -------
+    (u, phi_d, theta_d) : thrust (N) and desired roll, pitch (rad).
+    """
+    m = vp[V_MASS]
+    bx = ux + vp[V_K1] / m * vel[0]
+    by = uy + vp[V_K2] / m * vel[1]
+    bz = uz + vp[V_G] + vp[V_K3] / m * vel[2]
+    if bz < tp[T_UZ_MIN]:
+        bz = tp[T_UZ_MIN]
+    tilt = tp[T_TILT_MAX]
+    if tilt > 0.0:
+        h = math.sqrt(bx * bx + by * by)
+        hmax = math.tan(tilt) * bz
+        if h > hmax:
+            s = hmax / h if h > 0.0 else 0.0
+            bx *= s
+            by *= s
+    nb = math.sqrt(bx * bx + by * by + bz * bz)
+    u = m * nb  # eq. (11)
+    cps, sps = math.cos(psi_d), math.sin(psi_d)
+    sphi = (bx * sps - by * cps) / nb if nb > 0.0 else 0.0
+    sphi = min(1.0, max(-1.0, sphi))
+    return u, math.asin(sphi), math.atan2(bx * cps + by * sps, bz)  # eq. (12), quadrant-safe
+
+
+@njit
+def torques(u_phi, u_theta, u_psi, p, q, r, vp):
+    """Eq. (14): torques that make eq. (4) produce ``eta_ddot = U_eta``.
+
+    Parameters
+    ----------
+    u_phi, u_theta, u_psi : float
+        Attitude virtual input ``U_eta`` (rad/s^2).
+    p, q, r : float
+        Euler rates ``(phid, thetad, psid)`` (rad/s).
+    vp : vehicle parameter row
+
+    Returns
+    -------
+    (tau_phi, tau_theta, tau_psi)
+    """
+    ix, iy, iz, l_arm = vp[V_IX], vp[V_IY], vp[V_IZ], vp[V_ARM]
+    return (ix / l_arm * (u_phi - (iy - iz) / ix * q * r + vp[V_K4] * l_arm / ix * p),
+            iy / l_arm * (u_theta - (iz - ix) / iy * p * r + vp[V_K5] * l_arm / iy * q),
+            iz / vp[V_CYAW] * (u_psi - (ix - iy) / iz * p * q + vp[V_K6] / iz * r))
+
+
+@njit
+def wrap(a: float) -> float:
+    """Wrap an angle to (-pi, pi]."""
+    return math.pi - ((math.pi - a) % (2.0 * math.pi))
+
+
+@njit
+def track_agent(x, phat, vhat, vhat_dot, int_pos, int_att, vp, tp, cmd, dint_pos, dint_att):
+    """Tracking layer (9)-(14) of one follower.
+
+    Parameters
+    ----------
+    x : (12,) float
+        Real state (see :mod:`quadswarm.vehicles.euler_drag`).
+    phat, vhat, vhat_dot : (3,) float
+        Virtual position (m), velocity (m/s) and its derivative (m/s^2).
+    int_pos, int_att : (3,) float
+        Integrator states of the position and attitude PIDs.
+    vp, tp
+        Vehicle and tracking parameter rows.
+    cmd : (10,) float
+        Written: ``[U (3), u, phi_d, theta_d, psi_d, tau (3)]``.
+    dint_pos, dint_att : (3,) float
+        Written: integrator derivatives (conditional integration when clamped).
+    """
+    clamp = tp[T_INT_CLAMP]
+    ff = tp[T_FF]
+    for k in range(3):
+        e = phat[k] - x[k]                  # e = p_hat - p (spec 000 Sec. 12.16)
+        ed = vhat[k] - x[3 + k]             # D-reference: v_hat (spec Sec. 7)
+        cmd[k] = tp[T_KP] * e + tp[T_KI] * int_pos[k] + tp[T_KD] * ed + ff * vhat_dot[k]  # eq. (9)
+        dint_pos[k] = clamped_rate(int_pos[k], e, clamp)
+    psi_d = tp[T_PSI_D]
+    u, phi_d, theta_d = thrust_and_attitude(cmd[0], cmd[1], cmd[2], x[3:6], psi_d, vp, tp)
+    cmd[3] = u
+    cmd[4] = phi_d
+    cmd[5] = theta_d
+    cmd[6] = psi_d
+    aclamp = tp[T_ATT_INT_CLAMP]
+    e0 = phi_d - x[6]
+    e1 = theta_d - x[7]
+    e2 = wrap(psi_d - x[8])
+    dint_att[0] = clamped_rate(int_att[0], e0, aclamp)
+    dint_att[1] = clamped_rate(int_att[1], e1, aclamp)
+    dint_att[2] = clamped_rate(int_att[2], e2, aclamp)
+    # eq. (13) with derivative on measurement (spec 000 Sec. 13.1 item 5)
+    kpa, kia, kda = tp[T_KP_ATT], tp[T_KI_ATT], tp[T_KD_ATT]
+    u0 = kpa * e0 + kia * int_att[0] - kda * x[9]
+    u1 = kpa * e1 + kia * int_att[1] - kda * x[10]
+    u2 = kpa * e2 + kia * int_att[2] - kda * x[11]
+    cmd[7], cmd[8], cmd[9] = torques(u0, u1, u2, x[9], x[10], x[11], vp)

@@ -1,0 +1,144 @@
+"""Coordinating-layer consensus protocols of paper 000 (compiled, one agent at a time).
+
+Virtual agents ``(p_hat_i, v_hat_i)`` track the leader ``(p_0, v_0)`` componentwise.
+Every function here computes follower ``i``'s right-hand side from its neighbours only
+(CSR lists, neighbour ``j = 0`` is the leader with ``p_hat_0 = p_0``, ``v_hat_0 = v_0``,
+``r_0 = 0``).  Spec 000 Sec. 5 and 10.1.
+
+Protocols (codes used in the parameter rows):
+
+* ``FIXED_TIME`` -- eq. (8): cascade of first-order fixed-time laws with exponents
+  ``mu = 1 - p/q`` and ``nu = 1 + p/q`` (p even, q odd, p < q);
+  eq. (7) is the special case ``r_i = 0``.
+* ``FINITE_TIME`` -- eq. (34), primary reading: double-integrator finite-time consensus
+  ``v_hat_dot = -k1 sum a sig^g1(eps_i - eps_j) - k2 sum a sig^g2(v_i - v_j)``, ``p_hat_dot = v_hat``.
+* ``FINITE_TIME_B`` -- eq. (34-B): the cascade of (8) with one ``k sig^gamma`` term per layer.
+* ``LINEAR`` -- linear consensus baseline: the cascade of (8) with ``sig^1``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._jit import njit
+
+FIXED_TIME = 0
+FINITE_TIME = 1
+FINITE_TIME_B = 2
+LINEAR = 3
+
+PROTOCOL_CODES = {"fixed-time": FIXED_TIME, "finite-time": FINITE_TIME,
+                  "finite-time-b": FINITE_TIME_B, "linear": LINEAR}
+
+# columns of a coordination parameter row (one row per run)
+C_PROTOCOL = 0  # protocol code
+C_GV_MU = 1     # velocity layer: gain on sig^mu        (M1: alpha1; M3: beta1; linear: k_v)
+C_GV_NU = 2     # velocity layer: gain on sig^nu        (M1: beta1;  M3: alpha1)
+C_GP_MU = 3     # position layer: gain on sig^mu        (M1: alpha2; M3: beta2; linear: k_p)
+C_GP_NU = 4     # position layer: gain on sig^nu        (M1: beta2;  M3: alpha2)
+C_MU = 5        # mu = 1 - p/q  (nu = 2 - mu)
+C_K1 = 6        # (34): k1 on positions;  (34-B): k on the velocity layer
+C_K2 = 7        # (34): k2 on velocities; (34-B): k on the position layer
+C_GAMMA1 = 8    # (34): gamma1; (34-B): gamma
+C_GAMMA2 = 9    # (34): gamma2 = 2 gamma1 / (1 + gamma1)
+C_LEADER_FF = 10  # 1.0: every follower adds the leader acceleration a_0 to v_hat_dot
+N_COORD = 11
+
+
+@njit
+def sig(x: float, gamma: float) -> float:
+    """``sig^gamma(x) = sign(x) |x|^gamma``: odd, and exactly 0 at 0 (spec 000 Sec. 0)."""
+    return math.copysign(abs(x) ** gamma, x) if x != 0.0 else 0.0
+
+
+@njit
+def sig_pair(x: float, mu: float) -> tuple[float, float]:
+    """``(sig^mu(x), sig^(2-mu)(x))`` with one power evaluation.
+
+    The exponents of (7)-(8) are ``1 -/+ p/q``, which always sum to 2, so
+    ``|x|^nu = |x| (|x| / |x|^mu)``, ordered so that ``x^2`` cannot underflow.
+    """
+    a = abs(x)
+    if a == 0.0:
+        return 0.0, 0.0
+    am = a**mu
+    return math.copysign(am, x), math.copysign(a * (a / am), x)
+
+
+@njit
+def coordinate_agent(i, phat, vhat, offsets, p0, v0, a0, indptr, indices, weights, cp, out):
+    """Right-hand side of follower ``i``'s virtual state for the selected protocol.
+
+    Parameters
+    ----------
+    i : int
+        Follower index (1..N).
+    phat, vhat : (N+1, 3) float
+        Virtual positions / velocities in m and m/s (row 0 unused: the leader is ``p0, v0``).
+    offsets : (N+1, 3) float
+        Formation offsets ``r_i`` (m), ``r_0 = 0``.
+    p0, v0, a0 : (3,) float
+        Leader position (m), velocity (m/s), acceleration (m/s^2) at this time.
+    indptr, indices, weights
+        CSR neighbour lists of the graph (``weights[k] = a_ij``).
+    cp : (N_COORD,) float
+        Coordination parameter row.
+    out : (6,) float
+        Written: ``[p_hat_dot (3), v_hat_dot (3)]``.
+    """
+    proto = int(cp[C_PROTOCOL])
+    mu = cp[C_MU]
+    for k in range(3):
+        acc_p = 0.0  # position-layer sum
+        acc_v = 0.0  # velocity-layer sum
+        acc_p2 = 0.0
+        acc_v2 = 0.0
+        for n in range(indptr[i], indptr[i + 1]):
+            j = indices[n]
+            w = weights[n]
+            if j == 0:
+                dp = phat[i, k] - offsets[i, k] - p0[k]
+                dv = vhat[i, k] - v0[k]
+            else:
+                dp = (phat[i, k] - offsets[i, k]) - (phat[j, k] - offsets[j, k])
+                dv = vhat[i, k] - vhat[j, k]
+            if proto == FIXED_TIME:
+                s1, s2 = sig_pair(dp, mu)
+                acc_p += w * s1
+                acc_p2 += w * s2
+                s1, s2 = sig_pair(dv, mu)
+                acc_v += w * s1
+                acc_v2 += w * s2
+            elif proto == FINITE_TIME:
+                acc_p += w * sig(dp, cp[C_GAMMA1])
+                acc_v += w * sig(dv, cp[C_GAMMA2])
+            elif proto == FINITE_TIME_B:
+                acc_p += w * sig(dp, cp[C_GAMMA1])
+                acc_v += w * sig(dv, cp[C_GAMMA1])
+            else:  # LINEAR
+                acc_p += w * dp
+                acc_v += w * dv
+        if proto == FIXED_TIME:
+            vdot = -cp[C_GV_MU] * acc_v - cp[C_GV_NU] * acc_v2
+            pdot = vhat[i, k] - cp[C_GP_MU] * acc_p - cp[C_GP_NU] * acc_p2
+        elif proto == FINITE_TIME:
+            vdot = -cp[C_K1] * acc_p - cp[C_K2] * acc_v
+            pdot = vhat[i, k]
+        elif proto == FINITE_TIME_B:
+            vdot = -cp[C_K1] * acc_v
+            pdot = vhat[i, k] - cp[C_K2] * acc_p
+        else:
+            vdot = -cp[C_GV_MU] * acc_v
+            pdot = vhat[i, k] - cp[C_GP_MU] * acc_p
+        if cp[C_LEADER_FF] != 0.0:
+            vdot += a0[k]
+        out[k] = pdot
+        out[3 + k] = vdot
+
+
+def sig_np(x: np.ndarray, gamma: float) -> np.ndarray:
+    """Vectorised ``sig^gamma`` for analysis code (numpy)."""
+    x = np.asarray(x, dtype=float)
+    return np.sign(x) * np.abs(x) ** gamma

@@ -1,0 +1,251 @@
+"""Communication topology of a leader-follower swarm.
+
+Node 0 is the (virtual) leader, nodes 1..N are followers.  The weighted adjacency
+``A[i, j] = a_ij > 0`` means *agent i receives from agent j* (paper 002, Sec. 1.2;
+for paper 000 the follower block is symmetric and ``a_i0 = b_i``).
+
+Matrices (spec 000 Sec. 3, spec 002 Sec. 1):
+
+* ``L_F``  Laplacian of the follower subgraph, ``D - A_FF``;
+* ``B = diag(b_1..b_N)`` with ``b_i = a_i0`` the leader pinning weights;
+* ``H = L_F + B`` (paper 000's "true communication matrix"; paper 002's ``L1``);
+* ``L2 = -b`` (paper 002's leader column), so that ``-H^{-1} L2 = 1_N`` (Lemma 1 of 002).
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .errors import ConfigError
+
+__all__ = ["Topology"]
+
+
+@dataclass(frozen=True)
+class Topology:
+    """Weighted leader-follower digraph.
+
+    Attributes
+    ----------
+    adjacency
+        ``(N+1, N+1)`` array, ``adjacency[i, j] = a_ij >= 0`` (agent i receives from j).
+        Row 0 is zero: the leader receives nothing.
+    """
+
+    adjacency: np.ndarray
+
+    def __post_init__(self) -> None:
+        a = np.asarray(self.adjacency, dtype=float)
+        if a.ndim != 2 or a.shape[0] != a.shape[1] or a.shape[0] < 2:
+            raise ConfigError("topology", "adjacency must be a square (N+1)x(N+1) matrix with N >= 1")
+        if not np.all(np.isfinite(a)) or np.any(a < 0):
+            raise ConfigError("topology.weights", "edge weights must be finite and > 0")
+        if np.any(np.diag(a) != 0):
+            raise ConfigError("topology.edges", "self-loops (i, i) are not allowed")
+        if np.any(a[0] != 0):
+            raise ConfigError("topology.edges", "the leader (node 0) cannot receive from anyone")
+        a = a.copy()
+        a.setflags(write=False)
+        object.__setattr__(self, "adjacency", a)
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def from_edges(
+        cls,
+        n_followers: int,
+        edges: Iterable[Sequence[float]],
+        leader_links: Iterable[Sequence[float]] = (),
+        *,
+        directed: bool = False,
+    ) -> Topology:
+        """Build a topology from edge lists.
+
+        Parameters
+        ----------
+        n_followers
+            Number of followers N (nodes 1..N).
+        edges
+            Follower edges ``(i, j)`` or ``(i, j, w)``.  Undirected (``a_ij = a_ji = w``)
+            unless ``directed``, in which case ``(i, j)`` means *i receives from j*.
+            An edge ``(i, 0)`` is a leader link.
+        leader_links
+            ``(i,)`` or ``(i, w)``: follower i receives from the leader with weight w.
+        directed
+            Interpret follower edges as directed.
+        """
+        if int(n_followers) != n_followers or n_followers < 1:
+            raise ConfigError("topology.followers", "must be an integer >= 1")
+        n = int(n_followers)
+        a = np.zeros((n + 1, n + 1))
+
+        def parse(e: Sequence[float], name: str, k: int) -> tuple[int, int, float]:
+            e = list(e)
+            if len(e) not in (2, 3):
+                raise ConfigError(f"topology.{name}[{k}]", "must be [i, j] or [i, j, weight]")
+            i, j = e[0], e[1]
+            w = float(e[2]) if len(e) == 3 else 1.0
+            for v in (i, j):
+                if int(v) != v or not 0 <= v <= n:
+                    raise ConfigError(f"topology.{name}[{k}]", f"node {v} is not in 0..{n}")
+            if not np.isfinite(w) or w <= 0:
+                raise ConfigError(f"topology.{name}[{k}]", f"weight must be finite and > 0, got {w}")
+            if i == j:
+                raise ConfigError(f"topology.{name}[{k}]", "self-loops are not allowed")
+            return int(i), int(j), w
+
+        for k, e in enumerate(edges):
+            i, j, w = parse(e, "edges", k)
+            if i == 0 or j == 0:
+                f = j if i == 0 else i
+                a[f, 0] = w
+                continue
+            a[i, j] = w
+            if not directed:
+                a[j, i] = w
+        for k, e in enumerate(leader_links):
+            e = list(e)
+            i, _, w = parse([e[0], 0, *e[1:]], "leader_links", k)
+            a[i, 0] = w
+        return cls(a)
+
+    # ------------------------------------------------------------------ basic views
+    @property
+    def n_followers(self) -> int:
+        """Number of followers N."""
+        return self.adjacency.shape[0] - 1
+
+    @property
+    def n_agents(self) -> int:
+        """Number of agents including the leader, N + 1."""
+        return self.adjacency.shape[0]
+
+    @property
+    def pinning(self) -> np.ndarray:
+        """Leader weights ``b_i = a_i0``, shape ``(N,)``."""
+        return self.adjacency[1:, 0].copy()
+
+    @property
+    def follower_adjacency(self) -> np.ndarray:
+        """Follower block ``A_FF``, shape ``(N, N)``."""
+        return self.adjacency[1:, 1:].copy()
+
+    def laplacian(self) -> np.ndarray:
+        """Full in-degree Laplacian ``L = D - A`` of all N+1 nodes (eq. 1 of paper 002)."""
+        a = self.adjacency
+        return np.diag(a.sum(axis=1)) - a
+
+    def follower_laplacian(self, power: float = 1.0) -> np.ndarray:
+        """Laplacian of the follower subgraph with weights ``a_ij**power``, ``(N, N)``."""
+        a = self.follower_adjacency
+        a = np.where(a > 0, a, 0.0) ** power * (a > 0)
+        return np.diag(a.sum(axis=1)) - a
+
+    def H(self, power: float = 1.0) -> np.ndarray:
+        """Leader-extended Laplacian ``H^[gamma] = L(A^[gamma]) + diag(b^[gamma])``, ``(N, N)``.
+
+        This is paper 000's ``H = L + B`` (spec Sec. 3) and paper 002's ``L1`` (eq. 1).
+        """
+        b = self.pinning
+        b = np.where(b > 0, b, 0.0) ** power * (b > 0)
+        return self.follower_laplacian(power) + np.diag(b)
+
+    def L2(self) -> np.ndarray:
+        """Leader column of the Laplacian partition (paper 002 eq. 1), shape ``(N, 1)``."""
+        return -self.pinning.reshape(-1, 1)
+
+    # ------------------------------------------------------------------ properties
+    def is_follower_graph_undirected(self) -> bool:
+        """True when ``a_ij = a_ji`` for all followers i, j."""
+        f = self.follower_adjacency
+        return bool(np.array_equal(f, f.T))
+
+    def unreachable_followers(self) -> list[int]:
+        """Followers that no directed path from the leader reaches (edges j -> i with a_ij > 0)."""
+        a = self.adjacency
+        seen = {0}
+        queue = deque([0])
+        while queue:
+            j = queue.popleft()
+            for i in np.flatnonzero(a[:, j] > 0):
+                if int(i) not in seen:
+                    seen.add(int(i))
+                    queue.append(int(i))
+        return [i for i in range(1, self.n_agents) if i not in seen]
+
+    def validate(self, *, require_undirected: bool, field: str = "topology") -> None:
+        """Refuse a topology the theorems do not cover.
+
+        Raises
+        ------
+        ConfigError
+            If some follower cannot be reached from the leader, or if ``require_undirected``
+            and the follower block is not symmetric.
+        """
+        missing = self.unreachable_followers()
+        if missing:
+            raise ConfigError(
+                f"{field}.edges",
+                f"follower(s) {missing} cannot be reached from the leader (no directed spanning tree)",
+            )
+        if require_undirected and not self.is_follower_graph_undirected():
+            raise ConfigError(
+                f"{field}.directed",
+                "the follower graph must be undirected (a_ij = a_ji) for the theorems to apply",
+            )
+
+    # ------------------------------------------------------------------ spectra
+    def lambda_min_H(self, power: float = 1.0) -> float:
+        """Smallest eigenvalue of the symmetric ``H^[power]`` (requires an undirected follower graph)."""
+        h = self.H(power)
+        if not np.allclose(h, h.T):
+            raise ConfigError("topology.directed", "lambda_min(H) needs an undirected follower graph")
+        return float(np.linalg.eigvalsh(h)[0])
+
+    def lambda_max_H(self, power: float = 1.0) -> float:
+        """Largest eigenvalue of the symmetric ``H^[power]``."""
+        h = self.H(power)
+        if not np.allclose(h, h.T):
+            raise ConfigError("topology.directed", "lambda_max(H) needs an undirected follower graph")
+        return float(np.linalg.eigvalsh(h)[-1])
+
+    def lambda_2(self, power: float = 1.0) -> float:
+        """Algebraic connectivity: second-smallest eigenvalue of the follower Laplacian."""
+        lf = self.follower_laplacian(power)
+        if not np.allclose(lf, lf.T):
+            raise ConfigError("topology.directed", "lambda_2 needs an undirected follower graph")
+        ev = np.linalg.eigvalsh(lf)
+        return float(ev[1]) if ev.size > 1 else 0.0
+
+    def n_edges_undirected(self) -> int:
+        """Number of undirected follower edges |E|."""
+        f = self.follower_adjacency
+        return int(np.count_nonzero(np.triu(f + f.T > 0, 1)))
+
+    # ------------------------------------------------------------------ kernel view
+    def csr(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Neighbour lists in CSR form for the compiled kernel.
+
+        Returns
+        -------
+        indptr : (N+2,) int64
+            Agent i's neighbours are ``indices[indptr[i]:indptr[i+1]]``.
+        indices : (nnz,) int64
+            Neighbour ids j (0 = leader).
+        weights : (nnz,) float64
+            ``a_ij``.
+        """
+        a = self.adjacency
+        indptr = [0]
+        idx: list[int] = []
+        w: list[float] = []
+        for i in range(self.n_agents):
+            js = np.flatnonzero(a[i] > 0)
+            idx.extend(int(j) for j in js)
+            w.extend(float(a[i, j]) for j in js)
+            indptr.append(len(idx))
+        return (np.asarray(indptr, dtype=np.int64), np.asarray(idx, dtype=np.int64),
+                np.asarray(w, dtype=np.float64))

@@ -1,0 +1,139 @@
+"""Piecewise polynomials in R^3: coefficients + breakpoints, derivatives of any order.
+
+Piece ``k`` covers ``[breaks[k], breaks[k+1])`` and is ``p(t) = sum_n c[k, :, n] tau^n`` with
+local time ``tau = t - breaks[k]`` (ascending powers, as in GCOPTER's MINCO).  Before the
+first break the first piece's start state is held; after the last break the final state
+is held with zero derivatives, unless the last break is ``+inf`` (the last piece continues).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._jit import njit
+
+__all__ = ["PiecewisePolynomial", "pp_eval", "piecewise_constant_acceleration"]
+
+
+@njit
+def pp_eval(breaks, coeffs, t, order, out):
+    """Evaluate derivatives 0..order of a piecewise polynomial at time ``t`` (compiled).
+
+    Parameters
+    ----------
+    breaks : (K+1,) float
+        Increasing breakpoints (s); ``breaks[-1]`` may be ``inf``.
+    coeffs : (K, 3, D+1) float
+        Ascending-power coefficients per piece and axis.
+    t : float
+        Time (s).
+    order : int
+        Highest derivative to evaluate.
+    out : (order+1, 3) float
+        Written: ``out[d] = d-th derivative``.
+    """
+    npc = coeffs.shape[0]
+    deg = coeffs.shape[2] - 1
+    hold = False
+    if t <= breaks[0]:
+        k = 0
+        tau = 0.0
+    elif t >= breaks[npc]:
+        k = npc - 1
+        tau = breaks[npc] - breaks[k]
+        hold = True
+    else:
+        k = 0
+        while k < npc - 1 and t >= breaks[k + 1]:
+            k += 1
+        tau = t - breaks[k]
+    for d in range(order + 1):
+        for a in range(3):
+            if hold and d > 0:
+                out[d, a] = 0.0
+                continue
+            s = 0.0
+            for n in range(deg, d - 1, -1):  # Horner on the d-th derivative
+                f = 1.0
+                for m in range(n - d + 1, n + 1):
+                    f *= m
+                s = s * tau + f * coeffs[k, a, n]
+            out[d, a] = s
+
+
+@dataclass(frozen=True)
+class PiecewisePolynomial:
+    """Piecewise polynomial trajectory in R^3.
+
+    Attributes
+    ----------
+    breaks : (K+1,) float
+        Breakpoints, s.
+    coeffs : (K, 3, D+1) float
+        Ascending-power coefficients (m, m/s, ...).
+    """
+
+    breaks: np.ndarray
+    coeffs: np.ndarray
+
+    def __post_init__(self) -> None:
+        b = np.ascontiguousarray(self.breaks, dtype=float)
+        c = np.ascontiguousarray(self.coeffs, dtype=float)
+        if c.ndim != 3 or c.shape[1] != 3 or b.shape != (c.shape[0] + 1,):
+            raise ValueError("coeffs must be (K, 3, D+1) and breaks (K+1,)")
+        if np.any(np.diff(b) <= 0):
+            raise ValueError("breaks must be strictly increasing")
+        object.__setattr__(self, "breaks", b)
+        object.__setattr__(self, "coeffs", c)
+
+    @property
+    def duration(self) -> float:
+        """``breaks[-1] - breaks[0]`` (inf for an open-ended trajectory)."""
+        return float(self.breaks[-1] - self.breaks[0])
+
+    def __call__(self, t: np.ndarray | float, order: int = 0) -> np.ndarray:
+        """Derivatives 0..order at times ``t``: shape ``(order+1, *t.shape, 3)``."""
+        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        out = np.empty((tt.size, order + 1, 3))
+        for n, ti in enumerate(tt.ravel()):
+            pp_eval(self.breaks, self.coeffs, float(ti), order, out[n])
+        out = np.moveaxis(out, 1, 0).reshape((order + 1, *np.shape(t), 3))
+        return out
+
+
+def piecewise_constant_acceleration(
+    position: Sequence[float],
+    velocity: Sequence[float],
+    starts: Sequence[float],
+    accelerations: Sequence[Sequence[float]],
+) -> PiecewisePolynomial:
+    """Leader of paper 000 eqs. (30)-(32): piecewise-constant acceleration, open-ended.
+
+    Parameters
+    ----------
+    position, velocity : (3,)
+        State at ``starts[0]`` (m, m/s).
+    starts : (K,)
+        Segment start times (s), increasing.
+    accelerations : (K, 3)
+        Constant acceleration of each segment (m/s^2); the last segment never ends.
+    """
+    p = np.asarray(position, float).copy()
+    v = np.asarray(velocity, float).copy()
+    s = [float(x) for x in starts]
+    acc = np.asarray(accelerations, float)
+    k = len(s)
+    coeffs = np.zeros((k, 3, 3))
+    for i in range(k):
+        coeffs[i, :, 0] = p
+        coeffs[i, :, 1] = v
+        coeffs[i, :, 2] = acc[i] / 2.0
+        if i + 1 < k:
+            h = s[i + 1] - s[i]
+            p = p + v * h + acc[i] * h * h / 2.0
+            v = v + acc[i] * h
+    return PiecewisePolynomial(np.array([*s, math.inf]), coeffs)

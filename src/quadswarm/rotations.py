@@ -1,0 +1,171 @@
+"""Rotations, vectorised over any leading axes.
+
+Frames (DESIGN Sec. 3): world ENU z-up, body FLU, ``R`` maps body to world coordinates,
+angular velocity in body coordinates with ``Rdot = R hat(omega)``.
+
+Euler conventions:
+
+* ``zyx``: ``R = Rz(psi) Ry(theta) Rx(phi)`` -- paper 000 eq. (1);
+* ``zxy``: ``R = Rz(psi) Rx(phi) Ry(theta)`` -- paper 002 eq. (2) (Mellinger & Kumar 2011).
+
+Angles are ``[..., 3] = (phi, theta, psi)`` = (roll, pitch, yaw) in radians.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = [
+    "hat",
+    "vee",
+    "rot_x",
+    "rot_y",
+    "rot_z",
+    "euler_zyx_to_matrix",
+    "matrix_to_euler_zyx",
+    "euler_zxy_to_matrix",
+    "matrix_to_euler_zxy",
+    "orthonormalize",
+    "so3_exp",
+    "so3_log",
+    "attitude_error",
+    "psi_distance",
+    "wrap_angle",
+]
+
+
+def hat(v: np.ndarray) -> np.ndarray:
+    """Skew-symmetric matrix: ``hat(v) @ w == cross(v, w)``. ``(..., 3) -> (..., 3, 3)``."""
+    v = np.asarray(v, dtype=float)
+    z = np.zeros(v.shape[:-1])
+    x, y, w = v[..., 0], v[..., 1], v[..., 2]
+    return np.stack(
+        [np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2
+    )
+
+
+def vee(s: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`hat`: ``vee(S) = [S32, S13, S21]``. ``(..., 3, 3) -> (..., 3)``."""
+    s = np.asarray(s, dtype=float)
+    return np.stack([s[..., 2, 1], s[..., 0, 2], s[..., 1, 0]], -1)
+
+
+def _rot(angle: np.ndarray, axis: int) -> np.ndarray:
+    a = np.asarray(angle, dtype=float)
+    c, s = np.cos(a), np.sin(a)
+    o, z = np.ones_like(a), np.zeros_like(a)
+    if axis == 0:
+        rows = [[o, z, z], [z, c, -s], [z, s, c]]
+    elif axis == 1:
+        rows = [[c, z, s], [z, o, z], [-s, z, c]]
+    else:
+        rows = [[c, -s, z], [s, c, z], [z, z, o]]
+    return np.stack([np.stack(r, -1) for r in rows], -2)
+
+
+def rot_x(a: np.ndarray) -> np.ndarray:
+    """Elementary rotation about x, ``(...) -> (..., 3, 3)``."""
+    return _rot(a, 0)
+
+
+def rot_y(a: np.ndarray) -> np.ndarray:
+    """Elementary rotation about y, ``(...) -> (..., 3, 3)``."""
+    return _rot(a, 1)
+
+
+def rot_z(a: np.ndarray) -> np.ndarray:
+    """Elementary rotation about z, ``(...) -> (..., 3, 3)``."""
+    return _rot(a, 2)
+
+
+def euler_zyx_to_matrix(eta: np.ndarray) -> np.ndarray:
+    """Paper 000 eq. (1): ``R = Rz(psi) Ry(theta) Rx(phi)``; ``(..., 3) -> (..., 3, 3)``."""
+    eta = np.asarray(eta, dtype=float)
+    return rot_z(eta[..., 2]) @ rot_y(eta[..., 1]) @ rot_x(eta[..., 0])
+
+
+def matrix_to_euler_zyx(r: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`euler_zyx_to_matrix` for ``|theta| < pi/2``; ``(..., 3, 3) -> (..., 3)``."""
+    r = np.asarray(r, dtype=float)
+    phi = np.arctan2(r[..., 2, 1], r[..., 2, 2])
+    theta = -np.arcsin(np.clip(r[..., 2, 0], -1.0, 1.0))
+    psi = np.arctan2(r[..., 1, 0], r[..., 0, 0])
+    return np.stack([phi, theta, psi], -1)
+
+
+def euler_zxy_to_matrix(eta: np.ndarray) -> np.ndarray:
+    """Paper 002 eq. (2): ``R = Rz(psi) Rx(phi) Ry(theta)``; ``(..., 3) -> (..., 3, 3)``."""
+    eta = np.asarray(eta, dtype=float)
+    return rot_z(eta[..., 2]) @ rot_x(eta[..., 0]) @ rot_y(eta[..., 1])
+
+
+def matrix_to_euler_zxy(r: np.ndarray) -> np.ndarray:
+    """Inverse of :func:`euler_zxy_to_matrix` for ``|phi| < pi/2`` (spec 002 Sec. 2.1)."""
+    r = np.asarray(r, dtype=float)
+    phi = np.arcsin(np.clip(r[..., 2, 1], -1.0, 1.0))
+    theta = np.arctan2(-r[..., 2, 0], r[..., 2, 2])
+    psi = np.arctan2(-r[..., 0, 1], r[..., 1, 1])
+    return np.stack([phi, theta, psi], -1)
+
+
+def orthonormalize(r: np.ndarray) -> np.ndarray:
+    """Nearest rotation matrix (polar factor via SVD, ``U V^T`` with det +1); ``(..., 3, 3)``."""
+    u, _, vt = np.linalg.svd(np.asarray(r, dtype=float))
+    d = np.sign(np.linalg.det(u @ vt))
+    u = u.copy()
+    u[..., :, 2] *= d[..., None]
+    return u @ vt
+
+
+def so3_exp(w: np.ndarray) -> np.ndarray:
+    """Rodrigues' formula ``exp(hat(w))``; ``(..., 3) -> (..., 3, 3)``."""
+    w = np.asarray(w, dtype=float)
+    th = np.linalg.norm(w, axis=-1)[..., None, None]
+    k = hat(w)
+    small = th < 1e-8
+    ths = np.where(small, 1.0, th)
+    a = np.where(small, 1.0 - th**2 / 6.0, np.sin(ths) / ths)
+    b = np.where(small, 0.5 - th**2 / 24.0, (1.0 - np.cos(ths)) / ths**2)
+    return np.eye(3) + a * k + b * (k @ k)
+
+
+def so3_log(r: np.ndarray) -> np.ndarray:
+    """Rotation vector ``vee(log R)`` with angle in [0, pi]; ``(..., 3, 3) -> (..., 3)``."""
+    r = np.asarray(r, dtype=float)
+    c = np.clip((np.trace(r, axis1=-2, axis2=-1) - 1.0) / 2.0, -1.0, 1.0)
+    th = np.arccos(c)
+    v = vee(r - np.swapaxes(r, -1, -2)) / 2.0  # = sin(th) * axis
+    s = np.sin(th)
+    small = s < 1e-7
+    scale = np.where(small, 1.0 + th**2 / 6.0, th / np.where(small, 1.0, s))
+    out = v * scale[..., None]
+    # near pi the antisymmetric part vanishes: recover the axis from the symmetric part
+    near_pi = small & (th > 1.0)
+    if np.any(near_pi):
+        rs = r[near_pi]
+        axis = np.empty((rs.shape[0], 3))
+        for k, m in enumerate(rs):
+            w_, vecs = np.linalg.eigh((m + m.T) / 2.0)
+            axis[k] = vecs[:, np.argmax(w_)]
+        out[near_pi] = axis * th[near_pi][:, None]
+    return out
+
+
+def attitude_error(r: np.ndarray, r_des: np.ndarray) -> np.ndarray:
+    """Geometric attitude error ``e_R = 1/2 vee(R_d^T R - R^T R_d)`` (Lee et al. 2010, eq. 14 of 002)."""
+    r = np.asarray(r, dtype=float)
+    rd = np.asarray(r_des, dtype=float)
+    m = np.swapaxes(rd, -1, -2) @ r
+    return 0.5 * vee(m - np.swapaxes(m, -1, -2))
+
+
+def psi_distance(r: np.ndarray, r_des: np.ndarray) -> np.ndarray:
+    """Attitude error function ``Psi = 1/2 tr(I - R_d^T R)`` in [0, 2] (eq. 13 of 002)."""
+    m = np.swapaxes(np.asarray(r_des, float), -1, -2) @ np.asarray(r, float)
+    return 0.5 * (3.0 - np.trace(m, axis1=-2, axis2=-1))
+
+
+def wrap_angle(a: np.ndarray) -> np.ndarray:
+    """Wrap angles to (-pi, pi]."""
+    a = np.asarray(a, dtype=float)
+    return np.pi - np.mod(np.pi - a, 2.0 * np.pi)

@@ -1,0 +1,144 @@
+"""Compiled fixed-step RK4 engine over runs, agents and steps.
+
+One call advances every run of a batch by many steps without returning to Python.
+A *model* supplies two compiled functions and a tuple of parameter arrays:
+
+``rhs(t, x, dx, diag, held, mode, work, r, model)``
+    Closed-loop right-hand side of run ``r``: reads the state ``x (N+1, S)``, writes
+    ``dx (N+1, S)`` and the diagnostics ``diag (N+1, D)`` (commands, references).
+    ``mode`` implements multi-rate control: 0 = controller evaluated at every RK4
+    stage (continuous-time controller), 1 = compute the actuator command and latch it
+    into ``held``, 2 = apply the latched command (zero-order hold between controller ticks).
+``post_step(t, x, work, r, model) -> (code, agent)``
+    Called after every step: enforces algebraic constraints (e.g. a prescribed leader,
+    re-orthonormalisation of R) and reports model-specific divergence (``code != 0``).
+
+The engine adds the generic divergence check (any non-finite state -> ``DIVERGED_NONFINITE``),
+records decimated samples of the chosen state and diagnostic channels, and stops a
+diverged run while the others continue.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import prange
+
+from .._jit import njit, njit_parallel
+
+RUNNING = 0
+DIVERGED_NONFINITE = 1
+DIVERGED_ATTITUDE = 2
+STATUS_NAMES = {RUNNING: "ok", DIVERGED_NONFINITE: "diverged: non-finite state",
+                DIVERGED_ATTITUDE: "diverged: attitude beyond limit"}
+
+
+@njit
+def _record(rec, k, r, x, diag, chan_idx):
+    """Write the selected channels of state and diagnostics into ``rec[k, r]``."""
+    n_state = x.shape[1]
+    for i in range(x.shape[0]):
+        for c in range(chan_idx.size):
+            ci = chan_idx[c]
+            if ci < n_state:
+                rec[k, r, i, c] = x[i, ci]
+            else:
+                rec[k, r, i, c] = diag[i, ci - n_state]
+
+
+@njit
+def _all_finite(x) -> int:
+    """Return -1 when every entry is finite, otherwise the first agent with a bad entry."""
+    for i in range(x.shape[0]):
+        for c in range(x.shape[1]):
+            if not np.isfinite(x[i, c]):
+                return i
+    return -1
+
+
+@njit_parallel
+def integrate(rhs, post_step, model, x, n_diag, n_held, n_work, t0, dt, s0, s1, n_total,
+              rec_every, ctrl_every, chan_idx, rec, status, status_time, status_agent):
+    """Advance all runs from global step ``s0`` to ``s1`` with classical RK4.
+
+    Parameters
+    ----------
+    rhs, post_step
+        Compiled model functions (see module docstring).
+    model : tuple
+        Parameter arrays passed through to the model functions.
+    x : (R, N+1, S) float
+        State, advanced in place.
+    n_diag, n_held, n_work : int
+        Sizes of the per-run diagnostics (per agent), held command (per agent) and scratch.
+    t0, dt : float
+        Start time and step (s); step ``s`` starts at ``t0 + s dt``.
+    s0, s1, n_total : int
+        Global step range of this call and total number of steps of the simulation.
+    rec_every, ctrl_every : int
+        Record every ``rec_every`` steps; controller period in steps (1 = continuous).
+    chan_idx : (C,) int
+        Recorded channels: ``< S`` state columns, ``>= S`` diagnostics columns.
+    rec : (n_rec, R, N+1, C) float
+        Recording buffer (pre-filled with NaN).
+    status, status_time, status_agent : (R,)
+        Run status codes, time and agent of divergence (updated in place).
+    """
+    n_runs = x.shape[0]
+    n_agents = x.shape[1]
+    n_state = x.shape[2]
+    for r in prange(n_runs):
+        if status[r] != RUNNING:
+            continue
+        xr = x[r]
+        k1 = np.zeros((n_agents, n_state))
+        k2 = np.zeros((n_agents, n_state))
+        k3 = np.zeros((n_agents, n_state))
+        k4 = np.zeros((n_agents, n_state))
+        xs = np.zeros((n_agents, n_state))
+        diag = np.zeros((n_agents, n_diag))
+        held = np.zeros((n_agents, max(n_held, 1)))
+        work = np.zeros(max(n_work, 1))
+        h2 = 0.5 * dt
+        for s in range(s0, s1):
+            t = t0 + s * dt
+            if ctrl_every == 1:
+                m1 = 0
+                m2 = 0
+            elif s % ctrl_every == 0:
+                m1 = 1
+                m2 = 2
+            else:
+                m1 = 2
+                m2 = 2
+            rhs(t, xr, k1, diag, held, m1, work, r, model)
+            if s % rec_every == 0:
+                _record(rec, s // rec_every, r, xr, diag, chan_idx)
+            for i in range(n_agents):
+                for c in range(n_state):
+                    xs[i, c] = xr[i, c] + h2 * k1[i, c]
+            rhs(t + h2, xs, k2, diag, held, m2, work, r, model)
+            for i in range(n_agents):
+                for c in range(n_state):
+                    xs[i, c] = xr[i, c] + h2 * k2[i, c]
+            rhs(t + h2, xs, k3, diag, held, m2, work, r, model)
+            for i in range(n_agents):
+                for c in range(n_state):
+                    xs[i, c] = xr[i, c] + dt * k3[i, c]
+            rhs(t + dt, xs, k4, diag, held, m2, work, r, model)
+            for i in range(n_agents):
+                for c in range(n_state):
+                    xr[i, c] += dt / 6.0 * (k1[i, c] + 2.0 * (k2[i, c] + k3[i, c]) + k4[i, c])
+            code, agent = post_step(t + dt, xr, work, r, model)
+            bad = _all_finite(xr)
+            if bad >= 0:
+                code = DIVERGED_NONFINITE
+                agent = bad
+            if code != RUNNING:
+                status[r] = code
+                status_time[r] = t + dt
+                status_agent[r] = agent
+                break
+        if status[r] == RUNNING and s1 == n_total and n_total % rec_every == 0:
+            t = t0 + n_total * dt
+            rhs(t, xr, k1, diag, held, 1 if ctrl_every > 1 else 0, work, r, model)
+            _record(rec, n_total // rec_every, r, xr, diag, chan_idx)

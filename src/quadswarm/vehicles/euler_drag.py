@@ -1,0 +1,102 @@
+"""Euler-angle quadrotor with aerodynamic drag: paper 000 eqs. (3)-(4).
+
+State of one vehicle (12 values): ``[x, y, z, xd, yd, zd, phi, theta, psi, phid, thetad, psid]``
+in m, m/s, rad, rad/s (world z up; Z-Y-X Euler angles, eq. 1).  Inputs: total thrust
+``u >= 0`` (N) and the three torques ``tau = (tau_phi, tau_theta, tau_psi)`` of eq. (4).
+
+The attitude model treats body rates as Euler rates (the model family's small-angle
+simplification, spec 000 Sec. 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._jit import njit
+
+# columns of a vehicle parameter row
+V_MASS = 0   # m, kg
+V_G = 1      # g, m/s^2
+V_IX = 2     # kg m^2
+V_IY = 3
+V_IZ = 4
+V_K1 = 5     # translational drag N s/m (x, y, z)
+V_K2 = 6
+V_K3 = 7
+V_K4 = 8     # rotational drag N s/rad (roll, pitch, yaw)
+V_K5 = 9
+V_K6 = 10
+V_ARM = 11   # l, m: roll/pitch torque coefficient
+V_CYAW = 12  # c: yaw torque coefficient
+N_VEHICLE = 13
+
+N_STATE = 12
+
+
+@dataclass(frozen=True)
+class EulerDragParams:
+    """Physical parameters of eqs. (3)-(4) (spec 000 Sec. 2 defaults)."""
+
+    mass: float = 2.0                                  # kg
+    g: float = 9.8                                     # m/s^2
+    inertia: tuple[float, float, float] = (1.25, 1.25, 2.5)   # (I_x, I_y, I_z) kg m^2
+    drag_translational: tuple[float, float, float] = (0.01, 0.01, 0.01)  # K1..K3 N s/m
+    drag_rotational: tuple[float, float, float] = (0.012, 0.012, 0.012)  # K4..K6 N s/rad
+    arm_length: float = 0.2                            # l, m
+    yaw_torque_coefficient: float = 1.0                # c
+
+    def row(self) -> np.ndarray:
+        """Parameter row for the compiled kernel, shape ``(N_VEHICLE,)``."""
+        return np.array([self.mass, self.g, *self.inertia, *self.drag_translational,
+                         *self.drag_rotational, self.arm_length, self.yaw_torque_coefficient])
+
+
+@njit
+def derivative(x, u, tau, vp, out):
+    """Right-hand side of eqs. (3)-(4) for one vehicle.
+
+    Parameters
+    ----------
+    x : (12,) float
+        State (see module docstring).
+    u : float
+        Total thrust, N.
+    tau : (3,) float
+        Torques ``(tau_phi, tau_theta, tau_psi)`` of eq. (4).
+    vp : (N_VEHICLE,) float
+        Vehicle parameter row.
+    out : (12,) float
+        Written: time derivative of ``x``.
+    """
+    m = vp[V_MASS]
+    ix, iy, iz = vp[V_IX], vp[V_IY], vp[V_IZ]
+    l_arm = vp[V_ARM]
+    phi, theta, psi = x[6], x[7], x[8]
+    dphi, dtheta, dpsi = x[9], x[10], x[11]
+    cph, sph = math.cos(phi), math.sin(phi)
+    cth, sth = math.cos(theta), math.sin(theta)
+    cps, sps = math.cos(psi), math.sin(psi)
+    um = u / m
+    out[0] = x[3]
+    out[1] = x[4]
+    out[2] = x[5]
+    # eq. (3): thrust along the third column of R (eq. 1), linear drag
+    out[3] = um * (cph * sth * cps + sph * sps) - vp[V_K1] / m * x[3]
+    out[4] = um * (cph * sth * sps - sph * cps) - vp[V_K2] / m * x[4]
+    out[5] = um * cph * cth - vp[V_G] - vp[V_K3] / m * x[5]
+    out[6] = dphi
+    out[7] = dtheta
+    out[8] = dpsi
+    # eq. (4)
+    out[9] = (iy - iz) / ix * dtheta * dpsi - vp[V_K4] * l_arm / ix * dphi + l_arm / ix * tau[0]
+    out[10] = (iz - ix) / iy * dphi * dpsi - vp[V_K5] * l_arm / iy * dtheta + l_arm / iy * tau[1]
+    out[11] = (ix - iy) / iz * dphi * dtheta - vp[V_K6] / iz * dpsi + vp[V_CYAW] / iz * tau[2]
+
+
+@njit
+def hover_thrust(vp) -> float:
+    """Thrust (N) that holds the vehicle at rest: ``m g`` (equilibrium of eq. 3)."""
+    return vp[V_MASS] * vp[V_G]
