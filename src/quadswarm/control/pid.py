@@ -201,3 +201,12 @@ def track_agent(x, phat, vhat, vhat_dot, int_pos, int_att, vp, tp, cmd, dint_pos
     u1 = kpa * e1 + kia * int_att[1] - kda * x[10]
     u2 = kpa * e2 + kia * int_att[2] - kda * x[11]
     cmd[7], cmd[8], cmd[9] = torques(u0, u1, u2, x[9], x[10], x[11], vp)
+
+
+#: named tracking presets (spec 000 Sec. 11 and 13.1 item 2)
+TRACKING_PRESETS: dict[str, TrackingGains] = {
+    # calibrated default: omega_n = 7 rad/s, zeta = 1, v_hat_dot feed-forward
+    "repro": TrackingGains(kp=49.0, ki=0.0, kd=14.0, feedforward=True),
+    # Table 1 values 6, 5, 8 read as the position PID (with feed-forward, clamp 0.5, tilt 70 deg)
+    "paper-literal": TrackingGains(kp=6.0, ki=5.0, kd=8.0, feedforward=True),
+}

@@ -1,0 +1,61 @@
+# Paper 000, Sec. 5.2 (superiority, Table 2): the fixed-time protocol (8) against the
+# finite-time protocol (34) and a linear baseline, from four initial ranges, 15 s horizon.
+# Deterministic sets (spec 10.2) for both tracking presets, plus Monte-Carlo draws.
+name: paper-000-comparison
+paper: "000"
+description: >
+  Table 2: convergence time of the real formation from initial ranges (0,2), (3,5), (5,10)
+  and (10,20) m, for the fixed-time, finite-time and linear protocols; all runs batched.
+vehicle:
+  model: euler-drag
+  mass: 2.0
+  g: 9.8
+  inertia: [1.25, 1.25, 2.5]
+  drag_translational: [0.01, 0.01, 0.01]
+  drag_rotational: [0.012, 0.012, 0.012]
+  arm_length: 0.2
+  yaw_torque_coefficient: 1.0
+topology:
+  followers: 4
+  edges: [[1, 2], [2, 3], [3, 4], [4, 1]]
+  leader_links: [[1, 1.0]]
+formation:
+  offsets: [[0.5, 0.5, 0.0], [-0.5, 0.5, 0.0], [-0.5, -0.5, 0.0], [0.5, -0.5, 0.0]]
+  adjacent_pairs: [[1, 2], [2, 3], [3, 4], [4, 1]]
+  adjacent_distance: 1.0
+leader:                                  # "the initial position of the leader remains unchanged"
+  kind: piecewise-constant-acceleration
+  position: [0.0, 0.0, 0.0]
+  velocity: [0.5, 0.5, 0.0]
+  segments:
+    - {start: 0.0, acceleration: [0.1, 0.1, 0.05]}
+    - {start: 3.0, acceleration: [-0.1, 0.1, 0.0]}
+    - {start: 12.0, acceleration: [0.0, -0.1, -0.05]}
+initial:                                 # overridden per run by the comparison block
+  positions: [[0.4, 1.6, 0.0], [1.4, 1.0, 0.0], [0.2, 0.2, 0.0], [1.8, 0.6, 0.0]]
+coordination:
+  protocol: fixed-time
+  fixed_time: {alpha1: 3.0, beta1: 0.6, alpha2: 3.5, beta2: 0.7, p: 4, q: 5, mapping: M1}
+  finite_time: {variant: "34", k1: 3.0, k2: 3.0, gamma1: 0.5}
+  linear: {kv: 3.6, kp: 4.2}
+tracking:
+  preset: repro
+simulation:
+  dt: 0.002
+  duration: 15.0                         # Table 2's ">15" is the 15 s plot window
+  record_rate_hz: 100.0
+  record: [position, velocity, attitude, virtual_position, virtual_velocity, reference_position]
+  record_dtype: float32
+  attitude_limit_deg: 90.0
+comparison:
+  ranges: [[0, 2], [3, 5], [5, 10], [10, 20]]
+  protocols: [fixed-time, finite-time, linear]
+  presets: [repro, paper-literal]
+  unit_offsets: [[0.2, 0.8], [0.7, 0.5], [0.1, 0.1], [0.9, 0.3]]
+  special_sets:                          # eq. (36)
+    "(10,20)": [[12, 18], [17, 15], [11, 11], [19, 13]]
+  z0: 0.0                                # followers start on the ground
+  monte_carlo: {draws: 100, seed: 0, presets: [repro]}
+metrics:
+  epsilons: [0.05, 0.02]
+  velocity_epsilon: 0.05
