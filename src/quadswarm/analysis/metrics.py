@@ -106,9 +106,11 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]], d_star: flo
             tc = settling_time(t, ed, eps)
             for r, m in enumerate(out):
                 m[f"convergence_time_s@{eps:g}"] = float(tc[r])
+        late = t >= 5.0
         for r, m in enumerate(out):
             m["final_adjacent_distances_m"] = [float(v) for v in dist[-1, r]]
             m["final_adjacent_distance_error_m"] = float(ed[-1, r])
+            m["max_adjacent_distance_error_after_5s_m"] = float(np.nanmax(ed[late, r])) if late.any() else None
         if "virtual_position" in have:
             edv = adjacent_distance_error(ds.virtual_position, pairs, d_star)
             for eps in epsilons:
@@ -130,8 +132,10 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]], d_star: flo
             m["max_formation_error_after_5s_m"] = float(np.nanmax(fe[t >= 5.0, r])) if np.any(t >= 5) else None
     if "attitude" in have:
         tl = tilt(ds.attitude)[:, :, 1:]
+        late = t >= 5.0
         for r, m in enumerate(out):
             m["max_tilt_deg"] = float(np.degrees(np.nanmax(tl[:, r])))
+            m["max_tilt_after_5s_deg"] = float(np.degrees(np.nanmax(tl[late, r]))) if late.any() else None
     if "position" in have:
         z = ds.position.values[:, :, 1:, 2]
         for r, m in enumerate(out):

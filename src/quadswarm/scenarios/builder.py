@@ -57,16 +57,18 @@ class RunSet:
 
 
 def tracking_gains(t: TrackingConfig, preset: str | None = None) -> TrackingGains:
-    """Resolve a preset plus explicit overrides (``null`` disables a safeguard)."""
+    """Resolve a preset plus explicit overrides (``*_enabled: false`` disables a safeguard)."""
     base = TRACKING_PRESETS[preset or t.preset]
     over = {}
-    for name in ("kp", "ki", "kd", "feedforward", "kp_att", "ki_att", "kd_att", "psi_d"):
+    for name in ("kp", "ki", "kd", "feedforward", "kp_att", "ki_att", "kd_att", "psi_d", "tilt_max_deg",
+                 "uz_min_g", "integrator_clamp", "attitude_integrator_clamp"):
         v = getattr(t, name)
-        if v is not None and name in t.model_fields_set:
+        if v is not None:
             over[name] = v
-    for name in ("tilt_max_deg", "uz_min_g", "integrator_clamp", "attitude_integrator_clamp"):
-        if name in t.model_fields_set:
-            over[name] = getattr(t, name)
+    for flag, name in (("tilt_limit_enabled", "tilt_max_deg"), ("thrust_floor_enabled", "uz_min_g"),
+                       ("integrator_clamp_enabled", "integrator_clamp")):
+        if getattr(t, flag) is False:
+            over[name] = None
     return replace(base, **over)
 
 

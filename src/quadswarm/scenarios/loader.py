@@ -19,6 +19,7 @@ from ..graph import Topology
 from .models import Scenario
 
 __all__ = ["builtin_names", "builtin_text", "load_scenario", "parse_scenario", "scenario_to_yaml",
+           "with_overrides", "parse_override",
            "range_label", "topology_of"]
 
 
@@ -154,3 +155,36 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
 def scenario_to_yaml(s: Scenario) -> str:
     """The fully resolved scenario as YAML (every default written out)."""
     return yaml.safe_dump(s.model_dump(mode="json"), sort_keys=False, default_flow_style=None)
+
+
+def with_overrides(s: Scenario, overrides: dict[str, Any]) -> Scenario:
+    """A copy of ``s`` with dotted-path overrides applied and re-validated.
+
+    ``with_overrides(s, {"tracking.preset": "paper-literal", "simulation.duration": 5})``
+    """
+    data = s.model_dump(mode="json")
+    for path, value in overrides.items():
+        node = data
+        parts = path.split(".")
+        for p in parts[:-1]:
+            if not isinstance(node, dict):
+                raise ConfigError(path, "is not a field of a mapping")
+            if node.get(p) is None:
+                node[p] = {}
+            node = node[p]
+        if not isinstance(node, dict):
+            raise ConfigError(path, "is not a field of a mapping")
+        node[parts[-1]] = value
+    return parse_scenario(data, source="overrides")
+
+
+def parse_override(text: str) -> tuple[str, Any]:
+    """Parse a CLI ``key=value`` override; the value is read as YAML (``5``, ``true``, ``[1, 2]``)."""
+    if "=" not in text:
+        raise ConfigError("--set", f"expected key=value, got {text!r}")
+    key, raw = text.split("=", 1)
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError:
+        raise ConfigError(key, f"value {raw!r} is not valid YAML") from None
+    return key.strip(), value

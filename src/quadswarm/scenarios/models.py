@@ -143,8 +143,9 @@ class CoordinationConfig(Strict):
 class TrackingConfig(Strict):
     """PID tracking layer (9)-(14): a named preset plus optional overrides.
 
-    A field left out keeps the preset's value.  The safeguards ``tilt_max_deg``,
-    ``uz_min_g`` and ``integrator_clamp`` are disabled by setting them to ``null``.
+    A field left out (or ``null``) keeps the preset's value.  The safeguards are switched
+    off with ``tilt_limit_enabled: false``, ``thrust_floor_enabled: false`` and
+    ``integrator_clamp_enabled: false``.
     """
 
     preset: Literal["repro", "paper-literal"] = "repro"
@@ -156,10 +157,13 @@ class TrackingConfig(Strict):
     ki_att: NonNegFloat | None = None
     kd_att: NonNegFloat | None = None
     tilt_max_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
+    tilt_limit_enabled: bool | None = None
     uz_min_g: Annotated[float, Field(gt=0, lt=1)] | None = None
+    thrust_floor_enabled: bool | None = None
     integrator_clamp: PositiveFloat | None = None
+    integrator_clamp_enabled: bool | None = None
     attitude_integrator_clamp: PositiveFloat | None = None
-    psi_d: FiniteFloat = 0.0
+    psi_d: FiniteFloat | None = None
 
 
 class InitialConfig(Strict):
@@ -183,7 +187,7 @@ class SimulationConfig(Strict):
     record_rate_hz: PositiveFloat = 100.0
     record: list[Literal[RECORD_CHANNELS]] | Literal["all"] = "all"  # type: ignore[valid-type]
     record_dtype: Literal["float32", "float64"] = "float64"
-    attitude_limit_deg: Annotated[float, Field(gt=0, le=180)] = 90.0  # divergence threshold
+    attitude_limit_deg: Annotated[float, Field(gt=0, le=180)] = 120.0  # |phi|, |theta| beyond: diverged
 
     @model_validator(mode="after")
     def _rates(self) -> SimulationConfig:

@@ -46,7 +46,7 @@ simulation:
   record_rate_hz: 100.0
   record: [position, velocity, attitude, virtual_position, virtual_velocity, reference_position]
   record_dtype: float32
-  attitude_limit_deg: 90.0
+  attitude_limit_deg: 120.0                # |phi| or |theta| beyond this: the run is reported diverged
 comparison:
   ranges: [[0, 2], [3, 5], [5, 10], [10, 20]]
   protocols: [fixed-time, finite-time, linear]

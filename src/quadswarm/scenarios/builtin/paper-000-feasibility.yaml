@@ -46,7 +46,7 @@ simulation:
   duration: 20.0                         # s
   record_rate_hz: 100.0
   record: all
-  attitude_limit_deg: 90.0
+  attitude_limit_deg: 120.0                # |phi| or |theta| beyond this: the run is reported diverged
 metrics:
   epsilons: [0.05, 0.02]
   velocity_epsilon: 0.05

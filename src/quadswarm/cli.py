@@ -1,0 +1,178 @@
+"""Command line: a thin layer over the library.
+
+Exit codes: 0 success, 1 a run diverged or an internal error, 2 bad input (the message
+names the field and the constraint).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from . import __version__
+from .errors import ConfigError, QuadswarmError
+
+EXIT_OK, EXIT_FAIL, EXIT_CONFIG = 0, 1, 2
+
+
+def _cmd_list(args: argparse.Namespace) -> int:
+    from .scenarios.loader import builtin_names, load_scenario
+    for name in builtin_names():
+        s = load_scenario(name)
+        desc = " ".join(s.description.split())
+        print(f"{name:28s} paper {s.paper}  {desc[:90]}")
+    return EXIT_OK
+
+
+def _cmd_show(args: argparse.Namespace) -> int:
+    from .scenarios.loader import builtin_text
+    sys.stdout.write(builtin_text(args.name))
+    return EXIT_OK
+
+
+def _load(args: argparse.Namespace):
+    from .scenarios.loader import load_scenario, parse_override, with_overrides
+    s = load_scenario(args.scenario)
+    sets = getattr(args, "set", None) or []
+    if sets:
+        s = with_overrides(s, dict(parse_override(t) for t in sets))
+    return s
+
+
+def _report_status(ds) -> int:
+    from .sim.engine import STATUS_NAMES
+    bad = [int(r) for r in ds.run.values if int(ds.status.values[r]) != 0]
+    for r in bad:
+        print(f"warning: run {r} ({ds.protocol.values[r]}, {ds.preset.values[r]}, {ds.range.values[r] or '-'}): "
+              f"{STATUS_NAMES[int(ds.status.values[r])]} at t = {float(ds.status_time.values[r]):.3f} s, "
+              f"agent {int(ds.status_agent.values[r])}", file=sys.stderr)
+    return len(bad)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    from .reproduce import run_scenario
+    s = _load(args)
+    out = Path(args.out)
+    ds, metrics = run_scenario(s, out, progress=not args.quiet, figures=not args.no_figures)
+    n_bad = _report_status(ds)
+    print(f"wrote {out / 'result.nc'} and {out / 'metrics.json'} ({ds.sizes['run']} run(s), "
+          f"{ds.sizes['time']} samples)")
+    if ds.sizes["run"] == 1:
+        m = metrics[0]
+        for k in ("convergence_time_s@0.05", "velocity_consensus_time_s", "final_formation_error_m", "max_tilt_deg"):
+            if k in m:
+                print(f"  {k}: {m[k]:.4g}")
+    return EXIT_FAIL if n_bad == ds.sizes["run"] else EXIT_OK
+
+
+def _cmd_reproduce(args: argparse.Namespace) -> int:
+    from .reproduce import reproduce_paper000, write_report
+    out = Path(args.out)
+    papers = args.papers or ["paper-000"]
+    sections = []
+    for p in papers:
+        if p == "paper-000":
+            sections.append(reproduce_paper000(out, draws=args.draws, progress=not args.quiet, quiet=args.quiet))
+        else:
+            raise ConfigError("reproduce", f"unknown paper {p!r}; choose from ['paper-000']")
+    path = write_report(out, sections)
+    print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_bounds(args: argparse.Namespace) -> int:
+    from .coordination.bounds import fixed_time_bounds, format_bounds
+    from .scenarios.loader import topology_of
+    s = _load(args)
+    ft = s.coordination.fixed_time
+    topo = topology_of(s)
+    b = [fixed_time_bounds(topo, ft.alpha1, ft.beta1, ft.alpha2, ft.beta2, ft.p, ft.q, form=f, mapping=ft.mapping)
+         for f in ("(15)", "(15')")]
+    print(f"Settling-time bounds of Theorems 1-2 for {s.name} (fixed-time protocol (8), "
+          f"alpha1={ft.alpha1}, beta1={ft.beta1}, alpha2={ft.alpha2}, beta2={ft.beta2}, p/q={ft.p}/{ft.q}):")
+    print(format_bounds(b))
+    return EXIT_OK
+
+
+def _cmd_plot(args: argparse.Namespace) -> int:
+    from .io.results import read_result
+    from .viz.paper000 import save_paper000_figures
+    path = Path(args.result)
+    if not path.is_file():
+        raise ConfigError("RESULT", f"file not found: {path}")
+    try:
+        ds = read_result(path)
+    except (OSError, ValueError) as e:
+        raise ConfigError("RESULT", f"{path} is not a quadswarm result file ({type(e).__name__})") from None
+    if "scenario" not in ds.attrs:
+        raise ConfigError("RESULT", f"{path} has no 'scenario' attribute: not a quadswarm result file")
+    out = Path(args.out)
+    is_batch = bool(ds.sizes.get("run", 1) > 1 and any(str(r) for r in ds.range.values))
+    files = save_paper000_figures(None if is_batch else ds, ds if is_batch else None, out)
+    for f in files:
+        print(f"wrote {f}")
+    return EXIT_OK
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="quadswarm", description="Multi-quadrotor formation control: "
+                                "simulate, compare and certify formation controllers.")
+    p.add_argument("--version", action="version", version=f"quadswarm {__version__}")
+    p.add_argument("--debug", action="store_true", help="show tracebacks of internal errors")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    sp = sub.add_parser("list", help="list the built-in scenarios")
+    sp.set_defaults(fn=_cmd_list)
+    sp = sub.add_parser("show", help="print a built-in scenario as YAML (copy it to write your own)")
+    sp.add_argument("name")
+    sp.set_defaults(fn=_cmd_show)
+    sp = sub.add_parser("run", help="simulate a scenario (built-in name or YAML file)")
+    sp.add_argument("scenario")
+    sp.add_argument("--out", required=True, help="output directory")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. simulation.duration=5")
+    sp.add_argument("--no-figures", action="store_true")
+    sp.add_argument("--quiet", action="store_true", help="no progress bar")
+    sp.set_defaults(fn=_cmd_run)
+    sp = sub.add_parser("reproduce", help="reproduce the papers' experiments into a report")
+    sp.add_argument("papers", nargs="*", metavar="PAPER", help="paper-000 (default: all)")
+    sp.add_argument("--out", default="out", help="output directory (default: out)")
+    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
+    sp.add_argument("--quiet", action="store_true")
+    sp.set_defaults(fn=_cmd_reproduce)
+    sp = sub.add_parser("bounds", help="settling-time bounds of Theorems 1-2 for a scenario")
+    sp.add_argument("scenario")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE")
+    sp.set_defaults(fn=_cmd_bounds)
+    sp = sub.add_parser("plot", help="figures from a result file, without re-simulating")
+    sp.add_argument("result", metavar="RESULT")
+    sp.add_argument("--out", required=True)
+    sp.set_defaults(fn=_cmd_plot)
+    return p
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "fn", None):
+        parser.print_help()
+        return EXIT_CONFIG
+    try:
+        return int(args.fn(args))
+    except ConfigError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_CONFIG
+    except QuadswarmError as e:
+        print(f"error: {e}", file=sys.stderr)
+        return EXIT_FAIL
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    except Exception as e:  # noqa: BLE001 - last resort: one line unless --debug
+        if args.debug:
+            raise
+        print(f"internal error: {type(e).__name__}: {e} (rerun with --debug for a traceback)", file=sys.stderr)
+        return EXIT_FAIL
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

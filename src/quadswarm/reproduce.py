@@ -1,0 +1,224 @@
+"""``quadswarm reproduce``: the papers' experiments into result files, figures and a report.
+
+``reproduce_paper000(out)`` writes ``out/paper-000/``:
+
+* ``feasibility-repro/`` and ``feasibility-paper-literal/``: the Sec. 5.1 run (``result.nc``,
+  ``metrics.json``) for both tracking presets;
+* ``comparison/``: all Table-2 runs in one batch (``result.nc``, ``metrics.json``);
+* ``table2.csv``, ``monte_carlo.csv``, ``bounds.txt`` and the figures (PNG).
+
+``write_report(out, sections)`` writes ``out/report.md`` from the sections' Markdown.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import time
+from pathlib import Path
+from typing import Any
+
+from . import __version__
+from .analysis.metrics import run_metrics
+from .analysis.table2 import (
+    PAPER_TABLE2,
+    RANGES,
+    criteria_comparison,
+    criterion_feasibility,
+    monte_carlo_stats,
+    table2_csv,
+    table2_rows,
+)
+from .coordination.bounds import fixed_time_bounds, format_bounds
+from .io.results import atomic_write, write_json, write_result
+from .scenarios.builder import build_runs
+from .scenarios.loader import load_scenario, topology_of, with_overrides
+from .scenarios.models import Scenario
+from .sim.runner import simulate
+
+__all__ = ["run_scenario", "reproduce_paper000", "write_report"]
+
+
+def _log(msg: str, quiet: bool) -> None:
+    if not quiet:
+        print(msg, flush=True)
+
+
+def run_scenario(s: Scenario, out: Path, *, progress: bool = False, figures: bool = True):
+    """Simulate a scenario, write ``out/result.nc`` and ``out/metrics.json`` (and figures).
+
+    Returns ``(dataset, per-run metrics)``.
+    """
+    ds = simulate(build_runs(s), progress=progress)
+    metrics = run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance,
+                          epsilons=s.metrics.epsilons, velocity_epsilon=s.metrics.velocity_epsilon)
+    out.mkdir(parents=True, exist_ok=True)
+    write_result(ds, out / "result.nc")
+    summary: dict[str, Any] = {"scenario": s.name, "quadswarm_version": __version__, "runs": metrics}
+    if s.comparison is not None:
+        rows = table2_rows(metrics)
+        summary["table2"] = rows
+        summary["monte_carlo"] = monte_carlo_stats(metrics)
+    write_json(summary, out / "metrics.json")
+    if figures:
+        from .viz.paper000 import save_paper000_figures
+        if s.comparison is None:
+            save_paper000_figures(ds, None, out)
+        else:
+            save_paper000_figures(None, ds, out)
+    return ds, metrics
+
+
+def _csv(rows: list[dict], columns: list[str]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([(f"{r[c]:.3f}" if isinstance(r[c], float) and math.isfinite(r[c]) else
+                     ("inf" if isinstance(r[c], float) and math.isinf(r[c]) else r[c])) for c in columns])
+    return buf.getvalue()
+
+
+def _f(v: float | None) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if math.isinf(v):
+        return "> horizon" if v > 0 else "-inf"
+    return f"{v:.2f}"
+
+
+def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = True,
+                       quiet: bool = False) -> str:
+    """Run the paper-000 experiments into ``out/paper-000`` and return the report section (Markdown).
+
+    Parameters
+    ----------
+    out
+        Output directory.
+    draws
+        Override the number of Monte-Carlo draws per range (default: the scenario's, 100).
+    """
+    t_start = time.perf_counter()
+    root = out / "paper-000"
+    root.mkdir(parents=True, exist_ok=True)
+    feas_base = load_scenario("paper-000-feasibility")
+    feas: dict[str, tuple[Any, dict]] = {}
+    for preset in ("repro", "paper-literal"):
+        s = with_overrides(feas_base, {"tracking.preset": preset})
+        _log(f"[paper-000] Sec. 5.1 feasibility run, preset {preset}", quiet)
+        ds, m = run_scenario(s, root / f"feasibility-{preset}", progress=progress, figures=False)
+        feas[preset] = (ds, m[0])
+    cmp_s = load_scenario("paper-000-comparison")
+    if draws is not None:
+        cmp_s = with_overrides(cmp_s, {"comparison.monte_carlo.draws": int(draws)})
+    n_runs = build_runs(cmp_s).n_runs
+    _log(f"[paper-000] Sec. 5.2 comparison: {n_runs} runs in one batch", quiet)
+    t0 = time.perf_counter()
+    ds_cmp, metrics = run_scenario(cmp_s, root / "comparison", progress=progress, figures=False)
+    t_cmp = time.perf_counter() - t0
+    rows = table2_rows(metrics)
+    mc = monte_carlo_stats(metrics)
+    atomic_write(root / "table2.csv", lambda p: p.write_text(table2_csv(rows)))
+    atomic_write(root / "monte_carlo.csv", lambda p: p.write_text(
+        _csv(mc, ["preset", "protocol", "range", "draws", "not_converged", "mean_s", "sd_s", "min_s", "max_s"])))
+    crit = criteria_comparison(rows, mc, metrics, preset="repro")
+    crit_lit = criteria_comparison(rows, mc, (), preset="paper-literal")
+    c4 = {p: criterion_feasibility(m) for p, (_, m) in feas.items()}
+    ft = feas_base.coordination.fixed_time
+    topo = topology_of(feas_base)
+    bounds = [fixed_time_bounds(topo, ft.alpha1, ft.beta1, ft.alpha2, ft.beta2, ft.p, ft.q, form=f,
+                                mapping=ft.mapping) for f in ("(15)", "(15')")]
+    btxt = format_bounds(bounds)
+    atomic_write(root / "bounds.txt", lambda p: p.write_text(btxt + "\n"))
+    from .viz.paper000 import fig_convergence_summary, save_paper000_figures
+    figs = save_paper000_figures(feas["repro"][0], ds_cmp, root)
+    fig = fig_convergence_summary(rows)
+    fig.savefig(root / "convergence_times.png", dpi=120)
+    figs.append(root / "convergence_times.png")
+    elapsed = time.perf_counter() - t_start
+    return _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed,
+                       cmp_s.comparison.monte_carlo.draws)
+
+
+def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed, draws) -> str:
+    rel = root.relative_to(out)
+    lines = ["## Paper 000: fixed-time hierarchical formation control", ""]
+    lines += [f"All {n_runs} comparison runs (4 ranges x 3 protocols x 2 presets, deterministic sets, plus "
+              f"{draws} Monte-Carlo draws per range and protocol for `repro`) were simulated in one batched "
+              f"kernel call sequence in {t_cmp:.1f} s; the whole section took {elapsed:.1f} s.", ""]
+    lines += ["### Table 2: convergence time of the real formation (s)", "",
+              "Settling time of the adjacent-distance error at 0.05 m (spec 10.4), 15 s horizon; "
+              "`> horizon` = not converged within 15 s. Paper values beside ours.", ""]
+    presets = sorted({r["preset"] for r in rows}, key=lambda p: p != "repro")
+    protos = sorted({r["protocol"] for r in rows}, key=lambda p: ["fixed-time", "finite-time", "linear"].index(p))
+    header = "| range | " + " | ".join(f"{p} `{pr}`" for pr in presets for p in protos) + " | paper (34) | paper proposed |"
+    lines += [header, "|" + "---|" * (2 + len(presets) * len(protos) + 1)]
+    for rng in RANGES:
+        cells = []
+        for pr in presets:
+            for p in protos:
+                v = next((r["convergence_time_s"] for r in rows if r["range"] == rng and r["protocol"] == p
+                          and r["preset"] == pr), None)
+                cells.append(_f(v))
+        fin, prop = PAPER_TABLE2[(rng, "finite-time")], PAPER_TABLE2[(rng, "fixed-time")]
+        lines.append(f"| {rng} | " + " | ".join(cells) + f" | {'>15' if math.isinf(fin) else fin} | {prop} |")
+    lines += ["", "### Monte-Carlo draws (`repro`)", "",
+              "| protocol | range | draws | mean (s) | sd (s) | max (s) | not converged |", "|---|---|---|---|---|---|---|"]
+    for m in mc:
+        lines.append(f"| {m['protocol']} | {m['range']} | {m['draws']} | {_f(m['mean_s'])} | {_f(m['sd_s'])} | "
+                     f"{_f(m['max_s'])} | {m['not_converged']} |")
+    lines += ["", "### Acceptance criteria (spec 000 Sec. 11, with the Sec. 13.1 corrections)", "",
+              "| preset | criterion | result | measured |", "|---|---|---|---|"]
+    for pr, cs in (("repro", crit + [c4["repro"]]), ("paper-literal", crit_lit + [c4["paper-literal"]])):
+        for c in cs:
+            lines.append(f"| {pr} | {c['criterion']} | {'PASS' if c['passed'] else 'FAIL'} | {c['detail']} |")
+    fm = feas["repro"][1]
+    lines += ["", "### Sec. 5.1 feasibility run (`repro`)", "",
+              f"- virtual-velocity consensus (max error <= 0.05 m/s, settling): {_f(fm.get('velocity_consensus_time_s'))} s"
+              " (paper: within 2 s);",
+              f"- adjacent-distance error <= 0.05 m from {_f(fm.get('convergence_time_s@0.05'))} s, <= 0.02 m from "
+              f"{_f(fm.get('convergence_time_s@0.02'))} s (paper: formation within 3 s);",
+              f"- formation error max_i |p_i - p_0 - r_i| settles below 0.05 m at {_f(fm.get('formation_time_s@0.05'))} s; "
+              f"after 5 s it stays below {fm.get('max_formation_error_after_5s_m', float('nan')):.4f} m;",
+              f"- peak actual tilt {fm.get('max_tilt_deg', float('nan')):.1f} deg (the 70 deg limit acts on the commanded "
+              f"angles); lowest follower height {fm.get('min_z_m', float('nan')):.3f} m (the model has no ground).", ""]
+    lines += ["### Settling-time bounds (Theorems 1-2)", "", "```", btxt, "```", ""]
+    lines += ["### Figures", ""]
+    for f in figs:
+        lines.append(f"![{f.stem}]({f.relative_to(out)})")
+    lines += ["", f"Data: `{rel}/comparison/result.nc`, `{rel}/table2.csv`, `{rel}/monte_carlo.csv`.", ""]
+    lines += _DEVIATIONS_000
+    return "\n".join(lines)
+
+
+_DEVIATIONS_000 = [
+    "### Deviations and reconstructions (paper 000)", "",
+    "The extracted paper lost its equations; every law here is the reconstruction of "
+    "`docs/paper-000.md` (spec 000), and the choices below are ours:", "",
+    "- **Coordinating layer (8)** is a cascade of first-order fixed-time laws (velocity consensus, then "
+    "position consensus driven by v-hat); exponents 1 -/+ p/q with p/q = 4/5 (the paper's values are lost); "
+    "gain mapping M1 (alpha on the sub-linear power).",
+    "- **Finite-time baseline (34)** is the classical double-integrator law with k1 = k2 = 3, gamma1 = 1/2 "
+    "(reference [23] was unavailable).",
+    "- **Tracking gains**: the `repro` preset uses position PID (49, 0, 14) with v-hat-dot feed-forward; the "
+    "paper's Table-1 values (6, 5, 8) are the `paper-literal` preset, reported above whatever they give.",
+    "- **Safeguards** not in the paper: tilt cone 70 deg on the commanded angles, U_z floor 0.1 g, position "
+    "integrator clamp 0.5 m s.",
+    "- **Convergence time** is a settling time (last exceedance of 0.05 m), on a 100 Hz sample grid.",
+    "- **Not reproduced as stated**: the paper's proposed times are nearly constant (2.51-2.79 s); ours grow "
+    "about 4x over the ranges (bounded growth, criterion 1 encodes that reading). The paper-style bound (15') "
+    "is not an upper bound for the leader-following case; the rigorous (15) is.",
+    "- With `paper-literal` gains the comparison inverts at (0,2) (tracking-limited, slow outer loop).",
+    "- The linear baseline converges quickly but keeps a lag error while the leader accelerates, so its "
+    "settling time is set by the last acceleration switch at t = 12 s.",
+    "",
+]
+
+
+def write_report(out: Path, sections: list[str]) -> Path:
+    """Write ``out/report.md`` (atomically) from report sections."""
+    head = [f"# quadswarm reproduction report (quadswarm {__version__})", "",
+            "Generated by `quadswarm reproduce`. Every number below was computed by this run.", ""]
+    text = "\n".join(head) + "\n" + "\n\n".join(sections) + "\n"
+    return atomic_write(out / "report.md", lambda p: p.write_text(text))
