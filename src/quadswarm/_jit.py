@@ -2,19 +2,65 @@
 
 ``fastmath`` is restricted to flags that keep NaN/Inf semantics and the order of
 operations (only ``nsz`` and ``contract``, i.e. FMA contraction; no ``nnan``/``ninf``/``reassoc``),
-so divergence detection with ``isfinite`` is not optimised away.
-``error_model="numpy"`` lets division by zero produce inf/nan instead of raising,
-which is what allows loops to be compiled without exception checks.
+so divergence detection with ``isfinite`` is not optimised away and results do not
+depend on re-association.  ``error_model="numpy"`` lets division by zero produce inf/nan
+instead of raising, which keeps exception checks out of the loops.
+
+Compiled code is cached on disk.  Numba invalidates a cached function only when *its own*
+source file changes, not when a function it inlines from another file changes; the cache
+therefore lives in a directory keyed by a hash of the whole package's sources
+(``$QUADSWARM_CACHE_DIR`` or ``~/.cache/quadswarm/numba-<hash>``), so any edit or upgrade
+starts from a clean cache.  Only quadswarm's own functions are affected.
 """
 
 from __future__ import annotations
 
+import hashlib
+import os
+from pathlib import Path
+
 import numba
+from numba.core import config as _nb_config
 
 FASTMATH = {"nsz", "contract"}
 
-#: decorator for per-agent functions and kernels (cached, fast math that keeps NaN/Inf)
-njit = numba.njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 
-#: decorator for kernels that loop over runs with ``numba.prange``
-njit_parallel = numba.njit(cache=True, fastmath=FASTMATH, error_model="numpy", parallel=True)
+def _source_hash() -> str:
+    h = hashlib.sha256(numba.__version__.encode())
+    root = Path(__file__).parent
+    for p in sorted(root.rglob("*.py")):
+        h.update(p.relative_to(root).as_posix().encode())
+        h.update(p.read_bytes())
+    return h.hexdigest()[:16]
+
+
+def cache_dir() -> Path:
+    """Directory of quadswarm's compiled-code cache."""
+    base = os.environ.get("QUADSWARM_CACHE_DIR")
+    if base:
+        return Path(base)
+    xdg = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
+    return Path(xdg) / "quadswarm" / f"numba-{_source_hash()}"
+
+
+_CACHE_DIR = str(cache_dir())
+
+
+def _compile(fn, **kw):
+    """``numba.njit`` with our settings and our cache directory (set only while decorating)."""
+    old = _nb_config.CACHE_DIR
+    _nb_config.CACHE_DIR = _CACHE_DIR
+    try:
+        return numba.njit(cache=True, fastmath=FASTMATH, error_model="numpy", **kw)(fn)
+    finally:
+        _nb_config.CACHE_DIR = old
+
+
+def njit(fn):
+    """Compile a per-agent function or kernel (cached, fast math that keeps NaN/Inf)."""
+    return _compile(fn)
+
+
+def njit_parallel(fn):
+    """Compile a kernel that loops over runs with ``numba.prange``."""
+    return _compile(fn, parallel=True)

@@ -30,6 +30,9 @@ def osc_post(t, x, work, r, model):
     return engine.RUNNING, -1
 
 
+OSC_INTEGRATE = engine.make_integrator(osc_rhs, osc_post, "test_oscillator")
+
+
 def run_osc(dt, T, w0=1.0, limit=1e9, rec_every=1):
     n = int(round(T / dt))
     x = np.zeros((2, 3, 2))
@@ -37,7 +40,7 @@ def run_osc(dt, T, w0=1.0, limit=1e9, rec_every=1):
     model = (np.array([w0, 2 * w0]), np.array([limit, limit]))
     rec = np.full((n // rec_every + 1, 2, 3, 3), np.nan)
     st, stt, sta = np.zeros(2, np.int64), np.full(2, np.nan), np.full(2, -1, np.int64)
-    engine.integrate(osc_rhs, osc_post, model, x, 1, 0, 1, 0.0, dt, 0, n, n, rec_every, 1,
+    OSC_INTEGRATE(model, x, 1, 0, 1, 0.0, dt, 0, n, n, rec_every, 1,
                      np.array([0, 1, 2], np.int64), rec, st, stt, sta)
     return x, rec, st, stt, sta
 
@@ -70,7 +73,7 @@ def test_divergence_stops_only_the_bad_run_and_reports_time_and_agent():
     model = (np.array([1.0, 1.0]), np.array([2.0, 0.9]))  # run 1 trips as soon as |x| > 0.9
     rec = np.full((n + 1, 2, 1, 1), np.nan)
     st, stt, sta = np.zeros(2, np.int64), np.full(2, np.nan), np.full(2, -1, np.int64)
-    engine.integrate(osc_rhs, osc_post, model, x, 1, 0, 1, 0.0, 0.01, 0, n, n, 1, 1,
+    OSC_INTEGRATE(model, x, 1, 0, 1, 0.0, 0.01, 0, n, n, 1, 1,
                      np.array([0], np.int64), rec, st, stt, sta)
     assert st[0] == engine.RUNNING
     assert st[1] == engine.DIVERGED_ATTITUDE and sta[1] == 0
@@ -85,7 +88,7 @@ def test_non_finite_state_is_reported():
     model = (np.array([1.0]), np.array([np.inf]))
     rec = np.full((n + 1, 1, 1, 1), np.nan)
     st, stt, sta = np.zeros(1, np.int64), np.full(1, np.nan), np.full(1, -1, np.int64)
-    engine.integrate(osc_rhs, osc_post, model, x, 1, 0, 1, 0.0, 0.01, 0, n, n, 1, 1,
+    OSC_INTEGRATE(model, x, 1, 0, 1, 0.0, 0.01, 0, n, n, 1, 1,
                      np.array([0], np.int64), rec, st, stt, sta)
     assert st[0] == engine.DIVERGED_NONFINITE and sta[0] == 0
 

@@ -1,7 +1,9 @@
 """Compiled fixed-step RK4 engine over runs, agents and steps.
 
 One call advances every run of a batch by many steps without returning to Python.
-A *model* supplies two compiled functions and a tuple of parameter arrays:
+A *model* supplies two compiled functions and a tuple of parameter arrays, and gets its
+own compiled integrator from :func:`make_integrator` (one per model, so each is cached
+on disk independently and no function objects are passed through compiled signatures):
 
 ``rhs(t, x, dx, diag, held, mode, work, r, model)``
     Closed-loop right-hand side of run ``r``: reads the state ``x (N+1, S)``, writes
@@ -19,6 +21,8 @@ diverged run while the others continue.
 """
 
 from __future__ import annotations
+
+import types
 
 import numpy as np
 from numba import prange
@@ -55,15 +59,17 @@ def _all_finite(x) -> int:
     return -1
 
 
-@njit_parallel
-def integrate(rhs, post_step, model, x, n_diag, n_held, n_work, t0, dt, s0, s1, n_total,
+# placeholders: make_integrator() binds the model's compiled functions to these names
+RHS = None
+POST_STEP = None
+
+
+def _integrate(model, x, n_diag, n_held, n_work, t0, dt, s0, s1, n_total,
               rec_every, ctrl_every, chan_idx, rec, status, status_time, status_agent):
     """Advance all runs from global step ``s0`` to ``s1`` with classical RK4.
 
     Parameters
     ----------
-    rhs, post_step
-        Compiled model functions (see module docstring).
     model : tuple
         Parameter arrays passed through to the model functions.
     x : (R, N+1, S) float
@@ -110,25 +116,25 @@ def integrate(rhs, post_step, model, x, n_diag, n_held, n_work, t0, dt, s0, s1, 
             else:
                 m1 = 2
                 m2 = 2
-            rhs(t, xr, k1, diag, held, m1, work, r, model)
+            RHS(t, xr, k1, diag, held, m1, work, r, model)
             if s % rec_every == 0:
                 _record(rec, s // rec_every, r, xr, diag, chan_idx)
             for i in range(n_agents):
                 for c in range(n_state):
                     xs[i, c] = xr[i, c] + h2 * k1[i, c]
-            rhs(t + h2, xs, k2, diag, held, m2, work, r, model)
+            RHS(t + h2, xs, k2, diag, held, m2, work, r, model)
             for i in range(n_agents):
                 for c in range(n_state):
                     xs[i, c] = xr[i, c] + h2 * k2[i, c]
-            rhs(t + h2, xs, k3, diag, held, m2, work, r, model)
+            RHS(t + h2, xs, k3, diag, held, m2, work, r, model)
             for i in range(n_agents):
                 for c in range(n_state):
                     xs[i, c] = xr[i, c] + dt * k3[i, c]
-            rhs(t + dt, xs, k4, diag, held, m2, work, r, model)
+            RHS(t + dt, xs, k4, diag, held, m2, work, r, model)
             for i in range(n_agents):
                 for c in range(n_state):
                     xr[i, c] += dt / 6.0 * (k1[i, c] + 2.0 * (k2[i, c] + k3[i, c]) + k4[i, c])
-            code, agent = post_step(t + dt, xr, work, r, model)
+            code, agent = POST_STEP(t + dt, xr, work, r, model)
             bad = _all_finite(xr)
             if bad >= 0:
                 code = DIVERGED_NONFINITE
@@ -140,5 +146,29 @@ def integrate(rhs, post_step, model, x, n_diag, n_held, n_work, t0, dt, s0, s1, 
                 break
         if status[r] == RUNNING and s1 == n_total and n_total % rec_every == 0:
             t = t0 + n_total * dt
-            rhs(t, xr, k1, diag, held, 1 if ctrl_every > 1 else 0, work, r, model)
+            RHS(t, xr, k1, diag, held, 1 if ctrl_every > 1 else 0, work, r, model)
             _record(rec, n_total // rec_every, r, xr, diag, chan_idx)
+
+
+def make_integrator(rhs, post_step, name: str):
+    """Compile the RK4 integrator of :func:`_integrate` for one model.
+
+    Parameters
+    ----------
+    rhs, post_step
+        The model's compiled functions (see module docstring).
+    name
+        Unique model name (the on-disk cache of the integrator is keyed by it).
+
+    Returns
+    -------
+    Compiled function ``integrate(model, x, n_diag, n_held, n_work, t0, dt, s0, s1, n_total,
+    rec_every, ctrl_every, chan_idx, rec, status, status_time, status_agent)``.
+    """
+    g = dict(_integrate.__globals__)
+    g["RHS"] = rhs
+    g["POST_STEP"] = post_step
+    fn = types.FunctionType(_integrate.__code__, g, f"integrate_{name}", _integrate.__defaults__)
+    fn.__qualname__ = f"integrate_{name}"
+    fn.__doc__ = _integrate.__doc__
+    return njit_parallel(fn)

@@ -27,7 +27,7 @@ from ..control.pid import track_agent
 from ..coordination.protocols import coordinate_agent
 from ..planning.polynomial import pp_eval
 from ..vehicles.euler_drag import derivative
-from .engine import DIVERGED_ATTITUDE, RUNNING
+from .engine import DIVERGED_ATTITUDE, RUNNING, make_integrator
 
 N_STATE = 24
 X_POS, X_VEL, X_ETA, X_RATE, X_PHAT, X_VHAT, X_IPOS, X_IATT = 0, 3, 6, 9, 12, 15, 18, 21
@@ -132,3 +132,7 @@ def post_step(t, x, work, r, model):
         if abs(x[i, X_ETA]) > lim or abs(x[i, X_ETA + 1]) > lim:
             return DIVERGED_ATTITUDE, i
     return RUNNING, -1
+
+
+#: compiled RK4 integrator of this model (see :func:`quadswarm.sim.engine.make_integrator`)
+integrate = make_integrator(rhs, post_step, "hierarchical")

@@ -86,7 +86,7 @@ def simulate(runs: RunSet, *, progress: bool = False, chunks: int = 50) -> xr.Da
         from tqdm import tqdm
         bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({runs.n_runs} runs)", leave=False)
     for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-        engine.integrate(H.rhs, H.post_step, model, x, H.N_DIAG, H.N_HELD, H.N_WORK, 0.0, dt,
+        H.integrate(model, x, H.N_DIAG, H.N_HELD, H.N_WORK, 0.0, dt,
                          int(s0), int(s1), n_total, rec_every, ctrl_every, chan_idx, rec,
                          status, status_time, status_agent)
         if bar is not None:

@@ -16,6 +16,7 @@ from ..coordination.protocols import coordinate_agent
 from ..graph import Topology
 from ..planning.polynomial import PiecewisePolynomial, pp_eval
 from . import engine
+from .engine import make_integrator
 
 N_STATE = 6
 N_DIAG = 1
@@ -97,6 +98,10 @@ def simulate_virtual(topology: Topology, leader: PiecewisePolynomial, coord_rows
     status = np.zeros(n_runs, dtype=np.int64)
     st_t = np.full(n_runs, np.nan)
     st_a = np.full(n_runs, -1, dtype=np.int64)
-    engine.integrate(rhs, post_step, model, x, N_DIAG, 0, N_WORK, 0.0, dt, 0, n_total, n_total, record_every, 1,
+    integrate(model, x, N_DIAG, 0, N_WORK, 0.0, dt, 0, n_total, n_total, record_every, 1,
                      np.arange(N_STATE, dtype=np.int64), rec, status, st_t, st_a)
     return np.arange(n_rec) * record_every * dt, rec, status
+
+
+#: compiled RK4 integrator of this model (see :func:`quadswarm.sim.engine.make_integrator`)
+integrate = make_integrator(rhs, post_step, "virtual_layer")

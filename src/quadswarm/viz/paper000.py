@@ -556,7 +556,7 @@ def fig_convergence_summary(table: Sequence[dict], *, horizon_s: float = 15.0, e
     presets = _ordered((r.get("preset", "") for r in rows), _PRESETS)
     series = [(p, s) for s in presets for p in protos
               if any(r["protocol"] == p and r.get("preset", "") == s for r in rows)]
-    fig = new_figure(max(8.0, 3.6 + 0.45 * len(series) * max(1, len(ranges))), 4.8)
+    fig = new_figure(max(8.0, 3.4 + 0.3 * len(series) * max(1, len(ranges))), 5.2)
     ax = fig.add_subplot()
     ns = max(1, len(series))
     width = 0.84 / ns
@@ -580,7 +580,8 @@ def fig_convergence_summary(table: Sequence[dict], *, horizon_s: float = 15.0, e
                 ax.text(x, hz, f">{hz:g}", ha="center", va="bottom", fontsize=7.5, fontweight="bold")
             else:
                 ax.bar(x, v, width * 0.92, color=c, alpha=alpha, edgecolor=c, lw=0.8)
-                ax.text(x, v, f"{v:.2f}", ha="center", va="bottom", fontsize=6.5, rotation=90)
+                # value at the foot of the bar, clear of the paper ticks (all >= 2.5 s)
+                ax.text(x, 0.12, f"{v:.2f}", ha="center", va="bottom", fontsize=6.5, rotation=90)
                 top = max(top, v)
             ps = _as_time(row.get("paper_s"))
             if ps is not None:
@@ -638,7 +639,7 @@ def fig_monte_carlo(ds: xr.Dataset, *, metrics: Sequence[dict] | None = None, ep
     presets = _ordered((k[1] for k in groups), _PRESETS)
     series = [(p, s) for s in presets for p in protos if any(k[0] == p and k[1] == s for k in groups)]
     ns = max(1, len(series))
-    fig = new_figure(max(8.0, 3.6 + 0.55 * ns * max(1, len(ranges))), 4.8)
+    fig = new_figure(max(8.0, 3.4 + 0.45 * ns * max(1, len(ranges))), 5.0)
     ax = fig.add_subplot()
     if not groups:
         _missing(ax, "no Monte-Carlo draws (draw >= 0) in this result")
