@@ -131,11 +131,8 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
                                 mapping=ft.mapping) for f in ("(15)", "(15')")]
     btxt = format_bounds(bounds)
     atomic_write(root / "bounds.txt", lambda p: p.write_text(btxt + "\n"))
-    from .viz.paper000 import fig_convergence_summary, save_paper000_figures
-    figs = save_paper000_figures(feas["repro"][0], ds_cmp, root)
-    fig = fig_convergence_summary(rows)
-    fig.savefig(root / "convergence_times.png", dpi=120)
-    figs.append(root / "convergence_times.png")
+    from .viz.paper000 import save_paper000_figures
+    figs = save_paper000_figures(feas["repro"][0], ds_cmp, root, table=rows, metrics=metrics)
     elapsed = time.perf_counter() - t_start
     return _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed,
                        cmp_s.comparison.monte_carlo.draws)

@@ -116,11 +116,11 @@ def leader_of(s: Scenario) -> PiecewisePolynomial:
 def _initial_state(s: Scenario, leader: PiecewisePolynomial, positions: np.ndarray) -> np.ndarray:
     n = s.topology.followers
     x = np.zeros((n + 1, H.N_STATE))
-    d = leader(0.0, order=1)
-    x[0, H.X_POS:H.X_POS + 3] = d[0, 0]
-    x[0, H.X_VEL:H.X_VEL + 3] = d[1, 0]
-    x[0, H.X_PHAT:H.X_PHAT + 3] = d[0, 0]
-    x[0, H.X_VHAT:H.X_VHAT + 3] = d[1, 0]
+    d = leader(0.0, order=1)  # (2, 3): position, velocity
+    x[0, H.X_POS:H.X_POS + 3] = d[0]
+    x[0, H.X_VEL:H.X_VEL + 3] = d[1]
+    x[0, H.X_PHAT:H.X_PHAT + 3] = d[0]
+    x[0, H.X_VHAT:H.X_VHAT + 3] = d[1]
     vel = np.zeros((n, 3)) if s.initial.velocities is None else np.asarray(s.initial.velocities, float)
     x[1:, H.X_POS:H.X_POS + 3] = positions
     x[1:, H.X_VEL:H.X_VEL + 3] = vel

@@ -85,8 +85,8 @@ def simulate_virtual(topology: Topology, leader: PiecewisePolynomial, coord_rows
     n_total -= n_total % record_every
     x = np.zeros((n_runs, n + 1, N_STATE))
     lead0 = leader(0.0, order=1)
-    x[:, 0, 0:3] = lead0[0, 0]
-    x[:, 0, 3:6] = lead0[1, 0]
+    x[:, 0, 0:3] = lead0[0]
+    x[:, 0, 3:6] = lead0[1]
     x[:, 1:, 0:3] = p0
     x[:, 1:, 3:6] = v0
     off = np.zeros((n_runs, n + 1, 3))

@@ -1,0 +1,129 @@
+"""Throughput of the compiled closed loop (agent-steps per second).
+
+Prints one line per case; with ``--json`` one JSON object per line with the keys
+``scenario, agents, runs, steps, agent_steps_per_s`` (plus ``threads``, ``seconds``,
+``compile_s`` and the ratio to the numpy per-step reference where it was measured).
+
+Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)-(4), RK4):
+
+* ``paper-000-batch``: the paper's formation (4 followers + virtual leader = 5 agents)
+  batched over runs so that agents x runs = 5, 100, 1000, 10000, 100000;
+* ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations.
+
+Agents are counted including the virtual leader.  Numbers are for one thread unless
+``--threads`` says otherwise.  Never used as a test: absolute times depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from quadswarm.scenarios.builder import build_runs
+from quadswarm.scenarios.loader import load_scenario, with_overrides
+from quadswarm.sim import hierarchical as H
+from quadswarm.sim.runner import simulate
+
+sys.path.insert(0, str(Path(__file__).parent))
+from reference_numpy import simulate_reference  # noqa: E402
+
+
+def _runs_for(total_agents: int):
+    s = load_scenario("paper-000-feasibility")
+    n_runs = max(1, total_agents // 5)
+    s = with_overrides(s, {"simulation.record": ["position"], "simulation.record_rate_hz": 1.0})
+    rs = build_runs(s)
+    if n_runs > 1:
+        rng = np.random.default_rng(0)
+        x0 = np.repeat(rs.x0, n_runs, axis=0)
+        jitter = rng.uniform(-0.5, 0.5, (n_runs, 4, 2))
+        x0[:, 1:, 0:2] += jitter
+        x0[:, 1:, 12:14] = x0[:, 1:, 0:2]
+        rs = type(rs)(**{**rs.__dict__, "x0": x0,
+                         **{k: np.repeat(getattr(rs, k), n_runs, axis=0)
+                            for k in ("offsets", "coord", "track", "vehicle", "limits", "protocol", "preset",
+                                      "range", "draw")}})
+    return s, rs
+
+
+def _ring_runs(n_followers: int):
+    s = load_scenario("paper-000-feasibility")
+    ang = 2 * np.pi * np.arange(n_followers) / n_followers
+    radius = 0.5 / np.sin(np.pi / n_followers)  # side 1 m
+    offs = np.stack([radius * np.cos(ang), radius * np.sin(ang), 0 * ang], -1)
+    rng = np.random.default_rng(1)
+    pos = offs + rng.uniform(-1, 1, offs.shape) * [1, 1, 0]
+    edges = [[i + 1, (i + 1) % n_followers + 1] for i in range(n_followers)]
+    s = with_overrides(s, {"topology.followers": n_followers, "topology.edges": edges,
+                           "formation.offsets": offs.tolist(), "formation.adjacent_pairs": [],
+                           "initial.positions": pos.tolist(), "simulation.record": ["position"],
+                           "simulation.record_rate_hz": 1.0})
+    return s, build_runs(s)
+
+
+def _time_kernel(rs, steps: int, dt: float = 0.002) -> tuple[float, float]:
+    """Seconds for ``steps`` steps (best of 3) and the first call's time (compile or cache load)."""
+    s = rs.scenario
+    s2 = with_overrides(s, {"simulation.duration": steps * dt, "simulation.dt": dt,
+                            "simulation.record_rate_hz": 1.0 / (steps * dt)})
+    rs2 = type(rs)(**{**rs.__dict__, "scenario": s2})
+    t0 = time.perf_counter()
+    simulate(rs2, chunks=1)
+    first = time.perf_counter() - t0
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        simulate(rs2, chunks=1)
+        best = min(best, time.perf_counter() - t0)
+    return best, first
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--json", action="store_true")
+    ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--quick", action="store_true", help="fewer steps (smoke test)")
+    args = ap.parse_args()
+    numba.set_num_threads(args.threads)
+    rows = []
+    budget = 2e6 if args.quick else 2e7  # agent-steps per case
+    for total in (5, 100, 1000, 10000, 100000):
+        s, rs = _runs_for(total)
+        agents, runs = rs.n_agents, rs.n_runs
+        steps = int(max(50, min(10000, budget / (agents * runs))))
+        sec, first = _time_kernel(rs, steps)
+        row = {"scenario": "paper-000-batch", "agents": agents, "runs": runs, "steps": steps,
+               "agent_steps_per_s": agents * runs * steps / sec, "closed_loop_steps_per_s": steps / sec,
+               "seconds": sec, "first_call_s": first, "threads": args.threads}
+        if agents * runs <= 10000:
+            ref_steps = max(20, min(400, int(2e5 / (agents * runs))))
+            t0 = time.perf_counter()
+            simulate_reference(rs, ref_steps, 0.002)
+            ref = (time.perf_counter() - t0) / ref_steps
+            row["numpy_reference_agent_steps_per_s"] = agents * runs / ref
+            row["speedup_vs_numpy"] = row["agent_steps_per_s"] / row["numpy_reference_agent_steps_per_s"]
+        rows.append(row)
+    for n in (100, 1000, 10000):
+        s, rs = _ring_runs(n)
+        steps = int(max(50, min(10000, budget / rs.n_agents)))
+        sec, first = _time_kernel(rs, steps)
+        rows.append({"scenario": "paper-000-ring", "agents": rs.n_agents, "runs": 1, "steps": steps,
+                     "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
+                     "threads": args.threads})
+    for r in rows:
+        if args.json:
+            print(json.dumps(r))
+        else:
+            extra = f"  x{r['speedup_vs_numpy']:.1f} vs numpy" if "speedup_vs_numpy" in r else ""
+            print(f"{r['scenario']:16s} agents={r['agents']:6d} runs={r['runs']:6d} steps={r['steps']:6d} "
+                  f"{r['agent_steps_per_s'] / 1e6:8.2f} M agent-steps/s{extra}")
+
+
+if __name__ == "__main__":
+    main()

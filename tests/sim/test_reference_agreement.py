@@ -1,0 +1,33 @@
+"""The compiled kernel against an independent numpy implementation of the same equations."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from quadswarm.scenarios.builder import build_runs
+from quadswarm.scenarios.loader import load_scenario, with_overrides
+from quadswarm.sim.runner import simulate
+
+sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))
+from reference_numpy import simulate_reference  # noqa: E402
+
+
+@pytest.mark.parametrize("protocol", ["fixed-time", "finite-time", "linear"])
+def test_kernel_matches_numpy_reference(protocol):
+    s = load_scenario("paper-000-comparison")
+    s = with_overrides(s, {"comparison.protocols": [protocol], "comparison.presets": ["repro", "paper-literal"],
+                           "comparison.monte_carlo.draws": 0, "simulation.duration": 1.0,
+                           "simulation.record": "all", "simulation.record_dtype": "float64",
+                           "simulation.record_rate_hz": 1.0})
+    rs = build_runs(s)
+    ds = simulate(rs)
+    steps = int(round(1.0 / s.simulation.dt))
+    ref = simulate_reference(rs, steps, s.simulation.dt)
+    got = np.concatenate([ds[k].values[-1] for k in ("position", "velocity", "attitude", "attitude_rate",
+                                                      "virtual_position", "virtual_velocity")], -1)
+    want = ref[..., :18]
+    # same equations and step: differences are rounding (FMA contraction, pow implementations),
+    # amplified over 500 steps by the stiff attitude loop; 1e-6 m is far below any physical scale here
+    np.testing.assert_allclose(got, want, atol=1e-6, rtol=1e-6)
