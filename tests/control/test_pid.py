@@ -11,7 +11,6 @@ from quadswarm.vehicles.euler_drag import EulerDragParams, derivative
 
 VEH = EulerDragParams()
 VP = VEH.row()
-NO_GUARD = TrackingGains(tilt_max_deg=None, uz_min_g=None, integrator_clamp=None).row(VEH.g)
 
 acc = st.floats(-6.0, 6.0)
 
@@ -20,13 +19,13 @@ acc = st.floats(-6.0, 6.0)
 @given(acc, acc, st.floats(-5.0, 8.0), acc, acc, acc, st.floats(-math.pi, math.pi))
 def test_thrust_and_attitude_reproduce_commanded_U_exactly(ux, uy, uz, vx, vy, vz, psi_d):
     """Eqs. (10)-(12): with eta = (phi_d, theta_d, psi_d) and thrust u, model (3) gives p_ddot = U."""
-    vel = np.array([vx, vy, vz])
-    u, phi_d, theta_d = thrust_and_attitude(ux, uy, uz, vel, psi_d, VP, NO_GUARD)
+    row = TrackingGains(tilt_max_deg=None, uz_min_g=None, integrator_clamp=None, psi_d=psi_d).row(VEH.g)
+    u, phi_d, theta_d = thrust_and_attitude(ux, uy, uz, vx, vy, vz, VP, row)
     x = np.zeros(12)
-    x[3:6] = vel
+    x[3:6] = (vx, vy, vz)
     x[6:9] = (phi_d, theta_d, psi_d)
     d = np.empty(12)
-    derivative(x, u, np.zeros(3), VP, d)
+    derivative(x, u, 0.0, 0.0, 0.0, VP, d)
     # 1e-12: a handful of roundings on quantities of order 10 m/s^2
     np.testing.assert_allclose(d[3:6], [ux, uy, uz], atol=1e-12)
 
@@ -35,47 +34,62 @@ def test_thrust_and_attitude_reproduce_commanded_U_exactly(ux, uy, uz, vx, vy, v
 @given(acc, acc, acc, st.floats(-3, 3), st.floats(-3, 3), st.floats(-3, 3))
 def test_torque_inversion_gives_commanded_angular_acceleration(a, b, c, p, q, r):
     """Eq. (14) inverts (4): eta_ddot = U_eta for any rates."""
-    tau = np.array(torques(a, b, c, p, q, r, VP))
+    tau = torques(a, b, c, p, q, r, VP)
     x = np.zeros(12)
     x[9:12] = (p, q, r)
     d = np.empty(12)
-    derivative(x, VEH.mass * VEH.g, tau, VP, d)
+    derivative(x, VEH.mass * VEH.g, *tau, VP, d)
     np.testing.assert_allclose(d[9:12], [a, b, c], atol=1e-12)
 
 
 def test_tilt_cone_and_thrust_floor():
     row = TrackingGains().row(VEH.g)  # 70 deg, 0.1 g floor
-    u, phi, theta = thrust_and_attitude(100.0, -80.0, -50.0, np.zeros(3), 0.0, VP, row)
+    u, phi, theta = thrust_and_attitude(100.0, -80.0, -50.0, 0.0, 0.0, 0.0, VP, row)
     tilt = math.acos(math.cos(phi) * math.cos(theta))
     assert tilt <= math.radians(70.0) + 1e-12
     # the floor makes U_bar_z = 0.1 g, so the vertical thrust component is m * 0.1 g
     assert u * math.cos(phi) * math.cos(theta) / VEH.mass == __import__("pytest").approx(0.1 * VEH.g, rel=1e-12)
 
 
+PH, VH, IP, IA = 12, 15, 18, 21  # column offsets of the closed-loop state row
+
+
+def _track(state, vhat_dot, row):
+    cmd, dx = np.empty(10), np.zeros(24)
+    track_agent(state, PH, VH, np.asarray(vhat_dot, float), IP, IA, VP, row, cmd, dx)
+    return cmd, dx
+
+
 def test_integrator_clamp_stops_outward_integration():
     row = TrackingGains(ki=1.0).row(VEH.g)
-    x = np.zeros(12)
-    cmd = np.empty(10)
-    dip, dia = np.empty(3), np.empty(3)
-    ipos = np.array([0.5, -0.5, 0.2])
-    track_agent(x, np.array([1.0, -1.0, 1.0]), np.zeros(3), np.zeros(3), ipos, np.zeros(3), VP, row, cmd, dip, dia)
+    x = np.zeros(24)
+    x[IP:IP + 3] = (0.5, -0.5, 0.2)
+    x[PH:PH + 3] = (1.0, -1.0, 1.0)
+    _, dx = _track(x, np.zeros(3), row)
     # x, y at the clamp and error pushing outward: frozen; z below clamp: integrates the error
-    np.testing.assert_array_equal(dip, [0.0, 0.0, 1.0])
-    track_agent(x, np.array([-1.0, 1.0, 1.0]), np.zeros(3), np.zeros(3), ipos, np.zeros(3), VP, row, cmd, dip, dia)
-    np.testing.assert_array_equal(dip, [-1.0, 1.0, 1.0])
+    np.testing.assert_array_equal(dx[IP:IP + 3], [0.0, 0.0, 1.0])
+    x[PH:PH + 3] = (-1.0, 1.0, 1.0)
+    _, dx = _track(x, np.zeros(3), row)
+    np.testing.assert_array_equal(dx[IP:IP + 3], [-1.0, 1.0, 1.0])
 
 
 def test_hover_at_reference_commands_hover():
     row = TRACKING_PRESETS["repro"].row(VEH.g)
-    x = np.zeros(12)
+    x = np.zeros(24)
     x[:3] = (1.0, 2.0, 3.0)
-    cmd = np.empty(10)
-    dip, dia = np.empty(3), np.empty(3)
-    track_agent(x, x[:3].copy(), np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3), VP, row, cmd, dip, dia)
+    x[PH:PH + 3] = x[:3]
+    cmd, dx = _track(x, np.zeros(3), row)
     np.testing.assert_allclose(cmd[:3], 0.0, atol=1e-15)
     assert cmd[3] == __import__("pytest").approx(VEH.mass * VEH.g, rel=1e-15)
     np.testing.assert_allclose(cmd[4:10], 0.0, atol=1e-12)
-    np.testing.assert_allclose(np.r_[dip, dia], 0.0, atol=0)
+    np.testing.assert_allclose(dx[IP:], 0.0, atol=0)
+
+
+def test_feedforward_adds_virtual_acceleration():
+    x = np.zeros(24)
+    on = _track(x, (0.3, -0.2, 0.1), TrackingGains(feedforward=True).row(VEH.g))[0]
+    off = _track(x, (0.3, -0.2, 0.1), TrackingGains(feedforward=False).row(VEH.g))[0]
+    np.testing.assert_allclose(on[:3] - off[:3], [0.3, -0.2, 0.1], atol=1e-15)
 
 
 def test_presets_are_the_spec_values():

@@ -28,6 +28,6 @@ def test_kernel_matches_numpy_reference(protocol):
     got = np.concatenate([ds[k].values[-1] for k in ("position", "velocity", "attitude", "attitude_rate",
                                                       "virtual_position", "virtual_velocity")], -1)
     want = ref[..., :18]
-    # same equations and step: differences are rounding (FMA contraction, pow implementations),
-    # amplified over 500 steps by the stiff attitude loop; 1e-6 m is far below any physical scale here
-    np.testing.assert_allclose(got, want, atol=1e-6, rtol=1e-6)
+    # same equations and step: the only differences are rounding (FMA contraction, pow
+    # implementations); observed ~1e-11 after 500 steps, 1e-9 leaves room for other CPUs/libms
+    np.testing.assert_allclose(got, want, atol=1e-9, rtol=0)

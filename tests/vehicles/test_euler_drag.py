@@ -12,7 +12,7 @@ VP = EulerDragParams().row()
 
 def rhs(x, u, tau):
     out = np.empty(12)
-    derivative(x, u, np.asarray(tau, float), VP, out)
+    derivative(x, u, *map(float, tau), VP, out)
     return out
 
 

@@ -46,7 +46,10 @@ T_UZ_MIN = 8     # m/s^2; floor on U_bar_z (-inf disables)
 T_INT_CLAMP = 9  # m s; clamp on the position integrator (inf disables)
 T_PSI_D = 10     # desired yaw, rad
 T_ATT_INT_CLAMP = 11  # rad s; clamp on the attitude integrator (inf disables)
-N_TRACK = 12
+T_TAN_TILT = 12  # tan(tilt_max) (precomputed)
+T_COS_PSI_D = 13  # cos(psi_d) (precomputed)
+T_SIN_PSI_D = 14  # sin(psi_d) (precomputed)
+N_TRACK = 15
 
 
 @dataclass(frozen=True)
@@ -76,6 +79,8 @@ class TrackingGains:
             self.integrator_clamp if self.integrator_clamp is not None else np.inf,
             self.psi_d,
             self.attitude_integrator_clamp if self.attitude_integrator_clamp is not None else np.inf,
+            math.tan(math.radians(self.tilt_max_deg)) if self.tilt_max_deg else np.inf,
+            math.cos(self.psi_d), math.sin(self.psi_d),
         ])
 
 
@@ -88,41 +93,37 @@ def clamped_rate(integral: float, error: float, clamp: float) -> float:
 
 
 @njit
-def thrust_and_attitude(ux, uy, uz, vel, psi_d, vp, tp):
+def thrust_and_attitude(ux, uy, uz, vx, vy, vz, vp, tp):
     """Eqs. (10)-(12): thrust and desired roll/pitch that realise ``U`` on model (3).
 
     Parameters
     ----------
     ux, uy, uz : float
         Virtual input ``U`` (m/s^2), the commanded acceleration.
-    vel : (3,) float
+    vx, vy, vz : float
         Real velocity (m/s), for the drag compensation of (11).
-    psi_d : float
-        Desired yaw (rad).
     vp, tp
-        Vehicle and tracking parameter rows.
+        Vehicle and tracking parameter rows (desired yaw ``psi_d`` from ``tp``).
 
     Returns
     -------
     (u, phi_d, theta_d) : thrust (N) and desired roll, pitch (rad).
     """
     m = vp[V_MASS]
-    bx = ux + vp[V_K1] / m * vel[0]
-    by = uy + vp[V_K2] / m * vel[1]
-    bz = uz + vp[V_G] + vp[V_K3] / m * vel[2]
+    bx = ux + vp[V_K1] / m * vx
+    by = uy + vp[V_K2] / m * vy
+    bz = uz + vp[V_G] + vp[V_K3] / m * vz
     if bz < tp[T_UZ_MIN]:
         bz = tp[T_UZ_MIN]
-    tilt = tp[T_TILT_MAX]
-    if tilt > 0.0:
-        h = math.sqrt(bx * bx + by * by)
-        hmax = math.tan(tilt) * bz
-        if h > hmax:
-            s = hmax / h if h > 0.0 else 0.0
-            bx *= s
-            by *= s
+    h2 = bx * bx + by * by
+    hmax = tp[T_TAN_TILT] * bz  # tilt cone: sqrt(bx^2 + by^2) <= tan(tilt_max) bz
+    if tp[T_TILT_MAX] > 0.0 and h2 > hmax * hmax:
+        s = hmax / math.sqrt(h2)
+        bx *= s
+        by *= s
     nb = math.sqrt(bx * bx + by * by + bz * bz)
     u = m * nb  # eq. (11)
-    cps, sps = math.cos(psi_d), math.sin(psi_d)
+    cps, sps = tp[T_COS_PSI_D], tp[T_SIN_PSI_D]
     sphi = (bx * sps - by * cps) / nb if nb > 0.0 else 0.0
     sphi = min(1.0, max(-1.0, sphi))
     return u, math.asin(sphi), math.atan2(bx * cps + by * sps, bz)  # eq. (12), quadrant-safe
@@ -152,38 +153,46 @@ def torques(u_phi, u_theta, u_psi, p, q, r, vp):
 
 @njit
 def wrap(a: float) -> float:
-    """Wrap an angle to (-pi, pi]."""
-    return math.pi - ((math.pi - a) % (2.0 * math.pi))
+    """Wrap an angle to (-pi, pi] (cheap for angles already near that range)."""
+    while a > math.pi:
+        a -= 2.0 * math.pi
+    while a <= -math.pi:
+        a += 2.0 * math.pi
+    return a
 
 
 @njit
-def track_agent(x, phat, vhat, vhat_dot, int_pos, int_att, vp, tp, cmd, dint_pos, dint_att):
+def track_agent(x, ph, vh, vhat_dot, ip, ia, vp, tp, cmd, dx):
     """Tracking layer (9)-(14) of one follower.
 
     Parameters
     ----------
-    x : (12,) float
-        Real state (see :mod:`quadswarm.vehicles.euler_drag`).
-    phat, vhat, vhat_dot : (3,) float
-        Virtual position (m), velocity (m/s) and its derivative (m/s^2).
-    int_pos, int_att : (3,) float
-        Integrator states of the position and attitude PIDs.
+    x : (S,) float
+        The agent's state row: real state in columns 0:12 (see
+        :mod:`quadswarm.vehicles.euler_drag`); virtual position at ``ph:ph+3`` (m), virtual
+        velocity at ``vh:vh+3`` (m/s), position/attitude integrators at ``ip:ip+3``, ``ia:ia+3``.
+    ph, vh, ip, ia : int
+        Column offsets in ``x``.
+    vhat_dot : (3,) float
+        Virtual acceleration (m/s^2), for the feed-forward of (9).
     vp, tp
         Vehicle and tracking parameter rows.
     cmd : (10,) float
         Written: ``[U (3), u, phi_d, theta_d, psi_d, tau (3)]``.
-    dint_pos, dint_att : (3,) float
-        Written: integrator derivatives (conditional integration when clamped).
+    dx : (S,) float
+        Written: integrator derivatives at ``ip:ip+3`` and ``ia:ia+3`` (conditional
+        integration when clamped).
     """
     clamp = tp[T_INT_CLAMP]
     ff = tp[T_FF]
+    kp, ki, kd = tp[T_KP], tp[T_KI], tp[T_KD]
     for k in range(3):
-        e = phat[k] - x[k]                  # e = p_hat - p (spec 000 Sec. 12.16)
-        ed = vhat[k] - x[3 + k]             # D-reference: v_hat (spec Sec. 7)
-        cmd[k] = tp[T_KP] * e + tp[T_KI] * int_pos[k] + tp[T_KD] * ed + ff * vhat_dot[k]  # eq. (9)
-        dint_pos[k] = clamped_rate(int_pos[k], e, clamp)
+        e = x[ph + k] - x[k]                 # e = p_hat - p (spec 000 Sec. 12.16)
+        ed = x[vh + k] - x[3 + k]            # D-reference: v_hat (spec Sec. 7)
+        cmd[k] = kp * e + ki * x[ip + k] + kd * ed + ff * vhat_dot[k]  # eq. (9)
+        dx[ip + k] = clamped_rate(x[ip + k], e, clamp)
     psi_d = tp[T_PSI_D]
-    u, phi_d, theta_d = thrust_and_attitude(cmd[0], cmd[1], cmd[2], x[3:6], psi_d, vp, tp)
+    u, phi_d, theta_d = thrust_and_attitude(cmd[0], cmd[1], cmd[2], x[3], x[4], x[5], vp, tp)
     cmd[3] = u
     cmd[4] = phi_d
     cmd[5] = theta_d
@@ -192,14 +201,14 @@ def track_agent(x, phat, vhat, vhat_dot, int_pos, int_att, vp, tp, cmd, dint_pos
     e0 = phi_d - x[6]
     e1 = theta_d - x[7]
     e2 = wrap(psi_d - x[8])
-    dint_att[0] = clamped_rate(int_att[0], e0, aclamp)
-    dint_att[1] = clamped_rate(int_att[1], e1, aclamp)
-    dint_att[2] = clamped_rate(int_att[2], e2, aclamp)
+    dx[ia] = clamped_rate(x[ia], e0, aclamp)
+    dx[ia + 1] = clamped_rate(x[ia + 1], e1, aclamp)
+    dx[ia + 2] = clamped_rate(x[ia + 2], e2, aclamp)
     # eq. (13) with derivative on measurement (spec 000 Sec. 13.1 item 5)
     kpa, kia, kda = tp[T_KP_ATT], tp[T_KI_ATT], tp[T_KD_ATT]
-    u0 = kpa * e0 + kia * int_att[0] - kda * x[9]
-    u1 = kpa * e1 + kia * int_att[1] - kda * x[10]
-    u2 = kpa * e2 + kia * int_att[2] - kda * x[11]
+    u0 = kpa * e0 + kia * x[ia] - kda * x[9]
+    u1 = kpa * e1 + kia * x[ia + 1] - kda * x[10]
+    u2 = kpa * e2 + kia * x[ia + 2] - kda * x[11]
     cmd[7], cmd[8], cmd[9] = torques(u0, u1, u2, x[9], x[10], x[11], vp)
 
 

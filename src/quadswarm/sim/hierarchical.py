@@ -87,9 +87,7 @@ def rhs(t, x, dx, diag, held, mode, work, r, model):
             dxi[X_PHAT + k] = co[k]
             dxi[X_VHAT + k] = co[3 + k]
         # track: PID cascade (9)-(14)
-        track_agent(xi[0:12], xi[X_PHAT:X_PHAT + 3], xi[X_VHAT:X_VHAT + 3], co[3:6],
-                    xi[X_IPOS:X_IPOS + 3], xi[X_IATT:X_IATT + 3], vp, tp, cmd,
-                    dxi[X_IPOS:X_IPOS + 3], dxi[X_IATT:X_IATT + 3])
+        track_agent(xi, X_PHAT, X_VHAT, co[3:6], X_IPOS, X_IATT, vp, tp, cmd, dxi)
         if mode == 1:
             for k in range(4):
                 held[i, k] = cmd[3] if k == 0 else cmd[6 + k]
@@ -99,7 +97,7 @@ def rhs(t, x, dx, diag, held, mode, work, r, model):
             cmd[8] = held[i, 2]
             cmd[9] = held[i, 3]
         # derive: vehicle dynamics (3)-(4)
-        derivative(xi[0:12], cmd[3], cmd[7:10], vp, dxi[0:12])
+        derivative(xi, cmd[3], cmd[7], cmd[8], cmd[9], vp, dxi)
         di = diag[i]
         for k in range(3):
             di[D_VHAT_DOT + k] = co[3 + k]

@@ -55,21 +55,21 @@ class EulerDragParams:
 
 
 @njit
-def derivative(x, u, tau, vp, out):
+def derivative(x, u, tau_phi, tau_theta, tau_psi, vp, out):
     """Right-hand side of eqs. (3)-(4) for one vehicle.
 
     Parameters
     ----------
-    x : (12,) float
-        State (see module docstring).
+    x : (>=12,) float
+        State (see module docstring); only columns 0:12 are read.
     u : float
         Total thrust, N.
-    tau : (3,) float
-        Torques ``(tau_phi, tau_theta, tau_psi)`` of eq. (4).
+    tau_phi, tau_theta, tau_psi : float
+        Torques of eq. (4).
     vp : (N_VEHICLE,) float
         Vehicle parameter row.
-    out : (12,) float
-        Written: time derivative of ``x``.
+    out : (>=12,) float
+        Written: time derivative of ``x`` in columns 0:12.
     """
     m = vp[V_MASS]
     ix, iy, iz = vp[V_IX], vp[V_IY], vp[V_IZ]
@@ -91,9 +91,9 @@ def derivative(x, u, tau, vp, out):
     out[7] = dtheta
     out[8] = dpsi
     # eq. (4)
-    out[9] = (iy - iz) / ix * dtheta * dpsi - vp[V_K4] * l_arm / ix * dphi + l_arm / ix * tau[0]
-    out[10] = (iz - ix) / iy * dphi * dpsi - vp[V_K5] * l_arm / iy * dtheta + l_arm / iy * tau[1]
-    out[11] = (ix - iy) / iz * dphi * dtheta - vp[V_K6] / iz * dpsi + vp[V_CYAW] / iz * tau[2]
+    out[9] = (iy - iz) / ix * dtheta * dpsi - vp[V_K4] * l_arm / ix * dphi + l_arm / ix * tau_phi
+    out[10] = (iz - ix) / iy * dphi * dpsi - vp[V_K5] * l_arm / iy * dtheta + l_arm / iy * tau_theta
+    out[11] = (ix - iy) / iz * dphi * dtheta - vp[V_K6] / iz * dpsi + vp[V_CYAW] / iz * tau_psi
 
 
 @njit
