@@ -17,6 +17,8 @@ import io
 import math
 import time
 from pathlib import Path
+
+import numpy as np
 from typing import Any
 
 from . import __version__
@@ -68,6 +70,22 @@ def run_scenario(s: Scenario, out: Path, *, progress: bool = False, figures: boo
         else:
             save_paper000_figures(None, ds, out)
     return ds, metrics
+
+
+def _study_text(study: dict, bounds) -> str:
+    sp, ts = study["spread"], study["settling_s"]
+    rig, pap = bounds[0], bounds[1]
+    lines = ["Measured: virtual layer alone (protocol 8, constant-velocity leader, RK4 dt = 1 ms, settling "
+             "threshold 1e-2), 120 initial states with log-uniform spread 1e-3..1e3 m:"]
+    for lo, hi in ((1e-3, 1e-1), (1e-1, 1), (1, 10), (10, 100), (100, 1000)):
+        k = (sp >= lo) & (sp < hi)
+        if k.any():
+            lines.append(f"  spread {lo:g}..{hi:g} m: n = {int(k.sum()):3d}, settling max {ts[k].max():6.2f} s, "
+                         f"mean {ts[k].mean():6.2f} s")
+    lines.append(f"  max over all draws {ts.max():.2f} s; (15) tight bound {rig.total_tight_s:.2f} s: "
+                 f"{int((ts > rig.total_tight_s).sum())} draws exceed it; (15') {pap.total_lemma2_s:.2f} s: "
+                 f"{int((ts > pap.total_lemma2_s).sum())} draws exceed it.")
+    return "\n".join(lines)
 
 
 def _csv(rows: list[dict], columns: list[str]) -> str:
@@ -131,6 +149,15 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
                                 mapping=ft.mapping) for f in ("(15)", "(15')")]
     btxt = format_bounds(bounds)
     atomic_write(root / "bounds.txt", lambda p: p.write_text(btxt + "\n"))
+    _log("[paper-000] virtual layer alone vs the Theorem 1-2 bounds (120 random spreads, 1e-3..1e3 m)", quiet)
+    from .scenarios.builder import coordination_row
+    from .sim.virtual_layer import bound_study
+    study = bound_study(topo, coordination_row(feas_base.coordination, "fixed-time"),
+                        np.asarray(feas_base.formation.offsets, float), draws=120)
+    atomic_write(root / "virtual_layer_bounds.csv", lambda p: p.write_text(
+        "spread_m,settling_s\n" + "".join(f"{a:.6g},{b:.4f}\n" for a, b in zip(study["spread"], study["settling_s"],
+                                                                                strict=True))))
+    btxt += "\n\n" + _study_text(study, bounds)
     from .viz.paper000 import save_paper000_figures
     figs = save_paper000_figures(feas["repro"][0], ds_cmp, root, table=rows, metrics=metrics)
     elapsed = time.perf_counter() - t_start
@@ -186,7 +213,35 @@ def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_run
         lines.append(f"![{f.stem}]({f.relative_to(out)})")
     lines += ["", f"Data: `{rel}/comparison/result.nc`, `{rel}/table2.csv`, `{rel}/monte_carlo.csv`.", ""]
     lines += _DEVIATIONS_000
+    lines += _findings000(rows, fm, mc)
     return "\n".join(lines)
+
+
+def _findings000(rows, fm, mc) -> list[str]:
+    """Data-driven statements about where the reproduction departs from the paper."""
+    get = {(r["protocol"], r["preset"], r["range"]): r["convergence_time_s"] for r in rows}
+    out = ["", "### Findings (computed from this run)", ""]
+    ft = [get.get(("fixed-time", "repro", r), math.nan) for r in RANGES]
+    out.append(f"- Fixed-time (`repro`) grows {ft[-1] / ft[0]:.1f}x from (0,2) to (10,20) "
+               f"({_f(ft[0])} -> {_f(ft[-1])} s); the paper reports 2.53 -> 2.79 s. Bounded growth, not constancy.")
+    fn = get.get(("finite-time", "repro", "(10,20)"), math.nan)
+    out.append(f"- Finite-time (34) at (10,20): {_f(fn)} s where the paper reports > 15 s"
+               + (" (ours converges inside the window; lowering k1 = k2 to 2 pushes it past 15 s, spec 13.1)."
+                  if math.isfinite(fn) and fn < 15 else "."))
+    inv = [r for r in RANGES if get.get(("fixed-time", "paper-literal", r), math.inf)
+           >= get.get(("finite-time", "paper-literal", r), math.nan)]
+    if inv:
+        out.append(f"- With `paper-literal` gains (position PID 6, 5, 8) the fixed-time law is slower than (34) at "
+                   f"{', '.join(inv)}: the slow outer loop, not the consensus layer, limits it.")
+    lin = [get.get(("linear", "repro", r), math.nan) for r in RANGES]
+    if all(math.isfinite(v) for v in lin) and max(lin) - min(lin) < 0.1:
+        out.append(f"- The linear baseline settles at {_f(min(lin))}-{_f(max(lin))} s in every range: it converges "
+                   "quickly but keeps a lag error while the leader accelerates, so the last acceleration switch "
+                   "(t = 12 s) sets its settling time.")
+    if "min_pairwise_distance_m" in fm:
+        out.append(f"- Minimum distance between two followers in the Sec. 5.1 run: {fm['min_pairwise_distance_m']:.3f} m "
+                   "(the method has no inter-agent collision avoidance; reported, not enforced).")
+    return out
 
 
 _DEVIATIONS_000 = [
@@ -203,13 +258,9 @@ _DEVIATIONS_000 = [
     "- **Safeguards** not in the paper: tilt cone 70 deg on the commanded angles, U_z floor 0.1 g, position "
     "integrator clamp 0.5 m s.",
     "- **Convergence time** is a settling time (last exceedance of 0.05 m), on a 100 Hz sample grid.",
-    "- **Not reproduced as stated**: the paper's proposed times are nearly constant (2.51-2.79 s); ours grow "
-    "about 4x over the ranges (bounded growth, criterion 1 encodes that reading). The paper-style bound (15') "
-    "is not an upper bound for the leader-following case; the rigorous (15) is.",
-    "- With `paper-literal` gains the comparison inverts at (0,2) (tracking-limited, slow outer loop).",
-    "- The linear baseline converges quickly but keeps a lag error while the leader accelerates, so its "
-    "settling time is set by the last acceleration switch at t = 12 s.",
-    "",
+    "- **Bounds**: the paper-style bound (15') is not an upper bound for the leader-following case (the virtual "
+    "layer alone exceeds it for spreads above ~10 m); the rigorous (15) holds in every test.",
+    "- **Ground**: followers start at z = 0 and the model has no ground contact; they dip slightly below 0.",
 ]
 
 

@@ -10,7 +10,7 @@ from quadswarm.graph import Topology
 from quadswarm.planning.polynomial import piecewise_constant_acceleration
 from quadswarm.scenarios.builder import coordination_row
 from quadswarm.scenarios.models import CoordinationConfig
-from quadswarm.sim.virtual_layer import simulate_virtual
+from quadswarm.sim.virtual_layer import bound_study, settling_times, simulate_virtual
 
 RING = Topology.from_edges(4, [(1, 2), (2, 3), (3, 4), (4, 1)], [(1, 1.0)])
 OFFSETS = np.array([[0.5, 0.5, 0], [-0.5, 0.5, 0], [-0.5, -0.5, 0], [0.5, -0.5, 0.0]])
@@ -22,13 +22,7 @@ HORIZON = 24.0   # > the tight bound 20.1 s
 
 
 def settle(t, x, thresh=THRESH):
-    """Time after which both layers' errors stay below ``thresh`` (max over runs)."""
-    lead_p, lead_v = x[:, :, :1, 0:3], x[:, :, :1, 3:6]
-    eps = np.abs(x[:, :, 1:, 0:3] - OFFSETS - lead_p).max(axis=(2, 3))
-    ev = np.abs(x[:, :, 1:, 3:6] - lead_v).max(axis=(2, 3))
-    bad = (np.maximum(eps, ev) > thresh)
-    last = np.where(bad.any(0), bad.shape[0] - 1 - np.argmax(bad[::-1], axis=0), -1)
-    return np.where(last == bad.shape[0] - 1, np.inf, t[np.minimum(last + 1, len(t) - 1)])
+    return settling_times(t, x, OFFSETS, thresh)
 
 
 def draw_states(rng, spread, n_runs):
@@ -93,3 +87,26 @@ def test_linear_protocol_converges_exponentially():
     k1, k2, k3 = (np.searchsorted(t, s) for s in (10.0, 15.0, 20.0))
     r1, r2 = np.log(e[k1] / e[k2]), np.log(e[k2] / e[k3])
     assert r1 > 0 and abs(r1 - r2) / r1 < 0.2
+
+
+def test_paper_style_bound_15prime_is_exceeded_for_large_spreads():
+    """Spec 13 finding, checked here: (15') is not an upper bound for the leader-following case."""
+    paper = fixed_time_bounds(RING, 3.0, 0.6, 3.5, 0.7, 4, 5, form="(15')")
+    assert not paper.is_guarantee
+    rng = np.random.default_rng(11)
+    p, v = draw_states(rng, np.array([100.0, 300.0]), 2)
+    row = coordination_row(CoordinationConfig(), "fixed-time")
+    t, x, _ = simulate_virtual(RING, LEADER, np.tile(row, (2, 1)), p, v, OFFSETS, dt=DT, duration=HORIZON,
+                               record_every=10)
+    ts = settle(t, x)
+    assert np.all(ts > paper.total_lemma2_s), (ts, paper.total_lemma2_s)
+    assert np.all(ts < BOUND.total_tight_s)
+
+
+def test_bound_study_reports_every_draw_below_the_rigorous_bound():
+    row = coordination_row(CoordinationConfig(), "fixed-time")
+    res = bound_study(RING, row, OFFSETS, draws=6, spread_range=(1e-2, 1e2), seed=5)
+    assert res["spread"].shape == (6,) and np.all(np.isfinite(res["settling_s"]))
+    assert np.all(res["settling_s"] < BOUND.total_tight_s)
+    # larger spreads take longer (weakly): the largest spread is not the fastest to settle
+    assert res["settling_s"][np.argmax(res["spread"])] > res["settling_s"].min()

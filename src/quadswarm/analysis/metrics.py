@@ -18,6 +18,7 @@ __all__ = [
     "formation_error",
     "velocity_consensus_error",
     "tilt",
+    "min_pairwise_distance",
     "run_metrics",
 ]
 
@@ -79,6 +80,20 @@ def velocity_consensus_error(virtual_velocity: xr.DataArray) -> np.ndarray:
     return np.abs(v[:, :, 1:] - v[:, :, :1]).max(axis=(-1, -2))
 
 
+def min_pairwise_distance(position: np.ndarray) -> np.ndarray:
+    """Smallest distance between any two agents over the whole run, ``(T, R, N, 3) -> (R,)``, m.
+
+    The methods have no inter-agent collision avoidance; this is reported, not enforced.
+    """
+    n = position.shape[2]
+    best = np.full(position.shape[1], np.inf)
+    for i in range(n):
+        for j in range(i + 1, n):
+            d = np.linalg.norm(position[:, :, i] - position[:, :, j], axis=-1)
+            best = np.fmin(best, np.nanmin(d, axis=0))
+    return best
+
+
 def tilt(attitude: xr.DataArray) -> np.ndarray:
     """Tilt of the thrust axis from vertical, ``acos(cos(phi) cos(theta))``, ``(T, R, N+1)``, rad."""
     a = attitude.values
@@ -138,6 +153,8 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]], d_star: flo
             m["max_tilt_after_5s_deg"] = float(np.degrees(np.nanmax(tl[late, r]))) if late.any() else None
     if "position" in have:
         z = ds.position.values[:, :, 1:, 2]
+        mpd = min_pairwise_distance(ds.position.values[:, :, 1:])
         for r, m in enumerate(out):
             m["min_z_m"] = float(np.nanmin(z[:, r]))
+            m["min_pairwise_distance_m"] = float(mpd[r])
     return out

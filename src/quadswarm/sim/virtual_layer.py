@@ -105,3 +105,53 @@ def simulate_virtual(topology: Topology, leader: PiecewisePolynomial, coord_rows
 
 #: compiled RK4 integrator of this model (see :func:`quadswarm.sim.engine.make_integrator`)
 integrate = make_integrator(rhs, post_step, "virtual_layer")
+
+
+def settling_times(t: np.ndarray, rec: np.ndarray, offsets: np.ndarray, threshold: float) -> np.ndarray:
+    """Time after which both layers' errors stay below ``threshold`` (spec 10.4 settling rule).
+
+    Parameters
+    ----------
+    t : (T,) s
+    rec : (T, R, N+1, 6)
+        Recording of :func:`simulate_virtual`.
+    offsets : (N, 3) m
+        Formation offsets ``r_i``.
+    threshold : float
+        On ``max_i ||p_hat_i - r_i - p_0||_inf`` (m) and ``max_i ||v_hat_i - v_0||_inf`` (m/s).
+
+    Returns
+    -------
+    (R,) settling time, s (``inf`` if not settled by the end).
+    """
+    eps = np.abs(rec[:, :, 1:, 0:3] - offsets - rec[:, :, :1, 0:3]).max(axis=(2, 3))
+    ev = np.abs(rec[:, :, 1:, 3:6] - rec[:, :, :1, 3:6]).max(axis=(2, 3))
+    bad = ~(np.maximum(eps, ev) <= threshold)
+    n = bad.shape[0]
+    last = n - 1 - np.argmax(bad[::-1], axis=0)
+    out = np.where(bad.any(axis=0), t[np.minimum(last + 1, n - 1)], t[0])
+    return np.where(bad.any(axis=0) & (last == n - 1), np.inf, out)
+
+
+def bound_study(topology: Topology, coord_row: np.ndarray, offsets: np.ndarray, *, draws: int = 120,
+                spread_range: tuple[float, float] = (1e-3, 1e3), seed: int = 0, dt: float = 1e-3,
+                duration: float = 25.0, threshold: float = 1e-2) -> dict[str, np.ndarray]:
+    """Settling times of the virtual layer from random initial states of log-uniform spread.
+
+    Constant-velocity leader ``v_0 = (0.5, 0.5, 0)`` m/s (the theorems' setting, ``a_0 = 0``).
+    ``dt = 1 ms`` and ``threshold = 1e-2`` follow spec 13.1 item 7 (RK4 chatter floor ~5e-4).
+
+    Returns ``{"spread": (draws,), "settling_s": (draws,)}``.
+    """
+    from ..planning.polynomial import piecewise_constant_acceleration
+
+    rng = np.random.default_rng(seed)
+    lo, hi = np.log10(spread_range[0]), np.log10(spread_range[1])
+    spread = 10.0 ** rng.uniform(lo, hi, draws)
+    n = topology.n_followers
+    p = rng.uniform(-1, 1, (draws, n, 3)) * spread[:, None, None]
+    v = rng.uniform(-1, 1, (draws, n, 3)) * spread[:, None, None]
+    leader = piecewise_constant_acceleration([0, 0, 0], [0.5, 0.5, 0], [0.0], [[0, 0, 0]])
+    t, rec, _ = simulate_virtual(topology, leader, np.tile(coord_row, (draws, 1)), p, v, offsets, dt=dt,
+                                 duration=duration, record_every=10)
+    return {"spread": spread, "settling_s": settling_times(t, rec, offsets, threshold)}
