@@ -27,7 +27,6 @@ import numpy as np
 
 from quadswarm.scenarios.builder import build_runs
 from quadswarm.scenarios.loader import load_scenario, with_overrides
-from quadswarm.sim import hierarchical as H
 from quadswarm.sim.runner import simulate
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -17,9 +17,9 @@ import io
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
-from typing import Any
 
 from . import __version__
 from .analysis.metrics import run_metrics
@@ -176,7 +176,8 @@ def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_run
               "`> horizon` = not converged within 15 s. Paper values beside ours.", ""]
     presets = sorted({r["preset"] for r in rows}, key=lambda p: p != "repro")
     protos = sorted({r["protocol"] for r in rows}, key=lambda p: ["fixed-time", "finite-time", "linear"].index(p))
-    header = "| range | " + " | ".join(f"{p} `{pr}`" for pr in presets for p in protos) + " | paper (34) | paper proposed |"
+    cols = " | ".join(f"{p} `{pr}`" for pr in presets for p in protos)
+    header = f"| range | {cols} | paper (34) | paper proposed |"
     lines += [header, "|" + "---|" * (2 + len(presets) * len(protos) + 1)]
     for rng in RANGES:
         cells = []
@@ -188,7 +189,8 @@ def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_run
         fin, prop = PAPER_TABLE2[(rng, "finite-time")], PAPER_TABLE2[(rng, "fixed-time")]
         lines.append(f"| {rng} | " + " | ".join(cells) + f" | {'>15' if math.isinf(fin) else fin} | {prop} |")
     lines += ["", "### Monte-Carlo draws (`repro`)", "",
-              "| protocol | range | draws | mean (s) | sd (s) | max (s) | not converged |", "|---|---|---|---|---|---|---|"]
+              "| protocol | range | draws | mean (s) | sd (s) | max (s) | not converged |",
+              "|---|---|---|---|---|---|---|"]
     for m in mc:
         lines.append(f"| {m['protocol']} | {m['range']} | {m['draws']} | {_f(m['mean_s'])} | {_f(m['sd_s'])} | "
                      f"{_f(m['max_s'])} | {m['not_converged']} |")
@@ -198,14 +200,16 @@ def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_run
         for c in cs:
             lines.append(f"| {pr} | {c['criterion']} | {'PASS' if c['passed'] else 'FAIL'} | {c['detail']} |")
     fm = feas["repro"][1]
+    nan = float("nan")
+    vc, fe = _f(fm.get("velocity_consensus_time_s")), _f(fm.get("formation_time_s@0.05"))
     lines += ["", "### Sec. 5.1 feasibility run (`repro`)", "",
-              f"- virtual-velocity consensus (max error <= 0.05 m/s, settling): {_f(fm.get('velocity_consensus_time_s'))} s"
+              f"- virtual-velocity consensus (max error <= 0.05 m/s, settling): {vc} s"
               " (paper: within 2 s);",
               f"- adjacent-distance error <= 0.05 m from {_f(fm.get('convergence_time_s@0.05'))} s, <= 0.02 m from "
               f"{_f(fm.get('convergence_time_s@0.02'))} s (paper: formation within 3 s);",
-              f"- formation error max_i |p_i - p_0 - r_i| settles below 0.05 m at {_f(fm.get('formation_time_s@0.05'))} s; "
+              f"- formation error max_i |p_i - p_0 - r_i| settles below 0.05 m at {fe} s; "
               f"after 5 s it stays below {fm.get('max_formation_error_after_5s_m', float('nan')):.4f} m;",
-              f"- peak actual tilt {fm.get('max_tilt_deg', float('nan')):.1f} deg (the 70 deg limit acts on the commanded "
+              f"- peak actual tilt {fm.get('max_tilt_deg', nan):.1f} deg (the 70 deg limit acts on the commanded "
               f"angles); lowest follower height {fm.get('min_z_m', float('nan')):.3f} m (the model has no ground).", ""]
     lines += ["### Settling-time bounds (Theorems 1-2)", "", "```", btxt, "```", ""]
     lines += ["### Figures", ""]
@@ -239,7 +243,8 @@ def _findings000(rows, fm, mc) -> list[str]:
                    "quickly but keeps a lag error while the leader accelerates, so the last acceleration switch "
                    "(t = 12 s) sets its settling time.")
     if "min_pairwise_distance_m" in fm:
-        out.append(f"- Minimum distance between two followers in the Sec. 5.1 run: {fm['min_pairwise_distance_m']:.3f} m "
+        d = fm["min_pairwise_distance_m"]
+        out.append(f"- Minimum distance between two followers in the Sec. 5.1 run: {d:.3f} m "
                    "(the method has no inter-agent collision avoidance; reported, not enforced).")
     return out
 

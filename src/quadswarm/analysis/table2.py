@@ -72,7 +72,10 @@ def monte_carlo_stats(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
         groups.setdefault((m["preset"], m["protocol"], m["range"]), []).append(v)
     order = {r: k for k, r in enumerate(RANGES)}
     out = []
-    for (preset, proto, rng), vals in sorted(groups.items(), key=lambda kv: (kv[0][0], kv[0][1], order.get(kv[0][2], 99))):
+    def sort_key(kv):
+        return kv[0][0], kv[0][1], order.get(kv[0][2], 99)
+
+    for (preset, proto, rng), vals in sorted(groups.items(), key=sort_key):
         a = np.asarray(vals, float)
         fin = a[np.isfinite(a)]
         out.append({"preset": preset, "protocol": proto, "range": rng, "draws": int(a.size),
