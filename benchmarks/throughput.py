@@ -91,7 +91,7 @@ def main() -> None:
     args = ap.parse_args()
     numba.set_num_threads(args.threads)
     rows = []
-    budget = 2e6 if args.quick else 2e7  # agent-steps per case
+    budget = 5e5 if args.quick else 3e6  # agent-steps per timed call (best of 3)
     for total in (5, 100, 1000, 10000, 100000):
         s, rs = _runs_for(total)
         agents, runs = rs.n_agents, rs.n_runs
