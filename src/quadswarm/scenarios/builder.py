@@ -55,6 +55,25 @@ class RunSet:
     def n_agents(self) -> int:
         return self.x0.shape[1]
 
+    @property
+    def spec(self):
+        """The compiled model (:data:`quadswarm.sim.hierarchical.SPEC`)."""
+        return H.SPEC
+
+    def model_tuple(self) -> tuple:
+        """Parameter arrays in the order :func:`quadswarm.sim.hierarchical.rhs` unpacks them."""
+        indptr, indices, weights = self.topology.csr()
+        return (self.leader.breaks, self.leader.coeffs, indptr, indices, weights, self.offsets,
+                self.coord, self.track, self.vehicle, self.limits)
+
+    def labels(self) -> dict[str, np.ndarray]:
+        """Per-run coordinates of the result."""
+        return {"protocol": self.protocol.astype(str), "preset": self.preset.astype(str),
+                "range": self.range.astype(str), "draw": self.draw}
+
+    def extra_vars(self) -> dict:
+        return {"formation_offset": (("run", "agent", "axis"), self.offsets.copy())}
+
 
 def tracking_gains(t: TrackingConfig, preset: str | None = None) -> TrackingGains:
     """Resolve a preset plus explicit overrides (``*_enabled: false`` disables a safeguard)."""

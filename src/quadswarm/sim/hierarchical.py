@@ -134,3 +134,23 @@ def post_step(t, x, work, r, model):
 
 #: compiled RK4 integrator of this model (see :func:`quadswarm.sim.engine.make_integrator`)
 integrate = make_integrator(rhs, post_step, "hierarchical")
+
+
+def _spec():
+    from .runner import ModelSpec
+    return ModelSpec(
+        name="hierarchical (paper 000)", integrate=integrate, n_state=N_STATE, n_diag=N_DIAG, n_held=N_HELD,
+        n_work=lambda n_agents: N_WORK, state_channels=STATE_CHANNELS, diag_channels=DIAG_CHANNELS,
+        units={"position": "m", "velocity": "m/s", "attitude": "rad", "attitude_rate": "rad/s",
+               "virtual_position": "m", "virtual_velocity": "m/s", "position_integral": "m s",
+               "attitude_integral": "rad s", "virtual_acceleration": "m/s^2", "virtual_input": "m/s^2",
+               "thrust": "N", "attitude_desired": "rad", "torque": "N m (eq. 4 units)",
+               "reference_position": "m", "leader_velocity": "m/s", "formation_offset": "m",
+               "status_time": "s"},
+        axis_labels={"attitude": ["roll phi", "pitch theta", "yaw psi"],
+                     "attitude_rate": ["phi_dot", "theta_dot", "psi_dot"],
+                     "attitude_desired": ["phi_d", "theta_d", "psi_d"]},
+    )
+
+
+SPEC = _spec()

@@ -1,37 +1,61 @@
-"""Run a batched paper-000 simulation and label its recording.
+"""Run a batched simulation and label its recording.
 
-Python decides, the kernel computes: this module sets up arrays, calls the compiled
-engine in chunks (so a progress bar can advance), and wraps the decimated recording in
-an :class:`xarray.Dataset` with dimensions ``(time, run, agent, axis)``.
+Python decides, the kernel computes: this module sets up arrays, calls the model's
+compiled integrator in chunks (so a progress bar can advance), and wraps the decimated
+recording in an :class:`xarray.Dataset` with dimensions ``(time, run, agent, ...)``.
+
+A run set (``scenarios.builder.RunSet`` for paper 000, ``scenarios.builder002.RunSet002``
+for paper 002) provides ``scenario``, ``x0 (R, N+1, S)``, ``spec`` (a :class:`ModelSpec`),
+``model_tuple()``, ``labels()`` (per-run coordinates) and ``extra_vars()``.
 """
 
 from __future__ import annotations
 
 import json
 import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import xarray as xr
 
 from .. import __version__
-from ..scenarios.builder import RunSet
 from . import engine
-from . import hierarchical as H
 
-__all__ = ["simulate", "channel_layout"]
+__all__ = ["ModelSpec", "simulate", "channel_layout"]
+
+#: extra dimension names of a channel by its width
+_DIMS = {3: ("axis",), 4: ("rotor",), 9: ("row", "col")}
 
 
-def channel_layout(names: list[str] | str) -> list[tuple[str, int, int]]:
+@dataclass(frozen=True)
+class ModelSpec:
+    """What the runner needs to know about a compiled model."""
+
+    name: str
+    integrate: Callable
+    n_state: int
+    n_diag: int
+    n_held: int
+    n_work: Callable[[int], int]           # scratch size from the number of agents
+    state_channels: dict[str, tuple[int, int]]
+    diag_channels: dict[str, tuple[int, int]]
+    units: dict[str, str] = field(default_factory=dict)
+    axis_labels: dict[str, list[str]] = field(default_factory=dict)
+
+
+def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, int, int]]:
     """``(name, first column, width)`` of every recorded channel, in recording order."""
-    all_names = list(H.STATE_CHANNELS) + list(H.DIAG_CHANNELS)
+    all_names = list(spec.state_channels) + list(spec.diag_channels)
     chosen = all_names if names == "all" else [n for n in all_names if n in names]
     out = []
     for n in chosen:
-        if n in H.STATE_CHANNELS:
-            c, w = H.STATE_CHANNELS[n]
+        if n in spec.state_channels:
+            c, w = spec.state_channels[n]
         else:
-            c, w = H.DIAG_CHANNELS[n]
-            c += H.N_STATE
+            c, w = spec.diag_channels[n]
+            c += spec.n_state
         out.append((n, c, w))
     return out
 
@@ -44,13 +68,13 @@ def _steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
     return n, every
 
 
-def simulate(runs: RunSet, *, progress: bool = False, chunks: int = 50) -> xr.Dataset:
+def simulate(runs: Any, *, progress: bool = False, chunks: int = 50) -> xr.Dataset:
     """Simulate every run of ``runs`` in one compiled batch.
 
     Parameters
     ----------
     runs
-        The run set from :func:`quadswarm.scenarios.builder.build_runs`.
+        A run set (see module docstring).
     progress
         Show a progress bar (tqdm) over the time horizon.
     chunks
@@ -59,47 +83,48 @@ def simulate(runs: RunSet, *, progress: bool = False, chunks: int = 50) -> xr.Da
     Returns
     -------
     xarray.Dataset
-        Recorded channels with dims ``(time, run, agent, axis)`` (scalars without ``axis``),
-        per-run labels ``protocol, preset, range, draw`` and ``status``, ``status_time``,
-        ``status_agent``; attributes ``scenario`` (resolved, JSON) and ``quadswarm_version``.
+        Recorded channels with dims ``(time, run, agent, ...)``, per-run labels and
+        ``status``, ``status_time``, ``status_agent``; attributes ``scenario`` (resolved,
+        JSON) and ``quadswarm_version``.
     """
     s = runs.scenario
+    spec: ModelSpec = runs.spec
     sim = s.simulation
     dt = sim.dt
     n_total, rec_every = _steps(sim.duration, dt, sim.record_rate_hz)
     ctrl_every = 1 if sim.control_rate_hz is None else max(1, int(round(1.0 / (sim.control_rate_hz * dt))))
-    layout = channel_layout(sim.record)
+    layout = channel_layout(spec, sim.record)
     chan_idx = np.concatenate([np.arange(c, c + w) for _, c, w in layout]).astype(np.int64)
     dtype = np.float32 if sim.record_dtype == "float32" else np.float64
+    n_runs, n_agents = runs.x0.shape[0], runs.x0.shape[1]
     n_rec = n_total // rec_every + 1
-    rec = np.full((n_rec, runs.n_runs, runs.n_agents, chan_idx.size), np.nan, dtype=dtype)
-    indptr, indices, weights = runs.topology.csr()
-    model = (runs.leader.breaks, runs.leader.coeffs, indptr, indices, weights, runs.offsets,
-             runs.coord, runs.track, runs.vehicle, runs.limits)
+    rec = np.full((n_rec, n_runs, n_agents, chan_idx.size), np.nan, dtype=dtype)
+    model = runs.model_tuple()
     x = runs.x0.copy()
-    status = np.zeros(runs.n_runs, dtype=np.int64)
-    status_time = np.full(runs.n_runs, np.nan)
-    status_agent = np.full(runs.n_runs, -1, dtype=np.int64)
+    status = np.zeros(n_runs, dtype=np.int64)
+    status_time = np.full(n_runs, np.nan)
+    status_agent = np.full(n_runs, -1, dtype=np.int64)
     bounds = np.linspace(0, n_total, min(chunks, n_total) + 1).round().astype(int)
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({runs.n_runs} runs)", leave=False)
+        bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False)
+    n_work = spec.n_work(n_agents)
     for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-        H.integrate(model, x, H.N_DIAG, H.N_HELD, H.N_WORK, 0.0, dt,
-                         int(s0), int(s1), n_total, rec_every, ctrl_every, chan_idx, rec,
-                         status, status_time, status_agent)
+        spec.integrate(model, x, spec.n_diag, spec.n_held, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
+                       ctrl_every, chan_idx, rec, status, status_time, status_agent)
         if bar is not None:
             bar.update(int(s1 - s0))
     if bar is not None:
         bar.close()
-    return _to_dataset(runs, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent)
+    return _to_dataset(runs, spec, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent)
 
 
-def _to_dataset(runs: RunSet, rec: np.ndarray, layout, n_rec: int, rec_dt: float,
+def _to_dataset(runs, spec: ModelSpec, rec: np.ndarray, layout, n_rec: int, rec_dt: float,
                 status, status_time, status_agent) -> xr.Dataset:
     s = runs.scenario
-    data = {}
+    n_runs, n_agents = runs.x0.shape[0], runs.x0.shape[1]
+    data: dict[str, Any] = {}
     col = 0
     for name, _, w in layout:
         block = rec[..., col:col + w]
@@ -107,39 +132,42 @@ def _to_dataset(runs: RunSet, rec: np.ndarray, layout, n_rec: int, rec_dt: float
         if w == 1:
             data[name] = (("time", "run", "agent"), block[..., 0])
         else:
-            data[name] = (("time", "run", "agent", "axis"), block)
+            dims = _DIMS[w]
+            shape = block.shape[:3] + ((3, 3) if w == 9 else (w,))
+            data[name] = (("time", "run", "agent", *dims), block.reshape(shape))
     data["status"] = (("run",), status.copy())
     data["status_time"] = (("run",), status_time.copy())
     data["status_agent"] = (("run",), status_agent.copy())
-    data["formation_offset"] = (("run", "agent", "axis"), runs.offsets.copy())
-    coords = {
+    data.update(runs.extra_vars())
+    coords: dict[str, Any] = {
         "time": np.arange(n_rec) * rec_dt,
-        "run": np.arange(runs.n_runs),
-        "agent": np.arange(runs.n_agents),
+        "run": np.arange(n_runs),
+        "agent": np.arange(n_agents),
         "axis": ["x", "y", "z"],
-        "protocol": ("run", runs.protocol.astype(str)),
-        "preset": ("run", runs.preset.astype(str)),
-        "range": ("run", runs.range.astype(str)),
-        "draw": ("run", runs.draw),
     }
+    if any(w == 4 for _, _, w in layout):
+        coords["rotor"] = np.arange(4)
+    if any(w == 9 for _, _, w in layout):
+        coords["row"] = np.arange(3)
+        coords["col"] = np.arange(3)
+    for k, v in runs.labels().items():
+        coords[k] = ("run", v)
     ds = xr.Dataset(data, coords=coords)
     ds.attrs.update({
         "title": f"quadswarm result: {s.name}",
         "scenario": json.dumps(s.model_dump(mode="json")),
         "scenario_name": s.name,
         "paper": s.paper,
+        "model": spec.name,
         "quadswarm_version": __version__,
         "dt_s": s.simulation.dt,
         "record_dt_s": rec_dt,
-        "conventions": "world ENU z-up; agent 0 = virtual leader; attitude axis x,y,z = roll, pitch, yaw (rad)",
         "status_codes": json.dumps(engine.STATUS_NAMES),
     })
-    units = {"position": "m", "velocity": "m/s", "attitude": "rad", "attitude_rate": "rad/s",
-             "virtual_position": "m", "virtual_velocity": "m/s", "position_integral": "m s",
-             "attitude_integral": "rad s", "virtual_acceleration": "m/s^2", "virtual_input": "m/s^2",
-             "thrust": "N", "attitude_desired": "rad", "torque": "N m (eq. 4 units)",
-             "reference_position": "m", "leader_velocity": "m/s", "formation_offset": "m", "status_time": "s"}
-    for k, u in units.items():
+    for k, u in spec.units.items():
         if k in ds:
             ds[k].attrs["units"] = u
+    for k, lab in spec.axis_labels.items():
+        if k in ds:
+            ds[k].attrs["components"] = ", ".join(lab)
     return ds

@@ -1,0 +1,112 @@
+"""Geometric SE(3) attitude control on one agent (Lee, Leok & McClamroch 2010; paper 002 eqs. 13-17).
+
+Rotations are 9-vectors, row-major (``R[a, b] = r[3a + b]``).
+
+* desired attitude from a thrust vector ``A`` and a yaw (eq. 17's ``R_i*``, x_C construction);
+* errors (13)-(16): ``Psi = 1/2 tr(I - R*^T R)``, ``e_R = 1/2 vee(R*^T R - R^T R*)``,
+  ``e_w = w - R^T R* w*``;
+* torque (17): ``M = -kR e_R - kw e_w + w x J w - J (hat(w) R^T R* w* - R^T R* w*_dot)``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from .._jit import njit
+
+
+@njit
+def desired_attitude(ax, ay, az, cps, sps, fbx, fby, fbz, out):
+    """``R*`` from the thrust vector ``A`` and the yaw (cos, sin), written into ``out`` (9).
+
+    Assumption 4 guards (spec 002 Sec. 6, RECONSTRUCTED as memoryless): when ``|A|`` is
+    below ``0.05 g`` the fallback direction ``(fbx, fby, fbz)`` (the reference thrust
+    direction) is used; when ``z_B* || x_C`` the y_C construction (Morrell 2018) is used.
+
+    Returns
+    -------
+    int
+        0 normal, 1 thrust-direction fallback used, 2 y_C construction used.
+    """
+    flag = 0
+    na = math.sqrt(ax * ax + ay * ay + az * az)
+    if na < 0.05 * 9.81:
+        ax, ay, az = fbx, fby, fbz
+        na = math.sqrt(ax * ax + ay * ay + az * az)
+        flag = 1
+    zx, zy, zz = ax / na, ay / na, az / na
+    yx, yy, yz = -zz * sps, zz * cps, zx * sps - zy * cps   # z x x_C
+    ny = math.sqrt(yx * yx + yy * yy + yz * yz)
+    if ny >= 1e-3:
+        yx, yy, yz = yx / ny, yy / ny, yz / ny
+        xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
+    else:
+        # x_B = y_C x z_B / |.|, y_C = (-sps, cps, 0); y_B = z_B x x_B
+        xx, xy, xz = cps * zz, sps * zz, -sps * zy - cps * zx
+        nx = math.sqrt(xx * xx + xy * xy + xz * xz)
+        xx, xy, xz = xx / nx, xy / nx, xz / nx
+        yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
+        flag = 2
+    out[0], out[1], out[2] = xx, yx, zx
+    out[3], out[4], out[5] = xy, yy, zy
+    out[6], out[7], out[8] = xz, yz, zz
+    return flag
+
+
+@njit
+def attitude_errors(r, rd, w, wd, wdd, out):
+    """Errors (13)-(16) and the feed-forward terms of (17).
+
+    Parameters
+    ----------
+    r, rd : (9,) float
+        Actual and desired rotations (row-major).
+    w, wd, wdd : (3,) float
+        Body rate, desired body rate and its derivative (rad/s, rad/s^2).
+    out : (13,) float
+        Written: ``e_R (3), e_w (3), Psi, q = R^T R* w* (3), s = R^T R* w*_dot (3)``.
+    """
+    # E = R*^T R
+    e00 = rd[0] * r[0] + rd[3] * r[3] + rd[6] * r[6]
+    e01 = rd[0] * r[1] + rd[3] * r[4] + rd[6] * r[7]
+    e02 = rd[0] * r[2] + rd[3] * r[5] + rd[6] * r[8]
+    e10 = rd[1] * r[0] + rd[4] * r[3] + rd[7] * r[6]
+    e11 = rd[1] * r[1] + rd[4] * r[4] + rd[7] * r[7]
+    e12 = rd[1] * r[2] + rd[4] * r[5] + rd[7] * r[8]
+    e20 = rd[2] * r[0] + rd[5] * r[3] + rd[8] * r[6]
+    e21 = rd[2] * r[1] + rd[5] * r[4] + rd[8] * r[7]
+    e22 = rd[2] * r[2] + rd[5] * r[5] + rd[8] * r[8]
+    # e_R = 1/2 vee(E - E^T)
+    out[0] = 0.5 * (e21 - e12)
+    out[1] = 0.5 * (e02 - e20)
+    out[2] = 0.5 * (e10 - e01)
+    # R^T R* = E^T
+    q0 = e00 * wd[0] + e10 * wd[1] + e20 * wd[2]
+    q1 = e01 * wd[0] + e11 * wd[1] + e21 * wd[2]
+    q2 = e02 * wd[0] + e12 * wd[1] + e22 * wd[2]
+    out[3] = w[0] - q0
+    out[4] = w[1] - q1
+    out[5] = w[2] - q2
+    out[6] = 0.5 * (3.0 - (e00 + e11 + e22))
+    out[7], out[8], out[9] = q0, q1, q2
+    out[10] = e00 * wdd[0] + e10 * wdd[1] + e20 * wdd[2]
+    out[11] = e01 * wdd[0] + e11 * wdd[1] + e21 * wdd[2]
+    out[12] = e02 * wdd[0] + e12 * wdd[1] + e22 * wdd[2]
+
+
+@njit
+def geometric_torque(err, w, jm, k_r, k_w):
+    """Torque law (17) from the output of :func:`attitude_errors`; ``jm`` row-major (9), N m."""
+    wx, wy, wz = w[0], w[1], w[2]
+    jw0 = jm[0] * wx + jm[1] * wy + jm[2] * wz
+    jw1 = jm[3] * wx + jm[4] * wy + jm[5] * wz
+    jw2 = jm[6] * wx + jm[7] * wy + jm[8] * wz
+    q0, q1, q2 = err[7], err[8], err[9]
+    # u = hat(w) q - s
+    u0 = (wy * q2 - wz * q1) - err[10]
+    u1 = (wz * q0 - wx * q2) - err[11]
+    u2 = (wx * q1 - wy * q0) - err[12]
+    m0 = -k_r * err[0] - k_w * err[3] + (wy * jw2 - wz * jw1) - (jm[0] * u0 + jm[1] * u1 + jm[2] * u2)
+    m1 = -k_r * err[1] - k_w * err[4] + (wz * jw0 - wx * jw2) - (jm[3] * u0 + jm[4] * u1 + jm[5] * u2)
+    m2 = -k_r * err[2] - k_w * err[5] + (wx * jw1 - wy * jw0) - (jm[6] * u0 + jm[7] * u1 + jm[8] * u2)
+    return m0, m1, m2

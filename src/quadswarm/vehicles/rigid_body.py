@@ -1,0 +1,171 @@
+"""Rigid-body quadrotor on SO(3): paper 002 eq. (3), with the rotor chain of spec 002 Sec. 2.3.
+
+Per-agent state (22 values)::
+
+    0:3   p      position, m (world, z up)
+    3:6   v      velocity, m/s
+    6:15  R      rotation body -> world, row-major (R[a, b] at 6 + 3a + b)
+    15:18 omega  body angular velocity, rad/s
+    18:22 w      rotor speeds, rpm
+
+Dynamics (eq. 3): ``p_ddot = -g e3 + (f/m) R e3``, ``R_dot = R hat(omega)``,
+``J omega_dot + omega x J omega = M``.  With the motor model on, ``(f, M)`` come from the
+rotor speeds and ``w_dot = (w_cmd - w)/tau``; with it off, ``(f, M)`` are applied directly.
+Options (off by default): quadratic drag ``-0.1 pi d^2 |v| v`` (N) and a floor at z = 0.
+``R`` is re-orthonormalised after every step (:func:`orthonormalize_inplace`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._jit import njit
+from .motors import M_ARM, M_TAU, RotorParams, rotor_wrench
+
+N_STATE = 22
+S_POS, S_VEL, S_ROT, S_OMEGA, S_ROTOR = 0, 3, 6, 15, 18
+
+# columns of a rigid-body parameter row
+B_MASS = 0
+B_G = 1
+B_J = 2       # 9 entries, row-major inertia, kg m^2
+B_JINV = 11   # 9 entries, inverse inertia
+B_DRAG = 20   # 1.0: quadratic drag on
+B_FLOOR = 21  # 1.0: floor at z = 0
+B_MOTORS = 22  # 1.0: rotor model on
+N_BODY = 23
+
+
+@dataclass(frozen=True)
+class RigidBodyParams:
+    """Physical parameters of eq. (3) (paper 002 Sec. 5; J from the so3 simulator, spec 9.1 #9)."""
+
+    mass: float = 0.98                                            # kg
+    g: float = 9.81                                               # m/s^2
+    inertia: tuple[tuple[float, float, float], ...] = ((2.64e-3, 0, 0), (0, 2.64e-3, 0), (0, 0, 4.96e-3))
+    drag: bool = False
+    floor: bool = False
+    motors: bool = True
+    rotor: RotorParams = RotorParams()
+
+    def row(self) -> np.ndarray:
+        """Body parameter row, shape ``(N_BODY,)``."""
+        j = np.asarray(self.inertia, float)
+        return np.concatenate([[self.mass, self.g], j.ravel(), np.linalg.inv(j).ravel(),
+                               [float(self.drag), float(self.floor), float(self.motors)]])
+
+
+@njit
+def body_wrench(x, f, mx, my, mz, bp, rp):
+    """The wrench acting on the body: from the rotor speeds (motors on) or the inputs (off)."""
+    if bp[B_MOTORS] != 0.0:
+        return rotor_wrench(x[S_ROTOR], x[S_ROTOR + 1], x[S_ROTOR + 2], x[S_ROTOR + 3], rp)
+    return f, mx, my, mz
+
+
+@njit
+def derivative(x, f, mx, my, mz, wc0, wc1, wc2, wc3, bp, rp, out):
+    """Right-hand side of eq. (3) and the motor lag for one vehicle.
+
+    Parameters
+    ----------
+    x : (>=22,) float
+        State (module docstring).
+    f, mx, my, mz : float
+        Thrust (N) and body torque (N m); used only when the rotor model is off.
+    wc0..wc3 : float
+        Commanded rotor speeds (rpm), clamped; used only when the rotor model is on.
+    bp, rp
+        Body and rotor parameter rows.
+    out : (>=22,) float
+        Written: time derivative in columns 0:22.
+    """
+    ft, tx, ty, tz = body_wrench(x, f, mx, my, mz, bp, rp)
+    m = bp[B_MASS]
+    a = ft / m
+    vx, vy, vz = x[3], x[4], x[5]
+    out[0] = vx
+    out[1] = vy
+    out[2] = vz
+    # thrust along z_B = third column of R
+    ax = a * x[S_ROT + 2]
+    ay = a * x[S_ROT + 5]
+    az = a * x[S_ROT + 8] - bp[B_G]
+    if bp[B_DRAG] != 0.0:
+        d = rp[M_ARM]
+        sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+        k = -0.1 * math.pi * d * d * sp / m
+        ax += k * vx
+        ay += k * vy
+        az += k * vz
+    out[3] = ax
+    out[4] = ay
+    out[5] = az
+    wx, wy, wz = x[S_OMEGA], x[S_OMEGA + 1], x[S_OMEGA + 2]
+    # R_dot = R hat(omega)
+    for r in range(3):
+        r0 = x[S_ROT + 3 * r]
+        r1 = x[S_ROT + 3 * r + 1]
+        r2 = x[S_ROT + 3 * r + 2]
+        out[S_ROT + 3 * r] = r1 * wz - r2 * wy
+        out[S_ROT + 3 * r + 1] = r2 * wx - r0 * wz
+        out[S_ROT + 3 * r + 2] = r0 * wy - r1 * wx
+    # J omega_dot = M - omega x J omega
+    j = bp[B_J:B_J + 9]
+    jw0 = j[0] * wx + j[1] * wy + j[2] * wz
+    jw1 = j[3] * wx + j[4] * wy + j[5] * wz
+    jw2 = j[6] * wx + j[7] * wy + j[8] * wz
+    g0 = tx - (wy * jw2 - wz * jw1)
+    g1 = ty - (wz * jw0 - wx * jw2)
+    g2 = tz - (wx * jw1 - wy * jw0)
+    ji = bp[B_JINV:B_JINV + 9]
+    out[S_OMEGA] = ji[0] * g0 + ji[1] * g1 + ji[2] * g2
+    out[S_OMEGA + 1] = ji[3] * g0 + ji[4] * g1 + ji[5] * g2
+    out[S_OMEGA + 2] = ji[6] * g0 + ji[7] * g1 + ji[8] * g2
+    if bp[B_MOTORS] != 0.0:
+        tau = rp[M_TAU]
+        out[S_ROTOR] = (wc0 - x[S_ROTOR]) / tau
+        out[S_ROTOR + 1] = (wc1 - x[S_ROTOR + 1]) / tau
+        out[S_ROTOR + 2] = (wc2 - x[S_ROTOR + 2]) / tau
+        out[S_ROTOR + 3] = (wc3 - x[S_ROTOR + 3]) / tau
+    else:
+        for k in range(4):
+            out[S_ROTOR + k] = 0.0
+
+
+@njit
+def orthonormalize_inplace(x):
+    """Project ``R`` (columns 6:15) onto SO(3): the polar factor ``U V^T`` of its SVD.
+
+    Two Newton-Schulz iterations ``R <- R (3 I - R^T R) / 2`` converge quadratically to the
+    polar factor from the nearly orthonormal matrix an RK4 step leaves (drift ~1e-12), so the
+    result equals the SVD projection to machine precision without an SVD per step.
+    """
+    for _ in range(2):
+        r = x[S_ROT:S_ROT + 9]
+        # m = R^T R
+        m00 = r[0] * r[0] + r[3] * r[3] + r[6] * r[6]
+        m01 = r[0] * r[1] + r[3] * r[4] + r[6] * r[7]
+        m02 = r[0] * r[2] + r[3] * r[5] + r[6] * r[8]
+        m11 = r[1] * r[1] + r[4] * r[4] + r[7] * r[7]
+        m12 = r[1] * r[2] + r[4] * r[5] + r[7] * r[8]
+        m22 = r[2] * r[2] + r[5] * r[5] + r[8] * r[8]
+        # k = (3 I - m) / 2 (symmetric)
+        k00, k11, k22 = (3.0 - m00) * 0.5, (3.0 - m11) * 0.5, (3.0 - m22) * 0.5
+        k01, k02, k12 = -m01 * 0.5, -m02 * 0.5, -m12 * 0.5
+        for a in range(3):
+            p0, p1, p2 = r[3 * a], r[3 * a + 1], r[3 * a + 2]
+            r[3 * a] = p0 * k00 + p1 * k01 + p2 * k02
+            r[3 * a + 1] = p0 * k01 + p1 * k11 + p2 * k12
+            r[3 * a + 2] = p0 * k02 + p1 * k12 + p2 * k22
+
+
+@njit
+def apply_floor(x):
+    """Floor at z = 0: if below and descending, set ``z = v_z = 0``."""
+    if x[2] < 0.0 and x[5] < 0.0:
+        x[2] = 0.0
+        x[5] = 0.0
