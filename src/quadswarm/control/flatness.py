@@ -19,7 +19,7 @@ Singularities (Assumption 4): ``c_vec = 0`` and ``z_B || x_C``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -155,7 +155,7 @@ class SwarmFlatness:
     ``forward(state, input) -> flat`` recovers the flat outputs where they are defined.
     """
 
-    inertia: np.ndarray = np.diag([2.64e-3, 2.64e-3, 4.96e-3])  # kg m^2
+    inertia: np.ndarray = field(default_factory=lambda: np.diag([2.64e-3, 2.64e-3, 4.96e-3]))  # kg m^2
     g: float = 9.81
     yaw_mode: str = "exact"  # or "mellinger"
 

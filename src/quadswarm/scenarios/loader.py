@@ -114,15 +114,39 @@ def _cross_check(s: Scenario) -> None:
                 raise ConfigError("comparison.monte_carlo.presets", f"preset {p!r} is not in comparison.presets")
 
 
-def parse_scenario(data: Any, *, source: str = "scenario") -> Scenario:
-    """Validate a mapping (parsed YAML) into a :class:`Scenario`."""
+def _cross_check_002(s) -> None:
+    n = s.topology.followers
+    topology_of(s)
+    if len(s.formation.offsets) != n:
+        raise ConfigError("formation.offsets", f"needs one h_i* per follower ({n}), got {len(s.formation.offsets)}")
+    tr = s.formation.transition
+    if tr is not None and len(tr.to) != n:
+        raise ConfigError("formation.transition.to", f"needs one h_i* per follower ({n})")
+    if len(s.initial.positions) != n + 1:
+        raise ConfigError("initial.positions", f"needs the leader and every follower ({n + 1}), "
+                          f"got {len(s.initial.positions)}")
+    if s.simulation.duration < s.simulation.dt:
+        raise ConfigError("simulation.duration", "must be at least one step dt")
+
+
+def parse_scenario(data: Any, *, source: str = "scenario"):
+    """Validate a mapping (parsed YAML) into a scenario model (chosen by its ``paper`` field)."""
+    from .models002 import Scenario002
+
     if not isinstance(data, dict):
         raise ConfigError("scenario", f"{source} must contain a YAML mapping at the top level")
+    paper = str(data.get("paper", "000"))
+    if paper not in ("000", "002"):
+        raise ConfigError("paper", f"must be one of '000', '002', got {paper!r}")
+    model = Scenario002 if paper == "002" else Scenario
     try:
-        s = Scenario.model_validate(data)
+        s = model.model_validate(data)
     except ValidationError as e:
         raise _from_validation_error(e) from None
-    _cross_check(s)
+    if paper == "002":
+        _cross_check_002(s)
+    else:
+        _cross_check(s)
     return s
 
 
