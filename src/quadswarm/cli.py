@@ -44,7 +44,8 @@ def _report_status(ds) -> int:
     from .sim.engine import STATUS_NAMES
     bad = [int(r) for r in ds.run.values if int(ds.status.values[r]) != 0]
     for r in bad:
-        print(f"warning: run {r} ({ds.protocol.values[r]}, {ds.preset.values[r]}, {ds.range.values[r] or '-'}): "
+        labels = ", ".join(str(ds[c].values[r]) or "-" for c in ("protocol", "preset", "range") if c in ds.coords)
+        print(f"warning: run {r} ({labels}): "
               f"{STATUS_NAMES[int(ds.status.values[r])]} at t = {float(ds.status_time.values[r]):.3f} s, "
               f"agent {int(ds.status_agent.values[r])}", file=sys.stderr)
     return len(bad)
@@ -58,7 +59,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
     n_bad = _report_status(ds)
     print(f"wrote {out / 'result.nc'} and {out / 'metrics.json'} ({ds.sizes['run']} run(s), "
           f"{ds.sizes['time']} samples)")
-    if ds.sizes["run"] == 1:
+    if s.paper == "002":
+        for name, m in metrics["presets"].items():
+            st = m["formation_settle_time_s"]
+            print(f"  {name}: final formation error {m['final_formation_error_m']:.3g} m, settles (0.05 m) at "
+                  f"{'never' if st is None else f'{st:.2f} s'}, min distance {m['min_pairwise_distance_m']:.3f} m, "
+                  f"motor saturation {100 * m['motor_saturation_fraction']:.2f} %")
+    elif ds.sizes["run"] == 1:
         m = metrics[0]
         for k in ("convergence_time_s@0.05", "velocity_consensus_time_s", "final_formation_error_m", "max_tilt_deg"):
             if k in m:
@@ -66,18 +73,41 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return EXIT_FAIL if n_bad == ds.sizes["run"] else EXIT_OK
 
 
+PAPERS = ("paper-000", "paper-002")
+
+
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce_paper000, write_report
+    from .reproduce002 import reproduce_paper002
     out = Path(args.out)
-    papers = args.papers or ["paper-000"]
+    papers = args.papers or list(PAPERS)
+    for p in papers:
+        if p not in PAPERS:
+            raise ConfigError("PAPER", f"unknown paper {p!r}; choose from {list(PAPERS)}")
     sections = []
     for p in papers:
         if p == "paper-000":
             sections.append(reproduce_paper000(out, draws=args.draws, progress=not args.quiet, quiet=args.quiet))
         else:
-            raise ConfigError("reproduce", f"unknown paper {p!r}; choose from ['paper-000']")
+            sections.append(reproduce_paper002(out, progress=not args.quiet, quiet=args.quiet))
     path = write_report(out, sections)
     print(f"wrote {path}")
+    return EXIT_OK
+
+
+def _cmd_gains(args: argparse.Namespace) -> int:
+    from .reproduce002 import certificate_text, certify
+    s = _load(args)
+    if s.paper != "002":
+        raise ConfigError("scenario", f"{s.name} is a paper-{s.paper} scenario; `gains` certifies paper-002 "
+                          "controllers (use `quadswarm bounds` for paper 000)")
+    cert = certify(s, select=args.select)
+    print(f"Theorem 1-2 certificates (paper 002, Algorithm 1) for {s.name}:")
+    print(certificate_text(cert))
+    if args.select:
+        sel = cert["selected"]["gains"]
+        print(f"\ncertified gains: kp={sel['kp']:.4g} kv={sel['kv']:.4g} kR={sel['kR']:.4g} kw={sel['kw']:.4g} "
+              f"(a={sel['a']:.4g}, Omega1={sel['Omega1']:.3g})")
     return EXIT_OK
 
 
@@ -85,6 +115,9 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     from .coordination.bounds import fixed_time_bounds, format_bounds
     from .scenarios.loader import topology_of
     s = _load(args)
+    if s.paper != "000":
+        raise ConfigError("scenario", f"{s.name} is a paper-{s.paper} scenario; `bounds` is for paper 000 "
+                          "(use `quadswarm gains` for paper 002)")
     ft = s.coordination.fixed_time
     topo = topology_of(s)
     b = [fixed_time_bounds(topo, ft.alpha1, ft.beta1, ft.alpha2, ft.beta2, ft.p, ft.q, form=f, mapping=ft.mapping)
@@ -108,8 +141,12 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     if "scenario" not in ds.attrs:
         raise ConfigError("RESULT", f"{path} has no 'scenario' attribute: not a quadswarm result file")
     out = Path(args.out)
-    is_batch = bool(ds.sizes.get("run", 1) > 1 and any(str(r) for r in ds.range.values))
-    files = save_paper000_figures(None if is_batch else ds, ds if is_batch else None, out)
+    if str(ds.attrs.get("paper")) == "002":
+        from .viz.paper002 import save_paper002_figures
+        files = save_paper002_figures(ds, out)
+    else:
+        is_batch = bool(ds.sizes.get("run", 1) > 1 and any(str(r) for r in ds.range.values))
+        files = save_paper000_figures(None if is_batch else ds, ds if is_batch else None, out)
     for f in files:
         print(f"wrote {f}")
     return EXIT_OK
@@ -134,7 +171,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.set_defaults(fn=_cmd_run)
     sp = sub.add_parser("reproduce", help="reproduce the papers' experiments into a report")
-    sp.add_argument("papers", nargs="*", metavar="PAPER", help="paper-000 (default: all)")
+    sp.add_argument("papers", nargs="*", metavar="PAPER", help="paper-000, paper-002 (default: all)")
     sp.add_argument("--out", default="out", help="output directory (default: out)")
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
     sp.add_argument("--quiet", action="store_true")
@@ -143,6 +180,11 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
     sp.set_defaults(fn=_cmd_bounds)
+    sp = sub.add_parser("gains", help="Theorem 1-2 certificates of a paper-002 scenario's gains (Algorithm 1)")
+    sp.add_argument("scenario")
+    sp.add_argument("--select", action="store_true", help="also print gains that pass Theorem 2")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE")
+    sp.set_defaults(fn=_cmd_gains)
     sp = sub.add_parser("plot", help="figures from a result file, without re-simulating")
     sp.add_argument("result", metavar="RESULT")
     sp.add_argument("--out", required=True)

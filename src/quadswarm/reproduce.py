@@ -50,8 +50,12 @@ def _log(msg: str, quiet: bool) -> None:
 def run_scenario(s: Scenario, out: Path, *, progress: bool = False, figures: bool = True):
     """Simulate a scenario, write ``out/result.nc`` and ``out/metrics.json`` (and figures).
 
-    Returns ``(dataset, per-run metrics)``.
+    Returns ``(dataset, metrics)``: per-run metrics (paper 000) or the metrics.json summary (002).
     """
+    if s.paper == "002":
+        from .reproduce002 import run_scenario_002
+        ds, summary, _ = run_scenario_002(s, out, progress=progress, figures=figures)
+        return ds, summary
     ds = simulate(build_runs(s), progress=progress)
     metrics = run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance,
                           epsilons=s.metrics.epsilons, velocity_epsilon=s.metrics.velocity_epsilon)

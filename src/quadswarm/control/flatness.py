@@ -109,9 +109,10 @@ def flat_agent(acc, jerk, snap, psi, dpsi, ddpsi, g, jm, yaw_mode, out):
     dq = dhx * xx + dhy * xy + dhz * xz
     if yaw_mode == YAW_EXACT:
         # x_B_dot = w_W x x_B etc.; x_C_dot = dpsi y_C; y_C_dot = -dpsi x_C
-        dzx, dzy, dzz = wy * zz - wz * zy, wz * zx - wx * zz, wx * zy - wy * zx
-        dxx, dxy, dxz = wy * xz - wz * xy, wz * xx - wx * xz, wx * xy - wy * xx
-        dyx, dyy, dyz = wy * yz - wz * yy, wz * yx - wx * yz, wx * yy - wy * yx
+        # (only the x, y components enter, since x_C and y_C lie in the horizontal plane)
+        dzx, dzy = wy * zz - wz * zy, wz * zx - wx * zz
+        dxx, dxy = wy * xz - wz * xy, wz * xx - wx * xz
+        dyx, dyy = wy * yz - wz * yy, wz * yx - wx * yz
         dzxc = dzx * cps + dzy * sps + dpsi * (-zx * sps + zy * cps)      # d/dt (z_B . x_C)
         dyyc = -dyx * sps + dyy * cps - dpsi * (yx * cps + yy * sps)      # d/dt (y_B . y_C)
         dxxc = dxx * cps + dxy * sps + dpsi * (-xx * sps + xy * cps)      # d/dt (x_B . x_C)
@@ -180,9 +181,9 @@ class SwarmFlatness:
                                          np.asarray(psi, float)[..., None, :])
         psi = psi[..., 0, :]
         shape = p0.shape[:-2]
-        a = np.ascontiguousarray(p0.reshape(-1, 5, 3))
-        b = np.ascontiguousarray(h.reshape(-1, 5, 3))
-        y = np.ascontiguousarray(psi.reshape(-1, 3))
+        a = np.array(p0.reshape(-1, 5, 3), dtype=float)   # copies: inputs may be broadcast views
+        b = np.array(h.reshape(-1, 5, 3), dtype=float)
+        y = np.array(psi.reshape(-1, 3), dtype=float)
         out = np.empty((a.shape[0], N_FLAT))
         mode = YAW_EXACT if self.yaw_mode == "exact" else YAW_MELLINGER
         _reverse_batch(a, b, y, float(self.g), np.ascontiguousarray(self.inertia, float).ravel(), mode, out)

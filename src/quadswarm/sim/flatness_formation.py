@@ -15,7 +15,7 @@ import math
 
 from .._jit import njit
 from ..control.flatness import F_C, F_M, F_OMEGA, F_R, N_FLAT, flat_agent
-from ..control.formation import C_A, C_M, C_PSI, C_THRUST, N_CTRL, formation_control_agent
+from ..control.formation import C_M, C_PSI, C_THRUST, N_CTRL, formation_control_agent
 from ..planning.polynomial import pp_eval
 from ..vehicles.motors import command_speed, mixer_squared
 from ..vehicles.rigid_body import (
