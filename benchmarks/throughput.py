@@ -8,7 +8,11 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
 
 * ``paper-000-batch``: the paper's formation (4 followers + virtual leader = 5 agents)
   batched over runs so that agents x runs = 5, 100, 1000, 10000, 100000;
-* ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations.
+* ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations;
+* ``paper-002-formation``: paper 002 closed loop (flatness feed-forward, distributed law
+  (17)-(18), mixer, motor lag, rigid body on SO(3), RK4 at 1 kHz), one run with N agents
+  (leader + N - 1 followers on a 1 m lattice, every follower hears the leader, chain among
+  followers), N = 1, 10, 100, 1000, 10000, against the numpy reference in the same run.
 
 Agents are counted including the virtual leader.  Numbers are for one thread unless
 ``--threads`` says otherwise.  Never used as a test: absolute times depend on the machine.
@@ -31,6 +35,52 @@ from quadswarm.sim.runner import simulate
 
 sys.path.insert(0, str(Path(__file__).parent))
 from reference_numpy import simulate_reference  # noqa: E402
+from reference_numpy_002 import simulate_reference_002  # noqa: E402
+
+from quadswarm.scenarios.builder002 import build_runs_002  # noqa: E402
+
+
+def _formation_002(n_agents: int):
+    s = load_scenario("paper-002-open")
+    nf = n_agents - 1
+    side = int(np.ceil(np.sqrt(max(nf, 1) + 1)))
+    cells = [(i - side // 2, j - side // 2) for i in range(side) for j in range(side) if (i, j) != (side // 2, side // 2)]
+    offs = [[float(a), float(b), 0.0] for a, b in cells[:nf]]
+    rng = np.random.default_rng(3)
+    start = np.array([-15.0, 0.0, 1.0])
+    pos = [start.tolist()] + [(start + o + rng.uniform(-0.3, 0.3, 3) * [1, 1, 0]).tolist() for o in offs]
+    edges = [[i, i + 1] for i in range(1, nf)]
+    over = {"topology.followers": max(nf, 1), "topology.edges": edges,
+            "topology.leader_links": [[i, 1.0] for i in range(1, nf + 1)], "formation.offsets": offs or [[1, 0, 0]],
+            "initial.positions": pos if nf else [start.tolist(), (start + [1, 0, 0]).tolist()],
+            "controller.run_presets": ["hummingbird"], "simulation.record": ["position"]}
+    return with_overrides(s, over)
+
+
+def _time_002(n_agents: int, steps: int, with_ref: bool) -> dict:
+    s = _formation_002(n_agents)
+    dt = s.simulation.dt
+    s = with_overrides(s, {"simulation.duration": steps * dt, "simulation.record_rate_hz": 1.0 / (steps * dt)})
+    rs = build_runs_002(s)
+    t0 = time.perf_counter()
+    simulate(rs, chunks=1)
+    first = time.perf_counter() - t0
+    best = np.inf
+    for _ in range(3):
+        t0 = time.perf_counter()
+        simulate(rs, chunks=1)
+        best = min(best, time.perf_counter() - t0)
+    row = {"scenario": "paper-002-formation", "agents": rs.n_agents, "runs": 1, "steps": steps,
+           "agent_steps_per_s": rs.n_agents * steps / best, "closed_loop_steps_per_s": steps / best,
+           "seconds": best, "first_call_s": first}
+    if with_ref:
+        ref_steps = max(5, min(200, int(2e4 / rs.n_agents)))
+        t0 = time.perf_counter()
+        simulate_reference_002(rs, ref_steps, dt)
+        ref = (time.perf_counter() - t0) / ref_steps
+        row["numpy_reference_agent_steps_per_s"] = rs.n_agents / ref
+        row["speedup_vs_numpy"] = row["agent_steps_per_s"] / row["numpy_reference_agent_steps_per_s"]
+    return row
 
 
 def _runs_for(total_agents: int):
@@ -115,6 +165,12 @@ def main() -> None:
         rows.append({"scenario": "paper-000-ring", "agents": rs.n_agents, "runs": 1, "steps": steps,
                      "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
                      "threads": args.threads})
+    for n in (1, 10, 100, 1000, 10000):
+        n_eff = max(n, 2)  # N = 1: the leader alone needs one follower in a formation; reported as 2 agents
+        steps = int(max(50, min(20000, budget / n_eff)))
+        row = _time_002(n_eff, steps, with_ref=True)
+        row["threads"] = args.threads
+        rows.append(row)
     for r in rows:
         if args.json:
             print(json.dumps(r))
