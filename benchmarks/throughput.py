@@ -34,17 +34,17 @@ from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.sim.runner import simulate
 
 sys.path.insert(0, str(Path(__file__).parent))
+from quadswarm.scenarios.builder002 import build_runs_002  # noqa: E402
 from reference_numpy import simulate_reference  # noqa: E402
 from reference_numpy_002 import simulate_reference_002  # noqa: E402
-
-from quadswarm.scenarios.builder002 import build_runs_002  # noqa: E402
 
 
 def _formation_002(n_agents: int):
     s = load_scenario("paper-002-open")
     nf = n_agents - 1
     side = int(np.ceil(np.sqrt(max(nf, 1) + 1)))
-    cells = [(i - side // 2, j - side // 2) for i in range(side) for j in range(side) if (i, j) != (side // 2, side // 2)]
+    mid = side // 2
+    cells = [(i - mid, j - mid) for i in range(side) for j in range(side) if (i, j) != (mid, mid)]
     offs = [[float(a), float(b), 0.0] for a, b in cells[:nf]]
     rng = np.random.default_rng(3)
     start = np.array([-15.0, 0.0, 1.0])
