@@ -164,6 +164,8 @@ def _to_dataset(runs, spec: ModelSpec, rec: np.ndarray, layout, n_rec: int, rec_
         "record_dt_s": rec_dt,
         "status_codes": json.dumps(engine.STATUS_NAMES),
     })
+    if hasattr(runs, "extra_attrs"):
+        ds.attrs.update(runs.extra_attrs())
     for k, u in spec.units.items():
         if k in ds:
             ds[k].attrs["units"] = u
