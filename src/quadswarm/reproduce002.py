@@ -89,11 +89,20 @@ def run_scenario_002(s: Scenario002, out: Path, *, progress: bool = False, figur
     ``metrics.json`` is ``{"scenario", "quadswarm_version", "presets": {name: {...}}, "certificates"}``.
     """
     rs = build_runs_002(s)
+    s = rs.scenario  # the duration may have been extended to the plan
     ds = simulate(rs, progress=progress)
     v = s.vehicle
     pm = preset_metrics(ds, rpm_min=v.rpm_min, rpm_max=v.rpm_max, eps=s.metrics.epsilons[0],
                         goal=np.asarray(s.leader.goal))
     cert = certify(s, rs)
+    if rs.plan is not None:
+        from .analysis.metrics002 import obstacle_metrics
+        om = obstacle_metrics(ds, rs.cylinders, s.leader.corridor.inflation,
+                              s.obstacles.height if s.obstacles is not None else 3.0)
+        for name in pm:
+            pm[name].update({"plan_duration_s": rs.plan.total_duration, "planning_time_s": rs.plan.planning_time_s,
+                             "plan_converged": rs.plan.converged, "plan_iterations": rs.plan.iterations,
+                             **om[name]})
     summary = {"scenario": s.name, "quadswarm_version": __version__, "presets": pm,
                "certificates": {name: {"theorem1_ok": bool(c["theorem1"]["ok"]),
                                        "theorem2_ok": bool(c["theorem2"]["ok"]),

@@ -77,3 +77,23 @@ def preset_metrics(ds: xr.Dataset, *, rpm_min: float, rpm_max: float, eps: float
             m["leader_goal_error_m"] = float(np.linalg.norm(ds.position.values[-1, r, 0] - goal))
         out[name] = m
     return out
+
+
+def clearance_series(ds: xr.Dataset, cylinders: np.ndarray, inflation: float, height: float = 3.0):
+    """Obstacle clearance over time: leader to the inflated cylinders, followers to the raw ones.
+
+    Returns ``(leader (T, R), followers (T, R))`` in m (min over followers).
+    """
+    from ..planning.forest import clearance_to_cylinders
+    p = ds.position.values
+    lead = clearance_to_cylinders(p[:, :, 0], cylinders, inflate=inflation, height=height)
+    fol = clearance_to_cylinders(p[:, :, 1:], cylinders, height=height).min(axis=-1)
+    return lead, fol
+
+
+def obstacle_metrics(ds: xr.Dataset, cylinders: np.ndarray, inflation: float, height: float = 3.0) -> dict:
+    """Per preset: ``min_leader_clearance_inflated_m`` and ``min_follower_clearance_m``."""
+    lead, fol = clearance_series(ds, cylinders, inflation, height)
+    return {str(ds.preset.values[r]): {"min_leader_clearance_inflated_m": float(np.nanmin(lead[:, r])),
+                                        "min_follower_clearance_m": float(np.nanmin(fol[:, r]))}
+            for r in range(ds.sizes["run"])}

@@ -7,13 +7,16 @@ at hover speed (spec 002 Sec. 8.1).
 
 from __future__ import annotations
 
+import json
 import math
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..control.flatness import YAW_EXACT, YAW_MELLINGER
 from ..control.formation import N_GAINS, thrust_reference_norm
+from ..errors import ConfigError
 from ..graph import Topology
 from ..planning.polynomial import PiecewisePolynomial
 from ..sim import flatness_formation as FF
@@ -38,9 +41,52 @@ def _quintic_blend(a: np.ndarray, b: np.ndarray, t0: float, t1: float) -> Piecew
     return PiecewisePolynomial(np.array([t0, t1]), coeffs)
 
 
-def leader_plan(s: Scenario002) -> PiecewisePolynomial:
-    """The leader reference ``p0*(t)``: a quintic (C^4 inside, held after the end)."""
+def obstacles_of(s: Scenario002) -> np.ndarray:
+    """The scenario's cylinders ``(K, 3)`` rows ``(x, y, r)`` (empty without obstacles)."""
+    from ..planning.forest import ForestSpec, random_forest
+    ob = s.obstacles
+    if ob is None:
+        return np.zeros((0, 3))
+    if ob.kind == "cylinders":
+        return np.asarray(ob.cylinders, float).reshape(-1, 3)
+    spec = ForestSpec(count=ob.count, x_range=ob.x_range, y_range=ob.y_range, min_distance=ob.min_distance,
+                      keep_out=ob.keep_out, width_range=ob.width_range, inflation_range=ob.inflation_range,
+                      height=ob.height, seed=ob.seed)
+    start = np.asarray(s.leader.start, float)
+    goal = np.asarray(s.leader.goal, float)
+    try:
+        return random_forest(spec, start[:2], goal[:2])
+    except ValueError as e:
+        raise ConfigError("obstacles.count", str(e)) from None
+
+
+def plan_of(s: Scenario002):
+    """Plan the leader through the scenario's obstacles: ``(PlanResult, Corridor, cylinders)``."""
+    from ..planning.corridor import CorridorSpec, build_corridor
+    from ..planning.leader import PlannerSpec, plan_leader
     ld = s.leader
+    cyl = obstacles_of(s)
+    c = ld.corridor
+    cspec = CorridorSpec(inflation=c.inflation, resolution=c.resolution, bounds=tuple(c.bounds),
+                         z_range=tuple(c.z_range), progress=c.progress, box_range=c.box_range)
+    t0 = time.perf_counter()
+    corridor = build_corridor(cyl, np.asarray(ld.start, float), np.asarray(ld.goal, float), cspec)
+    pl = ld.planner
+    pspec = PlannerSpec(v_max=pl.v_max, omega_max=pl.omega_max, theta_max=pl.theta_max, f_min=pl.f_min,
+                        f_max=pl.f_max, mass=s.vehicle.mass, g=s.vehicle.g, weight_T=pl.weight_T, chi=tuple(pl.chi),
+                        mu=pl.mu, kappa=pl.kappa, rel_cost_tol=pl.rel_cost_tol, max_iter=pl.max_iter,
+                        piece_length=pl.piece_length, initial_speed=pl.initial_speed)
+    res = plan_leader(corridor, np.asarray(ld.start, float), np.asarray(ld.goal, float), pspec)
+    total = time.perf_counter() - t0
+    from dataclasses import replace as _replace
+    return _replace(res, planning_time_s=total), corridor, cyl
+
+
+def leader_plan(s: Scenario002) -> PiecewisePolynomial:
+    """The leader reference ``p0*(t)``: a quintic (C^4 inside, held after the end) or the MINCO plan."""
+    ld = s.leader
+    if ld.kind == "minco":
+        return plan_of(s)[0].trajectory
     return _quintic_blend(np.asarray(ld.start), np.asarray(ld.goal), 0.0, ld.duration)
 
 
@@ -105,6 +151,9 @@ class RunSet002:
     opts: np.ndarray          # (R, N_OPT)
     preset: np.ndarray        # (R,) str
     params: RigidBodyParams
+    plan: object | None = None            # planning.leader.PlanResult for a planned leader
+    corridor: object | None = None        # planning.corridor.Corridor
+    cylinders: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
     @property
     def n_runs(self) -> int:
@@ -131,6 +180,21 @@ class RunSet002:
         return {"gain_kp": (("run",), g[:, 0].copy()), "gain_kv": (("run",), g[:, 1].copy()),
                 "gain_kR": (("run",), g[:, 2].copy()), "gain_kw": (("run",), g[:, 3].copy())}
 
+    def extra_attrs(self) -> dict:
+        """Obstacle map, corridor and plan summary for the result file (JSON strings)."""
+        out = {"obstacles": json.dumps(self.cylinders.tolist())}
+        if self.corridor is not None:
+            out["corridor_path"] = json.dumps(self.corridor.path.tolist())
+            out["corridor_polytopes"] = json.dumps([h.tolist() for h in self.corridor.polytopes])
+            out["corridor_inflation_m"] = float(self.scenario.leader.corridor.inflation)
+        if self.plan is not None:
+            p = self.plan
+            out["plan"] = json.dumps({"duration_s": p.total_duration, "pieces": int(len(p.durations)),
+                                      "converged": p.converged, "iterations": p.iterations,
+                                      "evaluations": p.evaluations, "message": p.message, "cost": p.cost,
+                                      "planning_time_s": p.planning_time_s, "cost_terms": p.cost_terms})
+        return out
+
     def thrust_bound(self, n_samples: int = 2001) -> np.ndarray:
         """``D_i = 1.05 max_t ||h_i*'' + p0*'' + g e3||`` per follower (Assumption 5, spec 9.1 #23)."""
         t = np.linspace(0.0, self.scenario.simulation.duration, n_samples)
@@ -146,7 +210,17 @@ class RunSet002:
 def build_runs_002(s: Scenario002) -> RunSet002:
     """Build the batched run set of a paper-002 scenario (one run per preset)."""
     topo = topology_of(s)
-    leader = leader_plan(s)
+    plan = corridor = None
+    cyl = obstacles_of(s)
+    if s.leader.kind == "minco":
+        plan, corridor, cyl = plan_of(s)
+        leader = plan.trajectory
+        ext = s.simulation.extend_to_plan_s
+        if ext is not None and plan.total_duration + ext > s.simulation.duration:
+            s = s.model_copy(update={"simulation": s.simulation.model_copy(
+                update={"duration": float(np.ceil(plan.total_duration + ext))})})
+    else:
+        leader = leader_plan(s)
     hb, hc = formation_plan(s)
     n = s.topology.followers
     params = rigid_body_params(s)
@@ -175,4 +249,4 @@ def build_runs_002(s: Scenario002) -> RunSet002:
         scenario=s, topology=topo, leader=leader, h_breaks=hb, h_coeffs=hc, psi_ref=psi, x0=x0, gains=gains,
         body=np.broadcast_to(params.row(), (r, params.row().size)).copy(),
         rotor=np.broadcast_to(params.rotor.row(), (r, params.rotor.row().size)).copy(),
-        opts=opts, preset=np.array(runs), params=params)
+        opts=opts, preset=np.array(runs), params=params, plan=plan, corridor=corridor, cylinders=cyl)

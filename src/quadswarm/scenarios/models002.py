@@ -121,6 +121,61 @@ class MinJerkLeader(Strict):
     duration: PositiveFloat = 30.0                              # s
 
 
+class ForestConfig(Strict):
+    """Seeded random cylinder forest (spec 002 Sec. 8.5) or explicit cylinders ``[x, y, r]``."""
+
+    kind: Literal["random-forest", "cylinders"] = "random-forest"
+    count: Annotated[int, Field(ge=0)] = 100
+    x_range: tuple[FiniteFloat, FiniteFloat] = (-13.0, 13.0)
+    y_range: tuple[FiniteFloat, FiniteFloat] = (-10.0, 10.0)
+    min_distance: NonNegFloat = 0.8
+    keep_out: NonNegFloat = 3.5
+    width_range: tuple[PositiveFloat, PositiveFloat] = (0.5, 0.7)
+    inflation_range: tuple[PositiveFloat, PositiveFloat] = (0.5, 1.5)
+    height: PositiveFloat = 3.0
+    seed: Annotated[int, Field(ge=0)] = 1
+    cylinders: list[tuple[FiniteFloat, FiniteFloat, PositiveFloat]] = []
+
+
+class CorridorConfig(Strict):
+    """Corridor construction (spec 002 Sec. 3.9)."""
+
+    inflation: PositiveFloat = 1.75          # r_inf, m: formation circumradius + drone radius + margin
+    resolution: Annotated[float, Field(gt=0, le=1.0)] = 0.1
+    bounds: tuple[FiniteFloat, FiniteFloat, FiniteFloat, FiniteFloat] = (-25.0, 25.0, -25.0, 25.0)
+    z_range: tuple[FiniteFloat, FiniteFloat] = (0.5, 2.5)
+    progress: PositiveFloat = 7.0
+    box_range: PositiveFloat = 3.0
+
+
+class PlannerConfig(Strict):
+    """Problem (6) parameters (spec 002 Sec. 3.10)."""
+
+    v_max: PositiveFloat = 1.5
+    omega_max: PositiveFloat = 2.1
+    theta_max: Annotated[float, Field(gt=0, lt=3.14159)] = 1.05
+    f_min: NonNegFloat = 2.0
+    f_max: PositiveFloat = 20.0
+    weight_T: NonNegFloat = 20.0
+    chi: tuple[PositiveFloat, PositiveFloat, PositiveFloat, PositiveFloat, PositiveFloat] = (1e4, 1e4, 1e4, 1e4, 1e5)
+    mu: PositiveFloat = 1e-2
+    kappa: Annotated[int, Field(ge=2, le=256)] = 16
+    rel_cost_tol: PositiveFloat = 1e-5
+    max_iter: Annotated[int, Field(ge=1, le=100000)] = 3000
+    piece_length: PositiveFloat = 3.0
+    initial_speed: PositiveFloat = 1.0
+
+
+class PlannedLeader(Strict):
+    """Leader planned by MINCO (s = 3) through the corridor of the obstacle map (problem 6)."""
+
+    kind: Literal["minco"] = "minco"
+    start: Vec3 = (-15.0, 0.0, 1.0)
+    goal: Vec3 = (15.0, 0.0, 1.0)
+    planner: PlannerConfig = PlannerConfig()
+    corridor: CorridorConfig = CorridorConfig()
+
+
 class Initial002Config(Strict):
     """Initial positions of all agents, leader first (rest, level, rotors at hover)."""
 
@@ -135,6 +190,7 @@ class Simulation002Config(Strict):
     record: list[Literal[RECORD_CHANNELS_002]] | Literal["all"] = "all"  # type: ignore[valid-type]
     record_dtype: Literal["float32", "float64"] = "float64"
     position_bound_m: PositiveFloat = 1e4                       # |p| beyond: diverged
+    extend_to_plan_s: NonNegFloat | None = 2.0                  # duration >= plan duration + this (None: off)
 
     @model_validator(mode="after")
     def _rates(self) -> Simulation002Config:
@@ -162,7 +218,8 @@ class Scenario002(Strict):
     vehicle: RigidBodyConfig = RigidBodyConfig()
     topology: TopologyConfig
     formation: Formation002Config
-    leader: MinJerkLeader = MinJerkLeader()
+    leader: Annotated[MinJerkLeader | PlannedLeader, Field(discriminator="kind")] = MinJerkLeader()
+    obstacles: ForestConfig | None = None
     initial: Initial002Config
     controller: ControllerConfig = ControllerConfig()
     simulation: Simulation002Config = Simulation002Config()
