@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import time
 from pathlib import Path
 from typing import Any
@@ -122,55 +123,104 @@ def _f(v) -> str:
 
 
 def reproduce_paper002(out: Path, *, progress: bool = True, quiet: bool = False) -> str:
-    """Run the paper-002 experiments into ``out/paper-002`` and return the report section (Markdown)."""
+    """Run the paper-002 experiments into ``out/paper-002`` and return the report section (Markdown).
+
+    ``paper-002-open`` (straight reference, no obstacles) and ``paper-002-forest`` (MINCO
+    through the random forest, the paper's Sec. 5 experiment), both presets each.
+    """
     t0 = time.perf_counter()
     root = out / "paper-002"
-    s = load_scenario("paper-002-open")
-    if not quiet:
-        print("[paper-002] obstacle-free formation flight, presets paper and hummingbird", flush=True)
-    ds, summary, cert = run_scenario_002(s, root / "open", progress=progress, figures=False)
     from .viz.paper002 import save_paper002_figures
-    figs = save_paper002_figures(ds, root)
-    ctext = certificate_text(cert)
+    parts = []
+    for name, sub in (("paper-002-open", "open"), ("paper-002-forest", "forest")):
+        s = load_scenario(name)
+        if not quiet:
+            print(f"[paper-002] {name}: presets {', '.join(s.controller.run_presets)}", flush=True)
+        ds, summary, cert = run_scenario_002(s, root / sub, progress=progress, figures=False)
+        figs = save_paper002_figures(ds, root, prefix=f"{sub}_")
+        parts.append((name, ds, summary, cert, figs))
+    ctext = certificate_text(parts[0][3])
     atomic_write(root / "certificates.txt", lambda p: p.write_text(ctext + "\n"))
-    return _section002(summary, cert, ctext, figs, out, time.perf_counter() - t0)
+    return _section002(parts, ctext, out, time.perf_counter() - t0)
 
 
-def _section002(summary, cert, ctext, figs, out: Path, elapsed: float) -> str:
-    pm = summary["presets"]
+def _metric_table(pm: dict, rows: list[tuple[str, str]]) -> list[str]:
     names = list(pm)
-    lines = ["## Paper 002: differential-flatness distributed formation control", "",
-             f"Scenario `paper-002-open`: leader + 3 followers, triangle formation, straight minimum-jerk "
-             f"leader reference (-15, 0, 1) -> (15, 0, 1) m in 30 s, 35 s of flight, RK4 at 1 kHz, rotor model "
-             f"on. Both gain presets in one batch ({elapsed:.1f} s for the section).", "",
-             "| metric | " + " | ".join(f"`{n}`" for n in names) + " |", "|---|" + "---|" * len(names)]
-    rows = [("final formation error (m)", "final_formation_error_m"),
-            ("max formation error (m)", "max_formation_error_m"),
-            ("mean formation error over 30-35 s (m)", "mean_formation_error_30_35_m"),
-            ("formation settles below 0.05 m at (s)", "formation_settle_time_s"),
-            ("minimum pairwise distance (m)", "min_pairwise_distance_m"),
-            ("motor saturation fraction (whole run)", "motor_saturation_fraction"),
-            ("motor saturation fraction after 3 s", "motor_saturation_fraction_after_3s"),
-            ("max attitude error Psi", "max_attitude_error_psi"),
-            ("leader goal error at 35 s (m)", "leader_goal_error_m")]
+    out = ["| metric | " + " | ".join(f"`{n}`" for n in names) + " |", "|---|" + "---|" * len(names)]
     for label, key in rows:
-        lines.append(f"| {label} | " + " | ".join(_f(pm[n].get(key)) for n in names) + " |")
-    lines += ["", "### Certificates (Theorem 1-2, Algorithm 1)", ""]
-    for name, c in cert["presets"].items():
+        if any(key in pm[n] for n in names):
+            out.append(f"| {label} | " + " | ".join(_f(pm[n].get(key)) for n in names) + " |")
+    return out
+
+
+_ROWS = [("final formation error (m)", "final_formation_error_m"),
+         ("max formation error (m)", "max_formation_error_m"),
+         ("mean formation error over 30-35 s (m)", "mean_formation_error_30_35_m"),
+         ("formation settles below 0.05 m at (s)", "formation_settle_time_s"),
+         ("minimum pairwise distance (m)", "min_pairwise_distance_m"),
+         ("motor saturation fraction (whole run)", "motor_saturation_fraction"),
+         ("motor saturation fraction after 3 s", "motor_saturation_fraction_after_3s"),
+         ("max attitude error Psi", "max_attitude_error_psi"),
+         ("leader goal error at the end (m)", "leader_goal_error_m"),
+         ("plan duration (s)", "plan_duration_s"),
+         ("planning time (s)", "planning_time_s"),
+         ("min leader clearance to the inflated obstacles (m)", "min_leader_clearance_inflated_m"),
+         ("min follower clearance to the obstacles (m)", "min_follower_clearance_m")]
+
+
+def _checks_forest(pm: dict) -> list[str]:
+    """Spec 002 checks 16-18 on the forest run, stated per preset (measured, pass or fail)."""
+    out = []
+    for name, m in pm.items():
+        c16 = (m.get("mean_formation_error_30_35_m") or 1e9) <= 0.3
+        c17 = (m.get("leader_goal_error_m") or 1e9) <= 0.3
+        c18 = (m.get("min_leader_clearance_inflated_m", -1e9) >= -0.3 and m.get("min_follower_clearance_m", -1) >= 0.25)
+        ok = {True: "PASS", False: "FAIL"}
+        out.append(f"- `{name}`: check 16 (mean formation error 30-35 s <= 0.3 m) {ok[c16]} "
+                   f"({_f(m.get('mean_formation_error_30_35_m'))} m); check 17 (goal within 0.3 m) "
+                   f"{ok[c17]} ({_f(m.get('leader_goal_error_m'))} m); check 18 (leader >= r_inf - 0.3, "
+                   f"followers >= 0.25 m from obstacles) {ok[c18]} "
+                   f"({_f(m.get('min_leader_clearance_inflated_m'))} / {_f(m.get('min_follower_clearance_m'))} m).")
+    return out
+
+
+def _section002(parts, ctext, out: Path, elapsed: float) -> str:
+    lines = ["## Paper 002: differential-flatness distributed formation control", "",
+             f"Leader + 3 followers, triangle formation (circumradius 1 m), RK4 at 1 kHz, rotor model on, both gain "
+             f"presets in one batch per scenario ({elapsed:.1f} s for the section).", ""]
+    for name, ds, summary, _cert, figs in parts:
+        pm = summary["presets"]
+        if name == "paper-002-open":
+            lines += ["### Obstacle-free flight (`paper-002-open`)", "",
+                      "Straight rest-to-rest minimum-jerk leader reference (-15, 0, 1) -> (15, 0, 1) m in 30 s, "
+                      "35 s.", ""]
+        else:
+            plan = json.loads(ds.attrs.get("plan", "{}"))
+            conv = "converged" if plan.get("converged") else "NOT converged"
+            lines += ["### Through the forest (`paper-002-forest`, the paper's Sec. 5 experiment)", "",
+                      f"100 seeded cylinders, corridor inflated by r_inf = 1.75 m; the MINCO plan has "
+                      f"{plan.get('pieces')} pieces, lasts {plan.get('duration_s', float('nan')):.2f} s, took "
+                      f"{plan.get('iterations')} L-BFGS iterations ({conv}: "
+                      f"{plan.get('message')}).", ""]
+        lines += _metric_table(pm, _ROWS)
+        if name != "paper-002-open":
+            lines += ["", *_checks_forest(pm)]
+        lines += ["", "Figures:", ""] + [f"![{f.stem}]({f.relative_to(out)})" for f in figs] + [""]
+    cert = parts[0][3]
+    lines += ["### Certificates (Theorem 1-2, Algorithm 1)", ""]
+    for pname, c in cert["presets"].items():
         failed = c["theorem2"]["failed"]
         if failed:
             desc = "; ".join(f"{f['condition']} needs {f['required']:.4g}, has {f['actual']:.4g}" for f in failed)
-            lines.append(f"- **`{name}` gains do NOT satisfy Theorem 2**: {desc}.")
+            lines.append(f"- **`{pname}` gains do NOT satisfy Theorem 2**: {desc}.")
         else:
-            lines.append(f"- `{name}` gains satisfy Theorem 2.")
+            lines.append(f"- `{pname}` gains satisfy Theorem 2.")
         lines.append(f"  Theorem 1 (attitude) {'holds' if c['theorem1']['ok'] else 'fails'}; "
                      f"b-window (0, {c['theorem1']['b_upper']:.4g}).")
     lines += ["", "The paper states its gains were selected by Algorithm 1; with the reconstructed inertia they "
               "are not: Theorem 2 is a sufficient condition that is extremely conservative here (it asks for "
-              "k_omega of order 1e8). The simulations converge anyway.", "", "```", ctext, "```", "", "### Figures", ""]
-    for f in figs:
-        lines.append(f"![{f.stem}]({f.relative_to(out)})")
-    lines += ["", "### Deviations and reconstructions (paper 002)", "",
+              "k_omega of order 1e8). The simulations converge anyway.", "", "```", ctext, "```", ""]
+    lines += ["### Deviations and reconstructions (paper 002)", "",
               "- Equations (1), (2), (9), (12), (26), (35), (39), (40) and (53) are lost in the extraction; the "
               "reconstructions of `docs/paper-002.md` (spec 002) are used: Z-X-Y attitude, x_C construction, exact "
               "yaw rate (Mellinger's approximation is an option), topology 'every follower hears the leader + chain "
@@ -179,6 +229,12 @@ def _section002(summary, cert, ctext, figs, out: Path, elapsed: float) -> str:
               "makes it follow its plan exactly, as the proof assumes.",
               "- `hummingbird` (k_omega = 0.07) is the ZJU so3_control gain set, three of whose four gains coincide "
               "with the paper's; the printed 0.7 may be a typo. Both are reported.",
-              "- This section uses an obstacle-free straight reference; the forest experiment (MINCO planning) is "
-              "not implemented yet.", ""]
+              "- The map, goal, obstacle sizes, inflation and v_max are not in the paper: the Swarm-Playground-like "
+              "forest of spec 8.5 is used. The corridor is A*-equivalent grid search (scipy Dijkstra) + line-of-sight "
+              "shortcut + separating half-spaces instead of RRT* + FIRI; waypoints are free variables (spec 3.7 b); "
+              "the body-rate penalty is the yaw-free tilt rate (spec 3.6). One global plan with the full map "
+              "(no receding horizon).",
+              "- The obstacle-free reference is a rest-to-rest quintic: its jerk jumps at the end (t = 30 s), so the "
+              "flatness feed-forward jumps there (Assumption 2 asks for C^4); the MINCO plan is C^4 inside and "
+              "rest-to-rest at its ends.", ""]
     return "\n".join(lines)

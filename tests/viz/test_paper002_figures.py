@@ -197,3 +197,30 @@ def test_run_selection_errors(ds):
         P.fig3_errors(ds, "nope")
     with pytest.raises(IndexError):
         P.fig_rotors(ds, 5)
+
+
+def test_forest_figures_draw_obstacles_corridor_and_clearance(tmp_path):
+    """Fig. 2 with the map: obstacles and corridor patches come from the result's attributes."""
+    import json as _json
+
+    from quadswarm.scenarios.builder002 import build_runs_002
+    from quadswarm.scenarios.loader import load_scenario, with_overrides
+    from quadswarm.sim.runner import simulate
+    from quadswarm.viz.paper002 import fig_clearance, fig_paths_xy, save_paper002_figures
+
+    s = with_overrides(load_scenario("paper-002-forest"),
+                       {"simulation.duration": 1.0, "simulation.extend_to_plan_s": None,
+                        "controller.run_presets": ["hummingbird"], "obstacles.count": 20,
+                        "leader.corridor.resolution": 0.25})
+    ds = simulate(build_runs_002(s))
+    n_obs = len(_json.loads(ds.attrs["obstacles"]))
+    n_poly = len(_json.loads(ds.attrs["corridor_polytopes"]))
+    fig = fig_paths_xy(ds, 0)
+    ax = fig.axes[0]
+    circles = [p for p in ax.patches if type(p).__name__ == "Circle"]
+    polys = [p for p in ax.patches if type(p).__name__ == "Polygon"]
+    assert len(circles) == 2 * n_obs and len(polys) == n_poly
+    fc = fig_clearance(ds)
+    assert len(fc.axes[0].get_lines()) >= 2
+    files = save_paper002_figures(ds, tmp_path)
+    assert (tmp_path / "fig_clearance.png") in files

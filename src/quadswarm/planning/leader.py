@@ -300,6 +300,21 @@ class LeaderPlanner:
                           planning_time_s=time.perf_counter() - t0, cost_terms=terms)
 
 
+def warm_up() -> float:
+    """Compile (or load from cache) the penalty kernel; returns the seconds it took.
+
+    Called before timing a plan, so that ``planning_time_s`` measures the planner, not numba.
+    """
+    t0 = time.perf_counter()
+    c = np.zeros((1, 6, 3))
+    c[0, 0, 2] = 1.0
+    rows = np.zeros((1, 1, 4))
+    rows[0, 0, 3] = -1.0
+    _penalty_kernel(c, np.ones(1), rows, 2, np.array([1.5, 2.1, 1.05, 2.0, 20.0, 1.0, 9.81, 0.01, 1, 1, 1, 1, 1.0]),
+                    np.zeros_like(c), np.zeros(1), np.zeros(5))
+    return time.perf_counter() - t0
+
+
 def plan_leader(corridor: Corridor, start: np.ndarray, goal: np.ndarray,
                 spec: PlannerSpec = PlannerSpec()) -> PlanResult:
     """Plan a rest-to-rest leader trajectory from ``start`` to ``goal`` (m) through ``corridor``."""

@@ -34,6 +34,7 @@ import math
 import numpy as np
 from scipy.linalg import solve_banded
 
+from .._jit import njit
 from .polynomial import PiecewisePolynomial
 
 __all__ = [
@@ -90,9 +91,26 @@ def beta(k: int, t: np.ndarray | float, n: int) -> np.ndarray:
     return _falling(j, k) * np.power(t[..., None], expo)
 
 
+@njit
+def _beta_all_kernel(t, n, kmax, out):
+    for i in range(t.shape[0]):
+        for k in range(kmax + 1):
+            for j in range(n):
+                if j < k:
+                    out[i, k, j] = 0.0
+                    continue
+                f = 1.0
+                for m in range(j - k + 1, j + 1):
+                    f *= m
+                out[i, k, j] = f * t[i] ** (j - k)
+
+
 def _beta_all(t: np.ndarray, n: int, kmax: int) -> np.ndarray:
-    """``beta^(k)(t_i)`` for k = 0..kmax: shape ``(len(t), kmax+1, n)``."""
-    return np.stack([beta(k, t, n) for k in range(kmax + 1)], axis=1)
+    """``beta^(k)(t_i)`` for k = 0..kmax: shape ``(len(t), kmax+1, n)`` (equals stacking :func:`beta`)."""
+    t = np.ascontiguousarray(t, dtype=float).ravel()
+    out = np.empty((t.shape[0], kmax + 1, n))
+    _beta_all_kernel(t, n, kmax, out)
+    return out
 
 
 def junction_orders(s: int) -> tuple[np.ndarray, np.ndarray]:

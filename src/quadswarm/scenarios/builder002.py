@@ -63,7 +63,8 @@ def obstacles_of(s: Scenario002) -> np.ndarray:
 def plan_of(s: Scenario002):
     """Plan the leader through the scenario's obstacles: ``(PlanResult, Corridor, cylinders)``."""
     from ..planning.corridor import CorridorSpec, build_corridor
-    from ..planning.leader import PlannerSpec, plan_leader
+    from ..planning.leader import PlannerSpec, plan_leader, warm_up
+    warm_up()
     ld = s.leader
     cyl = obstacles_of(s)
     c = ld.corridor

@@ -441,6 +441,7 @@ def fig_paths_xy(ds: xr.Dataset, run: int | str = 0) -> Figure:
     r = _run_index(ds, run)
     fig = new_figure(11.0, 4.8)
     ax = fig.add_subplot()
+    _draw_map(ax, ds)
     agents = _agents(ds)
     idx = {a: k for k, a in enumerate(agents)}
     goal = None
@@ -493,6 +494,76 @@ def fig_paths_xy(ds: xr.Dataset, run: int | str = 0) -> Figure:
     return fig
 
 
+def _corridor_polygons(ds: xr.Dataset) -> list[np.ndarray]:
+    """Vertices (x, y) of each corridor polytope at flight altitude, from the half-space rows."""
+    from scipy.spatial import HalfspaceIntersection
+    if "corridor_polytopes" not in ds.attrs:
+        return []
+    polys = json.loads(ds.attrs["corridor_polytopes"])
+    path = np.asarray(json.loads(ds.attrs["corridor_path"]), float)
+    out = []
+    for k, h in enumerate(polys):
+        h = np.asarray(h, float)
+        h2 = h[np.abs(h[:, 2]) < 0.5][:, [0, 1, 3]]   # vertical faces: n_x x + n_y y + d <= 0
+        inner = 0.5 * (path[k, :2] + path[k + 1, :2])
+        try:
+            hs = HalfspaceIntersection(h2, inner)
+        except Exception:  # noqa: BLE001 - a degenerate polygon is skipped, not fatal for a figure
+            continue
+        v = hs.intersections
+        c = v.mean(axis=0)
+        out.append(v[np.argsort(np.arctan2(v[:, 1] - c[1], v[:, 0] - c[0]))])
+    return out
+
+
+def _draw_map(ax, ds: xr.Dataset) -> None:
+    """Obstacles (raw filled, inflated dashed) and the corridor polygons, if the result has them."""
+    from matplotlib.patches import Circle, Polygon
+    if "obstacles" not in ds.attrs:
+        return
+    cyl = np.asarray(json.loads(ds.attrs["obstacles"]), float).reshape(-1, 3)
+    inflate = float(ds.attrs.get("corridor_inflation_m", 0.0))
+    for k, v in enumerate(_corridor_polygons(ds)):
+        ax.add_patch(Polygon(v, closed=True, fc="tab:green", ec="tab:green", alpha=0.08, lw=0.6,
+                             label="corridor polytopes" if k == 0 else None))
+    for k, (x, y, rad) in enumerate(cyl):
+        ax.add_patch(Circle((x, y), rad, fc="0.35", ec="0.2", lw=0.5, label="obstacles" if k == 0 else None))
+        if inflate > 0:
+            ax.add_patch(Circle((x, y), rad + inflate, fill=False, ec="0.6", lw=0.4, ls=":",
+                                label=f"inflated by $r_{{inf}}$ = {inflate:g} m" if k == 0 else None))
+    if cyl.size:
+        r = cyl[:, 2] + inflate
+        ax.update_datalim(np.c_[cyl[:, 0] - r, cyl[:, 1] - r])
+        ax.update_datalim(np.c_[cyl[:, 0] + r, cyl[:, 1] + r])
+
+
+def fig_clearance(ds: xr.Dataset) -> Figure:
+    """Obstacle clearance over time per preset: leader to the inflated cylinders, followers to the raw ones."""
+    from ..analysis.metrics002 import clearance_series
+    fig = new_figure(10.0, 4.2)
+    ax = fig.add_subplot()
+    if "obstacles" not in ds.attrs:
+        _missing(ax, "no obstacles in this result")
+        return fig
+    cyl = np.asarray(json.loads(ds.attrs["obstacles"]), float).reshape(-1, 3)
+    inflate = float(ds.attrs.get("corridor_inflation_m", 0.0))
+    lead, fol = clearance_series(ds, cyl, inflate)
+    t = ds.time.values
+    for r, name in enumerate(run_labels(ds)):
+        c = preset_color_002(name)
+        ax.plot(t, lead[:, r], color=c, lw=1.4, label=f"{name}: leader to inflated obstacles")
+        ax.plot(t, fol[:, r], color=c, lw=1.0, ls="--", label=f"{name}: closest follower to obstacles")
+    ax.axhline(0.0, color="k", lw=0.8)
+    ax.axhline(0.25, color="tab:red", lw=0.8, ls=":", label="drone radius 0.25 m")
+    ax.set_ylim(-0.5, min(6.0, np.nanmax(np.r_[lead.ravel(), fol.ravel(), 1.0]) + 0.5))
+    _time_axis(ax, t)
+    ax.set_ylabel("horizontal clearance (m)")
+    ax.set_title("Obstacle clearance", fontsize=10)
+    ax.grid(alpha=0.3)
+    fig.legend(fontsize=8, loc="outside right upper")
+    return fig
+
+
 # --------------------------------------------------------------------------------------
 # saving
 # --------------------------------------------------------------------------------------
@@ -504,12 +575,10 @@ def save_paper002_figures(ds: xr.Dataset, out_dir: str | Path, *, prefix: str = 
     Per run (every run, or those of ``runs``: indices or preset labels), with the run's
     preset label in the name: ``fig3_errors_<preset>.png``, ``fig_rotors_<preset>.png``,
     ``fig_paths_xy_<preset>.png``. Then, for the whole dataset (all presets in one figure):
-    ``fig_formation_error.png``, ``fig_min_distance.png``, ``fig_attitude_error.png``.
-    Every name starts with ``prefix``.
-
-    Further keyword arguments are accepted for forward compatibility (obstacle/corridor
-    drawing comes later) and currently ignored, as are the ``obstacles`` / ``corridor``
-    attributes of ``ds``.
+    ``fig_formation_error.png``, ``fig_min_distance.png``, ``fig_attitude_error.png``, and
+    for a result with obstacles ``fig_clearance.png``; the path figure then draws the
+    obstacles, their inflation and the corridor (the paper's Fig. 2). Every name starts with
+    ``prefix``.  Further keyword arguments are accepted for forward compatibility and ignored.
     """
     if kwargs:
         warnings.warn(f"save_paper002_figures: ignoring unsupported options {sorted(kwargs)}",
@@ -531,4 +600,6 @@ def save_paper002_figures(ds: xr.Dataset, out_dir: str | Path, *, prefix: str = 
     _save(fig_formation_error(ds), "fig_formation_error")
     _save(fig_min_distance(ds), "fig_min_distance")
     _save(fig_attitude_error(ds), "fig_attitude_error")
+    if "obstacles" in ds.attrs and json.loads(ds.attrs["obstacles"]):
+        _save(fig_clearance(ds), "fig_clearance")
     return paths
