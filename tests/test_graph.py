@@ -81,3 +81,10 @@ def test_csr_lists_exactly_the_in_neighbours():
     got = {i: sorted(idx[indptr[i]:indptr[i + 1]].tolist()) for i in range(5)}
     assert got == {0: [], 1: [0, 2, 4], 2: [1, 3], 3: [2, 4], 4: [1, 3]}
     assert np.all(w == 1.0)
+
+
+def test_chain_topology_spectrum_paper002_check1():
+    # spec 002 check 1: leader -> 1 only, chain 1-2-3: eig(L1) ~ {0.198, 1.555, 3.247}
+    t = Topology.from_edges(3, [(1, 2), (2, 3)], [(1,)])
+    np.testing.assert_allclose(np.linalg.eigvalsh(t.H()), [0.198062, 1.554958, 3.246980], atol=1e-6)
+    np.testing.assert_allclose(-np.linalg.solve(t.H(), t.L2()).ravel(), np.ones(3), atol=1e-12)

@@ -16,7 +16,7 @@ import numpy as np
 
 from .._jit import njit
 
-__all__ = ["PiecewisePolynomial", "pp_eval", "piecewise_constant_acceleration"]
+__all__ = ["PiecewisePolynomial", "pp_eval", "pp_eval_many", "piecewise_constant_acceleration"]
 
 
 @njit
@@ -65,6 +65,13 @@ def pp_eval(breaks, coeffs, t, order, out):
             out[d, a] = s
 
 
+@njit
+def pp_eval_many(breaks, coeffs, t, order, out):
+    """:func:`pp_eval` at many times: ``t (M,)`` -> ``out (M, order+1, 3)`` (compiled loop)."""
+    for n in range(t.shape[0]):
+        pp_eval(breaks, coeffs, t[n], order, out[n])
+
+
 @dataclass(frozen=True)
 class PiecewisePolynomial:
     """Piecewise polynomial trajectory in R^3.
@@ -97,10 +104,9 @@ class PiecewisePolynomial:
 
     def __call__(self, t: np.ndarray | float, order: int = 0) -> np.ndarray:
         """Derivatives 0..order at times ``t``: shape ``(order+1, *t.shape, 3)``."""
-        tt = np.atleast_1d(np.asarray(t, dtype=float))
+        tt = np.ascontiguousarray(np.atleast_1d(np.asarray(t, dtype=float)).ravel())
         out = np.empty((tt.size, order + 1, 3))
-        for n, ti in enumerate(tt.ravel()):
-            pp_eval(self.breaks, self.coeffs, float(ti), order, out[n])
+        pp_eval_many(self.breaks, self.coeffs, tt, int(order), out)
         out = np.moveaxis(out, 1, 0).reshape((order + 1, *np.shape(t), 3))
         return out
 
