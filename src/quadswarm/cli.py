@@ -111,6 +111,19 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_sweep(args: argparse.Namespace) -> int:
+    from .sweep import run_sweep
+    s = _load(args)
+    res = run_sweep(s, Path(args.out), chunk_runs=args.chunk_runs, executor=args.executor, workers=args.workers,
+                    scheduler=args.scheduler, progress=not args.quiet)
+    print(f"sweep {s.name}: {len(res['runs'])} runs in {res['chunks']} chunks "
+          f"({len(res['computed'])} computed now, {len(res['reused'])} reused); wrote {res['metrics_path']}")
+    bad = [m for m in res["runs"] if m.get("status", 0) != 0]
+    if bad:
+        print(f"warning: {len(bad)} run(s) diverged", file=sys.stderr)
+    return EXIT_OK
+
+
 def _cmd_bounds(args: argparse.Namespace) -> int:
     from .coordination.bounds import fixed_time_bounds, format_bounds
     from .scenarios.loader import topology_of
@@ -176,6 +189,16 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_reproduce)
+    sp = sub.add_parser("sweep", help="resumable Monte-Carlo / parameter sweep in chunks (local, processes, Dask)")
+    sp.add_argument("scenario")
+    sp.add_argument("--out", required=True, help="output directory (chunk files and merged metrics.json)")
+    sp.add_argument("--chunk-runs", type=int, default=200, help="runs per chunk (default 200)")
+    sp.add_argument("--executor", default="local", choices=["local", "processes", "dask"])
+    sp.add_argument("--workers", type=int, default=1)
+    sp.add_argument("--scheduler", default=None, help="Dask scheduler address (default: a local cluster)")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE")
+    sp.add_argument("--quiet", action="store_true")
+    sp.set_defaults(fn=_cmd_sweep)
     sp = sub.add_parser("bounds", help="settling-time bounds of Theorems 1-2 for a scenario")
     sp.add_argument("scenario")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")

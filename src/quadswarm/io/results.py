@@ -56,8 +56,12 @@ def read_result(path: str | Path) -> xr.Dataset:
         return ds.load()
 
 
-def write_json(obj: Any, path: str | Path) -> Path:
-    """Write ``obj`` as pretty JSON, atomically (non-finite floats become ``null``)."""
+def write_json(obj: Any, path: str | Path, *, keep_nonfinite: bool = False) -> Path:
+    """Write ``obj`` as pretty JSON, atomically.
+
+    Non-finite floats become ``null`` (standard JSON), or with ``keep_nonfinite`` stay
+    ``Infinity``/``NaN`` (Python's JSON extension; for internal files that are read back).
+    """
     def clean(o: Any) -> Any:
         if isinstance(o, dict):
             return {str(k): clean(v) for k, v in o.items()}
@@ -65,7 +69,7 @@ def write_json(obj: Any, path: str | Path) -> Path:
             return [clean(v) for v in o]
         if isinstance(o, np.generic):
             o = o.item()
-        if isinstance(o, float) and not np.isfinite(o):
+        if isinstance(o, float) and not np.isfinite(o) and not keep_nonfinite:
             return None
         return o
 

@@ -47,6 +47,9 @@ class RunSet:
     range: np.ndarray         # (R,) str ("" for a single run)
     draw: np.ndarray          # (R,) int, -1 = deterministic set
 
+    #: fields with one entry per run (sliced by sweeps)
+    PER_RUN = ("x0", "offsets", "coord", "track", "vehicle", "limits", "protocol", "preset", "range", "draw")
+
     @property
     def n_runs(self) -> int:
         return self.x0.shape[0]

@@ -156,6 +156,9 @@ class RunSet002:
     corridor: object | None = None        # planning.corridor.Corridor
     cylinders: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))
 
+    #: fields with one entry per run (sliced by sweeps)
+    PER_RUN = ("x0", "gains", "body", "rotor", "opts", "preset")
+
     @property
     def n_runs(self) -> int:
         return self.x0.shape[0]
