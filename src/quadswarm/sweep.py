@@ -28,17 +28,9 @@ import numpy as np
 from . import __version__
 from .errors import ConfigError
 from .io.results import atomic_write, write_json
+from .scenarios import build_run_set
 
 __all__ = ["build_run_set", "slice_runs", "run_chunk", "run_sweep", "fingerprint"]
-
-
-def build_run_set(s):
-    """The run set of a scenario (either paper)."""
-    if s.paper == "002":
-        from .scenarios.builder002 import build_runs_002
-        return build_runs_002(s)
-    from .scenarios.builder import build_runs
-    return build_runs(s)
 
 
 def slice_runs(rs, idx: np.ndarray):
