@@ -52,16 +52,22 @@ def pp_eval(breaks, coeffs, t, order, out):
             k += 1
         tau = t - breaks[k]
     for d in range(order + 1):
-        for a in range(3):
-            if hold and d > 0:
+        if d > deg or (hold and d > 0):
+            for a in range(3):
                 out[d, a] = 0.0
-                continue
+            continue
+        # Horner on the d-th derivative: sum_{n>=d} c_n n!/(n-d)! tau^(n-d), the falling
+        # factorial updated downwards: f(n-1) = f(n) (n-d)/n
+        f0 = 1.0
+        for m in range(deg - d + 1, deg + 1):
+            f0 *= m
+        for a in range(3):
+            f = f0
             s = 0.0
-            for n in range(deg, d - 1, -1):  # Horner on the d-th derivative
-                f = 1.0
-                for m in range(n - d + 1, n + 1):
-                    f *= m
+            for n in range(deg, d - 1, -1):
                 s = s * tau + f * coeffs[k, a, n]
+                if n > d:
+                    f = f * (n - d) / n
             out[d, a] = s
 
 
