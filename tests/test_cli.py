@@ -116,3 +116,29 @@ def test_console_script_exit_code_without_traceback(tmp_path):
                        capture_output=True, text=True)
     assert r.returncode == 2
     assert r.stderr.strip().count("\n") == 0 and "coordination.fixed_time.p" in r.stderr
+
+
+@pytest.mark.parametrize("override,field", [
+    ("simulation.record_rate_hz=0.5", "simulation.record_rate_hz"),      # period 2 s > duration 1 s
+    ("simulation.control_rate_hz=0.5", "simulation.control_rate_hz"),
+    ("topology.leader_links=[[]]", "topology.leader_links[0]"),
+    ("metrics.epsilons=[]", "metrics.epsilons"),
+    ("simulation.record=[positions]", "simulation.record[0]"),
+])
+def test_more_bad_input_exits_2(tmp_path, capsys, override, field):
+    code = main(["run", "paper-000-feasibility", "--out", str(tmp_path / "o"), "--quiet", "--no-figures",
+                 "--set", "simulation.duration=1.0", "--set", override])
+    err = capsys.readouterr().err
+    assert code == 2 and err.startswith(f"error: {field}"), err
+    assert not (tmp_path / "o" / "result.nc").exists()
+
+
+def test_comparison_with_another_primary_epsilon(tmp_path):
+    out = tmp_path / "c"
+    assert main(["run", "paper-000-comparison", "--out", str(out), "--quiet", "--no-figures",
+                 "--set", "comparison.presets=[repro]", "--set", "comparison.protocols=[fixed-time]",
+                 "--set", "comparison.monte_carlo.draws=0", "--set", "simulation.duration=2.0",
+                 "--set", "metrics.epsilons=[0.1]"]) == 0
+    import json
+    m = json.loads((out / "metrics.json").read_text())
+    assert len(m["table2"]) == 4 and (out / "result.nc").is_file()

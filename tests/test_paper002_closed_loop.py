@@ -111,3 +111,9 @@ def test_leader_links_to_one_follower_is_a_valid_chain(tmp_path):
 def test_non_symmetric_follower_block_is_refused(capsys, tmp_path):
     code = main(["gains", "paper-002-open", "--set", "topology.directed=true"])
     assert code == 2 and "topology.directed" in capsys.readouterr().err
+
+
+def test_motor_time_constant_shorter_than_dt_is_refused(tmp_path, capsys):
+    code = main(["run", "paper-002-open", "--out", str(tmp_path / "m"), "--quiet", "--no-figures",
+                 "--set", "vehicle.motor_time_constant=1e-6"])
+    assert code == 2 and capsys.readouterr().err.startswith("error: vehicle.motor_time_constant")

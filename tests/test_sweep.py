@@ -82,3 +82,10 @@ def test_sweep_cli_writes_merged_metrics_and_table2(tmp_path, capsys):
     assert main(args) == 0
     assert "0 computed now, 2 reused" in capsys.readouterr().out
     assert main(["sweep", "paper-000-comparison", "--out", str(out), "--chunk-runs", "0"]) == 2
+
+
+def test_a_different_chunking_does_not_reuse_chunk_files(tmp_path):
+    s = small_comparison()
+    run_sweep(s, tmp_path, chunk_runs=8)
+    res = run_sweep(s, tmp_path, chunk_runs=5)
+    assert res["reused"] == [] and sorted(m["run"] for m in res["runs"]) == list(range(16))

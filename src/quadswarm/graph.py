@@ -108,6 +108,8 @@ class Topology:
                 a[j, i] = w
         for k, e in enumerate(leader_links):
             e = list(e)
+            if len(e) not in (1, 2):
+                raise ConfigError(f"topology.leader_links[{k}]", "must be [i] or [i, weight]")
             i, _, w = parse([e[0], 0, *e[1:]], "leader_links", k)
             a[i, 0] = w
         return cls(a)

@@ -29,6 +29,7 @@ from .analysis.table2 import (
     criteria_comparison,
     criterion_feasibility,
     monte_carlo_stats,
+    primary_key,
     table2_csv,
     table2_rows,
 )
@@ -59,13 +60,15 @@ def run_scenario(s: Scenario, out: Path, *, progress: bool = False, figures: boo
     ds = simulate(build_runs(s), progress=progress)
     metrics = run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance,
                           epsilons=s.metrics.epsilons, velocity_epsilon=s.metrics.velocity_epsilon)
+    summary: dict[str, Any] = {"scenario": s.name, "quadswarm_version": __version__, "runs": metrics}
+    if s.comparison is not None and s.formation.adjacent_pairs:
+        key = primary_key(s.metrics.epsilons)
+        rows = table2_rows(metrics, key)
+        summary["table2"] = rows
+        summary["monte_carlo"] = monte_carlo_stats(metrics, key)
+    # metrics first, files after: a failure leaves neither file behind
     out.mkdir(parents=True, exist_ok=True)
     write_result(ds, out / "result.nc")
-    summary: dict[str, Any] = {"scenario": s.name, "quadswarm_version": __version__, "runs": metrics}
-    if s.comparison is not None:
-        rows = table2_rows(metrics)
-        summary["table2"] = rows
-        summary["monte_carlo"] = monte_carlo_stats(metrics)
     write_json(summary, out / "metrics.json")
     if figures:
         from .viz.paper000 import save_paper000_figures
@@ -100,6 +103,12 @@ def _csv(rows: list[dict], columns: list[str]) -> str:
         w.writerow([(f"{r[c]:.3f}" if isinstance(r[c], float) and math.isfinite(r[c]) else
                      ("inf" if isinstance(r[c], float) and math.isinf(r[c]) else r[c])) for c in columns])
     return buf.getvalue()
+
+
+def monte_carlo_csv(mc: list[dict]) -> str:
+    """CSV of :func:`quadswarm.analysis.table2.monte_carlo_stats` rows."""
+    return _csv(mc, ["preset", "protocol", "range", "draws", "not_converged", "mean_s", "sd_s", "min_s", "max_s",
+                     "mean_converged_s"])
 
 
 def _f(v: float | None) -> str:
@@ -142,8 +151,7 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
     rows = table2_rows(metrics)
     mc = monte_carlo_stats(metrics)
     atomic_write(root / "table2.csv", lambda p: p.write_text(table2_csv(rows)))
-    atomic_write(root / "monte_carlo.csv", lambda p: p.write_text(
-        _csv(mc, ["preset", "protocol", "range", "draws", "not_converged", "mean_s", "sd_s", "min_s", "max_s"])))
+    atomic_write(root / "monte_carlo.csv", lambda p: p.write_text(monte_carlo_csv(mc)))
     crit = criteria_comparison(rows, mc, metrics, preset="repro")
     crit_lit = criteria_comparison(rows, mc, (), preset="paper-literal")
     c4 = {p: criterion_feasibility(m) for p, (_, m) in feas.items()}

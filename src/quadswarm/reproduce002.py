@@ -12,6 +12,7 @@ import numpy as np
 from . import __version__
 from .analysis.metrics002 import preset_metrics
 from .control.gains import check_theorem1, check_theorem2, format_certificate, select_gains
+from .errors import ConfigError
 from .io.results import atomic_write, write_json, write_result
 from .scenarios.builder002 import RunSet002, build_runs_002
 from .scenarios.loader import load_scenario
@@ -39,12 +40,11 @@ def certify(s: Scenario002, rs: RunSet002 | None = None, *, select: bool = False
     om = s.certificates.Omega1
     out: dict[str, Any] = {"D": d, "Omega1": om, "presets": {}}
     # initial attitude errors: R_i(0) = level vs the R_i* the controller commands at t = 0
-    psi0 = _initial_psi(rs)
-    for name in s.controller.run_presets:
+    for r, name in enumerate(s.controller.run_presets):
         g = s.controller.presets[name]
         t1 = check_theorem1(g.kR, g.kw, jl)
         t2 = check_theorem2(rs.topology, jl, d, om, g.kp, g.kv, g.kR, g.kw, v_sign=s.certificates.v_sign,
-                            Psi0=psi0)
+                            Psi0=_initial_psi(rs, r))
         out["presets"][name] = {"theorem1": t1, "theorem2": t2}
     if select:
         out["selected"] = select_gains(rs.topology, jl, d, Omega1=om, kp=s.controller.presets[
@@ -52,8 +52,8 @@ def certify(s: Scenario002, rs: RunSet002 | None = None, *, select: bool = False
     return out
 
 
-def _initial_psi(rs: RunSet002) -> np.ndarray:
-    """``Psi(R_i(0), R_i*(0))`` of the followers from the controller at t = 0."""
+def _initial_psi(rs: RunSet002, run: int = 0) -> np.ndarray:
+    """``Psi(R_i(0), R_i*(0))`` of the followers from the controller (gains of ``run``) at t = 0."""
     from .control.flatness import N_FLAT
     from .control.formation import C_PSI, N_CTRL, formation_control_agent
     from .planning.polynomial import PiecewisePolynomial
@@ -66,7 +66,7 @@ def _initial_psi(rs: RunSet002) -> np.ndarray:
     psi = []
     for i in range(1, rs.n_agents):
         formation_control_agent(i, rs.x0[0], 0, 3, 6, 15, href, lead, rs.psi_ref[i], indptr, indices, weights,
-                                rs.gains[0], rs.params.g, jm, 0, work, out)
+                                rs.gains[run], rs.params.g, jm, 0, work, out)
         psi.append(out[C_PSI])
     return np.asarray(psi)
 
@@ -95,7 +95,14 @@ def run_scenario_002(s: Scenario002, out: Path, *, progress: bool = False, figur
     v = s.vehicle
     pm = preset_metrics(ds, rpm_min=v.rpm_min, rpm_max=v.rpm_max, eps=s.metrics.epsilons[0],
                         goal=np.asarray(s.leader.goal))
-    cert = certify(s, rs)
+    try:
+        cert = certify(s, rs)
+        cert_summary = {name: {"theorem1_ok": bool(c["theorem1"]["ok"]), "theorem2_ok": bool(c["theorem2"]["ok"]),
+                               "theorem2_failed": [f["condition"] for f in c["theorem2"]["failed"]]}
+                        for name, c in cert["presets"].items()}
+    except ConfigError as e:  # e.g. a directed follower graph: the theorems do not apply
+        cert = None
+        cert_summary = {"not_applicable": str(e)}
     if rs.plan is not None:
         from .analysis.metrics002 import obstacle_metrics
         om = obstacle_metrics(ds, rs.cylinders, s.leader.corridor.inflation,
@@ -104,11 +111,7 @@ def run_scenario_002(s: Scenario002, out: Path, *, progress: bool = False, figur
             pm[name].update({"plan_duration_s": rs.plan.total_duration, "planning_time_s": rs.plan.planning_time_s,
                              "plan_converged": rs.plan.converged, "plan_iterations": rs.plan.iterations,
                              **om[name]})
-    summary = {"scenario": s.name, "quadswarm_version": __version__, "presets": pm,
-               "certificates": {name: {"theorem1_ok": bool(c["theorem1"]["ok"]),
-                                       "theorem2_ok": bool(c["theorem2"]["ok"]),
-                                       "theorem2_failed": [f["condition"] for f in c["theorem2"]["failed"]]}
-                                for name, c in cert["presets"].items()}}
+    summary = {"scenario": s.name, "quadswarm_version": __version__, "presets": pm, "certificates": cert_summary}
     out.mkdir(parents=True, exist_ok=True)
     write_result(ds, out / "result.nc")
     write_json(summary, out / "metrics.json")

@@ -121,7 +121,7 @@ def run_sweep(s, out: str | Path, *, chunk_runs: int = 200, executor: str = "loc
     rs = build_run_set(s)
     n = rs.x0.shape[0]
     chunks = [list(range(a, min(a + chunk_runs, n))) for a in range(0, n, chunk_runs)]
-    fp = fingerprint(s)
+    fp = fingerprint(s) + f"-c{chunk_runs}"  # a different chunking never reuses these files
     sj = json.dumps(s.model_dump(mode="json"))
     done: dict[int, list[dict]] = {}
     for k in range(len(chunks)):
@@ -183,12 +183,15 @@ def run_sweep(s, out: str | Path, *, chunk_runs: int = 200, executor: str = "loc
     runs = [m for k in sorted(done) for m in done[k]]
     summary: dict[str, Any] = {"scenario": s.name, "quadswarm_version": __version__, "fingerprint": fp,
                                "chunks": len(chunks), "runs": runs}
-    if s.paper == "000" and s.comparison is not None:
-        from .analysis.table2 import monte_carlo_stats, table2_csv, table2_rows
-        rows = table2_rows(runs)
+    if s.paper == "000" and s.comparison is not None and s.formation.adjacent_pairs:
+        from .analysis.table2 import monte_carlo_stats, primary_key, table2_csv, table2_rows
+        key = primary_key(s.metrics.epsilons)
+        rows = table2_rows(runs, key)
         summary["table2"] = rows
-        summary["monte_carlo"] = monte_carlo_stats(runs)
+        summary["monte_carlo"] = monte_carlo_stats(runs, key)
         atomic_write(out / "table2.csv", lambda p: p.write_text(table2_csv(rows)))
+        from .reproduce import monte_carlo_csv
+        atomic_write(out / "monte_carlo.csv", lambda p: p.write_text(monte_carlo_csv(summary["monte_carlo"])))
     write_json(summary, out / "metrics.json")
     return {"runs": runs, "chunks": len(chunks), "computed": todo, "reused": reused,
             "metrics_path": out / "metrics.json"}

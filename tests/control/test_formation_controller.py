@@ -110,7 +110,7 @@ def test_desired_attitude_points_zB_along_A_with_the_requested_yaw():
     for _ in range(50):
         a = rng.normal(size=3) + [0, 0, 9.81]
         psi = rng.uniform(-np.pi, np.pi)
-        flag = desired_attitude(*a, np.cos(psi), np.sin(psi), 0.0, 0.0, 9.81, out)
+        flag = desired_attitude(*a, np.cos(psi), np.sin(psi), 0.0, 0.0, 9.81, 9.81, out)
         r = out.reshape(3, 3)
         assert flag == 0
         np.testing.assert_allclose(r[:, 2], a / np.linalg.norm(a), atol=1e-14)
@@ -121,9 +121,9 @@ def test_desired_attitude_points_zB_along_A_with_the_requested_yaw():
 
 def test_assumption_4_guards():
     out = np.empty(9)
-    assert desired_attitude(0.0, 0.0, 0.01, 1.0, 0.0, 0.0, 0.0, 9.81, out) == 1  # |A| ~ 0: reference direction
+    assert desired_attitude(0.0, 0.0, 0.01, 1.0, 0.0, 0.0, 0.0, 9.81, 9.81, out) == 1  # |A| ~ 0: reference direction
     np.testing.assert_allclose(out.reshape(3, 3)[:, 2], [0, 0, 1], atol=1e-15)
-    assert desired_attitude(9.81, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 9.81, out) == 2  # z_B || x_C: y_C construction
+    assert desired_attitude(9.81, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 9.81, 9.81, out) == 2  # z_B || x_C: y_C construction
     r = out.reshape(3, 3)
     np.testing.assert_allclose(r.T @ r, np.eye(3), atol=1e-14)
     np.testing.assert_allclose(r[:, 2], [1, 0, 0], atol=1e-15)

@@ -97,3 +97,11 @@ def test_presets_are_the_spec_values():
     assert (r.kp, r.ki, r.kd, r.feedforward) == (49.0, 0.0, 14.0, True)
     assert (lit.kp, lit.ki, lit.kd, lit.feedforward) == (6.0, 5.0, 8.0, True)
     assert (r.kp_att, r.ki_att, r.kd_att) == (500.0, 300.0, 30.0)
+
+
+def test_tilt_cone_holds_without_the_thrust_floor():
+    """With the floor off and a downward demand (U_bar_z < 0) the commanded tilt stays in the cone."""
+    row = TrackingGains(uz_min_g=None).row(VEH.g)
+    u, phi, theta = thrust_and_attitude(3.0, -2.0, -20.0, 0.0, 0.0, 0.0, VP, row)
+    tilt = math.acos(math.cos(phi) * math.cos(theta))
+    assert tilt <= math.radians(70.0) + 1e-9 and u >= 0.0

@@ -79,3 +79,21 @@ def test_shortcut_keeps_a_collision_free_polyline():
     for a, b in zip(out[:-1], out[1:], strict=True):
         assert segment_disc_distance(a, b, discs[:, :2])[0] > 1.0
     assert len(out) < len(pts)
+
+
+@pytest.mark.parametrize("z_range", [(0.5, 2.5), (0.9, 1.1), (0.2, 2.9)])
+def test_every_disc_is_excluded_whatever_the_corridor_height(forest, z_range):
+    """The 'already outside a face' shortcut must only use the vertical faces (discs are cylinders)."""
+    c = build_corridor(forest, START, GOAL, CorridorSpec(z_range=z_range))
+    for k in range(c.n_polytopes):
+        centres = np.column_stack([c.discs[:, :2], np.ones(len(c.discs))])
+        assert np.all(c.violation(k, centres) > 0), k
+
+
+def test_bad_corridor_heights_are_refused():
+    with pytest.raises(ConfigError) as e:
+        build_corridor(np.zeros((0, 3)), START, GOAL, CorridorSpec(z_range=(2.6, 2.5)))
+    assert e.value.field == "leader.corridor.z_range"
+    with pytest.raises(ConfigError) as e:
+        build_corridor(np.zeros((0, 3)), START, GOAL, CorridorSpec(z_range=(1.5, 2.5)))
+    assert e.value.field == "leader.start"

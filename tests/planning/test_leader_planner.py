@@ -89,9 +89,14 @@ def test_final_plan_passes_check7(setup, plan):
     np.testing.assert_allclose(d0[0], START, atol=1e-9)
     np.testing.assert_allclose(d1[0], GOAL, atol=1e-9)
     np.testing.assert_allclose(d0[1:], 0.0, atol=1e-9)
-    # the end state is approached from inside the last piece (not the held value)
-    dl = traj(plan.total_duration - 1e-12, order=2)
-    np.testing.assert_allclose(dl[1:], 0.0, atol=1e-6)
+    # the end state of the last piece itself (not the held value): exact to 1e-9
+    from numpy.polynomial import polynomial as npp
+    last = traj.coeffs[-1]
+    Tl = plan.durations[-1]
+    end = np.array([[npp.polyval(Tl, npp.polyder(last[a], d)) if d else npp.polyval(Tl, last[a]) for a in range(3)]
+                    for d in range(3)])
+    np.testing.assert_allclose(end[0], GOAL, atol=1e-9)
+    np.testing.assert_allclose(end[1:], 0.0, atol=1e-9)
     t = np.arange(0.0, plan.total_duration, 0.01)
     p, v, a, j = traj(t, order=3)
     # corridor violation <= 0.02 m (each sample in the polytope of its piece)

@@ -40,7 +40,7 @@ def run_osc(dt, T, w0=1.0, limit=1e9, rec_every=1):
     model = (np.array([w0, 2 * w0]), np.array([limit, limit]))
     rec = np.full((n // rec_every + 1, 2, 3, 3), np.nan)
     st, stt, sta = np.zeros(2, np.int64), np.full(2, np.nan), np.full(2, -1, np.int64)
-    OSC_INTEGRATE(model, x, 1, 0, 1, 0.0, dt, 0, n, n, rec_every, 1,
+    OSC_INTEGRATE(model, x, np.zeros((2, 3, 1)), 1, 1, 0.0, dt, 0, n, n, rec_every, 1,
                      np.array([0, 1, 2], np.int64), rec, st, stt, sta)
     return x, rec, st, stt, sta
 
@@ -73,7 +73,7 @@ def test_divergence_stops_only_the_bad_run_and_reports_time_and_agent():
     model = (np.array([1.0, 1.0]), np.array([2.0, 0.9]))  # run 1 trips as soon as |x| > 0.9
     rec = np.full((n + 1, 2, 1, 1), np.nan)
     st, stt, sta = np.zeros(2, np.int64), np.full(2, np.nan), np.full(2, -1, np.int64)
-    OSC_INTEGRATE(model, x, 1, 0, 1, 0.0, 0.01, 0, n, n, 1, 1,
+    OSC_INTEGRATE(model, x, np.zeros((x.shape[0], x.shape[1], 1)), 1, 1, 0.0, 0.01, 0, n, n, 1, 1,
                      np.array([0], np.int64), rec, st, stt, sta)
     assert st[0] == engine.RUNNING
     assert st[1] == engine.DIVERGED_ATTITUDE and sta[1] == 0
@@ -88,7 +88,7 @@ def test_non_finite_state_is_reported():
     model = (np.array([1.0]), np.array([np.inf]))
     rec = np.full((n + 1, 1, 1, 1), np.nan)
     st, stt, sta = np.zeros(1, np.int64), np.full(1, np.nan), np.full(1, -1, np.int64)
-    OSC_INTEGRATE(model, x, 1, 0, 1, 0.0, 0.01, 0, n, n, 1, 1,
+    OSC_INTEGRATE(model, x, np.zeros((x.shape[0], x.shape[1], 1)), 1, 1, 0.0, 0.01, 0, n, n, 1, 1,
                      np.array([0], np.int64), rec, st, stt, sta)
     assert st[0] == engine.DIVERGED_NONFINITE and sta[0] == 0
 
@@ -124,3 +124,15 @@ def test_zero_order_hold_controller_is_first_order_in_its_period():
     # halving the hold period roughly halves the deviation from the continuous controller
     assert 1.6 < e[0] / e[1] < 2.6, e
     assert math.isfinite(e[1]) and e[1] > 0
+
+
+def test_zero_order_hold_does_not_depend_on_how_the_horizon_is_chunked():
+    """The held command persists across kernel calls (controller ticks not aligned with chunks)."""
+    s = load_scenario("paper-000-feasibility")
+    s = with_overrides(s, {"simulation.control_rate_hz": 150.0, "simulation.duration": 2.0,
+                           "simulation.record": ["position", "thrust"]})
+    rs = build_runs(s)
+    one = simulate(rs, chunks=1)
+    many = simulate(rs, chunks=37)   # 37 does not divide the 1000 steps nor the controller period
+    np.testing.assert_array_equal(one.position.values, many.position.values)
+    assert np.nanmin(many.thrust.values[:, :, 1:]) > 0.0

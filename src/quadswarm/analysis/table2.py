@@ -29,6 +29,11 @@ PAPER_TABLE2: dict[tuple[str, str], float] = {
 KEY = "convergence_time_s@0.05"
 
 
+def primary_key(epsilons) -> str:
+    """Metric key of the primary settling tolerance (the first of ``metrics.epsilons``)."""
+    return f"convergence_time_s@{float(epsilons[0]):g}"
+
+
 def table2_rows(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
     """One row per (range, protocol, preset) of the deterministic sets (``draw == -1``)."""
     rows = []
@@ -63,7 +68,8 @@ def table2_csv(rows: Sequence[dict]) -> str:
 
 
 def monte_carlo_stats(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
-    """Mean, sd, max (over converged draws) and the count not converged, per range/protocol/preset."""
+    """Per range/protocol/preset: mean (inf if any draw did not converge), sd and mean over the
+    converged draws, min, max and the count not converged."""
     groups: dict[tuple[str, str, str], list[float]] = {}
     for m in metrics:
         if m["draw"] < 0:
@@ -80,9 +86,11 @@ def monte_carlo_stats(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
         fin = a[np.isfinite(a)]
         out.append({"preset": preset, "protocol": proto, "range": rng, "draws": int(a.size),
                     "not_converged": int(a.size - fin.size),
-                    "mean_s": float(fin.mean()) if fin.size else math.inf,
+                    # the mean is inf as soon as one draw fails: criteria on means must not hide failures
+                    "mean_s": float(a.mean()) if fin.size == a.size else math.inf,
                     "sd_s": float(fin.std(ddof=1)) if fin.size > 1 else 0.0,
-                    "max_s": float(a.max()), "min_s": float(a.min())})
+                    "max_s": float(a.max()), "min_s": float(a.min()),
+                    "mean_converged_s": float(fin.mean()) if fin.size else math.inf})
     return out
 
 
@@ -94,7 +102,7 @@ def _get(rows: Sequence[dict], protocol: str, preset: str, rng: str, field: str 
 
 
 def criteria_comparison(rows: Sequence[dict], mc: Sequence[dict], per_draw: Sequence[dict] = (),
-                        preset: str = "repro") -> list[dict]:
+                        preset: str = "repro", key: str = KEY) -> list[dict]:
     """Criteria 1-3 of spec 000 Sec. 11 (with the 13.1 corrections) for one preset.
 
     Evaluated on the deterministic sets and on the Monte-Carlo means; per draw only
@@ -136,7 +144,7 @@ def criteria_comparison(rows: Sequence[dict], mc: Sequence[dict], per_draw: Sequ
         by = {}
         for m in per_draw:
             if m["draw"] >= 0 and m["preset"] == preset:
-                v = m[KEY] if m["status"] == 0 else math.inf
+                v = m[key] if m["status"] == 0 else math.inf
                 by.setdefault((m["range"], m["draw"]), {})[m["protocol"]] = v
         n = len(by)
         n1 = sum(1 for d in by.values() if d.get("fixed-time", math.inf) < 4.0)

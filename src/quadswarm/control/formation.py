@@ -110,7 +110,7 @@ def formation_control_agent(i, x, pos, vel, rot, omg, href, lead, psi, indptr, i
         out[C_A + k] = -kp * ep - kv * ev + cstar                   # eq. (18)
     cps, sps = math.cos(psi[0]), math.sin(psi[0])
     out[C_GUARD] = desired_attitude(out[C_A], out[C_A + 1], out[C_A + 2], cps, sps,
-                                    acc[0], acc[1], acc[2] + g, rd)
+                                    acc[0], acc[1], acc[2] + g, g, rd)
     r = xi[rot:rot + 9]
     # c_i = A_i . z_B (third column of the actual R)
     out[C_THRUST] = out[C_A] * r[2] + out[C_A + 1] * r[5] + out[C_A + 2] * r[8]

@@ -16,11 +16,11 @@ from .._jit import njit
 
 
 @njit
-def desired_attitude(ax, ay, az, cps, sps, fbx, fby, fbz, out):
+def desired_attitude(ax, ay, az, cps, sps, fbx, fby, fbz, g, out):
     """``R*`` from the thrust vector ``A`` and the yaw (cos, sin), written into ``out`` (9).
 
     Assumption 4 guards (spec 002 Sec. 6, RECONSTRUCTED as memoryless): when ``|A|`` is
-    below ``0.05 g`` the fallback direction ``(fbx, fby, fbz)`` (the reference thrust
+    below ``0.05 g`` (``g`` in m/s^2) the fallback direction ``(fbx, fby, fbz)`` (the reference thrust
     direction) is used; when ``z_B* || x_C`` the y_C construction (Morrell 2018) is used.
 
     Returns
@@ -30,7 +30,7 @@ def desired_attitude(ax, ay, az, cps, sps, fbx, fby, fbz, out):
     """
     flag = 0
     na = math.sqrt(ax * ax + ay * ay + az * az)
-    if na < 0.05 * 9.81:
+    if na < 0.05 * g:
         ax, ay, az = fbx, fby, fbz
         na = math.sqrt(ax * ax + ay * ay + az * az)
         flag = 1

@@ -116,6 +116,8 @@ def thrust_and_attitude(ux, uy, uz, vx, vy, vz, vp, tp):
     if bz < tp[T_UZ_MIN]:
         bz = tp[T_UZ_MIN]
     h2 = bx * bx + by * by
+    if tp[T_TILT_MAX] > 0.0 and bz < 1e-6:
+        bz = 1e-6  # the cone needs an upward component (matters only with the thrust floor off)
     hmax = tp[T_TAN_TILT] * bz  # tilt cone: sqrt(bx^2 + by^2) <= tan(tilt_max) bz
     if tp[T_TILT_MAX] > 0.0 and h2 > hmax * hmax:
         s = hmax / math.sqrt(h2)

@@ -167,8 +167,9 @@ def _polygon(a: np.ndarray, b: np.ndarray, discs: np.ndarray, spec: CorridorSpec
         for k in order:
             c, rho = discs[k, :2], discs[k, 2]
             h = np.asarray(rows, float)
-            if np.any(h[:, :2] @ c + h[:, 3] >= rho):
-                continue  # already fully outside some face
+            vert = np.abs(h[:, 2]) == 0.0      # only vertical faces can separate a vertical cylinder
+            if np.any(h[vert, :2] @ c + h[vert, 3] >= rho):
+                continue  # already fully outside some vertical face
             t = 0.0 if L2 == 0 else float(np.clip((c - a) @ ab / L2, 0.0, 1.0))
             s = a + t * ab
             n = c - s
@@ -183,6 +184,13 @@ def build_corridor(discs: np.ndarray, start: np.ndarray, goal: np.ndarray, spec:
     ``discs`` are the raw cylinders ``(x, y, r)``; they are inflated by ``spec.inflation`` here.
     ``start``/``goal`` are 3-D points at flight altitude.
     """
+    z_lo, z_hi = spec.z_range
+    if not z_lo < z_hi:
+        raise ConfigError("leader.corridor.z_range", f"must have lo < hi, got {spec.z_range}")
+    for name, p in (("leader.start", start), ("leader.goal", goal)):
+        z = float(np.asarray(p)[2])
+        if not z_lo < z < z_hi:
+            raise ConfigError(name, f"height {z:g} m is outside the corridor z_range {spec.z_range}")
     inflated = np.asarray(discs, float).reshape(-1, 3).copy()
     inflated[:, 2] += spec.inflation
     pts = shortcut(grid_path(inflated, start, goal, spec), inflated)

@@ -95,8 +95,9 @@ def formation_plan(s: Scenario002) -> tuple[np.ndarray, np.ndarray]:
     """Formation references ``h_i*(t)`` as piecewise polynomials on common breaks.
 
     Returns ``breaks (K+1,)`` and ``coeffs (N+1, K, 3, 6)`` (row 0, the leader, is zero).
-    Constant offsets are one piece; a transition adds a minimum-jerk piece (Corollary 1 with
-    K = 1, m = 3: the closed form ``h_a + (h_b - h_a)(10 s^3 - 15 s^4 + 6 s^5)``).
+    Constant offsets are one piece; a transition is planned by problem (7) / Corollary 1
+    (:func:`quadswarm.planning.formation_shape.transition`, K = 1, m = 3: rest to rest on
+    ``[start, end]``, held before and after).
     """
     n = s.topology.followers
     h0 = np.asarray(s.formation.offsets, float)
@@ -106,21 +107,13 @@ def formation_plan(s: Scenario002) -> tuple[np.ndarray, np.ndarray]:
         coeffs = np.zeros((n + 1, 1, 3, 6))
         coeffs[1:, 0, :, 0] = h0
         return breaks, coeffs
+    from ..planning.formation_shape import transition
     h1 = np.asarray(tr.to, float)
-    t0, t1 = tr.start, tr.end
-    pieces: list[tuple[float, float]] = []
-    if t0 > 0:
-        pieces.append((0.0, t0))
-    pieces.append((t0, t1))
-    breaks = np.array([p[0] for p in pieces] + [t1])
-    coeffs = np.zeros((n + 1, len(pieces), 3, 6))
-    for i in range(n):
-        k = 0
-        if t0 > 0:
-            coeffs[i + 1, 0, :, 0] = h0[i]
-            k = 1
-        blend = _quintic_blend(h0[i], h1[i], t0, t1)
-        coeffs[i + 1, k] = blend.coeffs[0]
+    plans = [transition(h0[i], h1[i], tr.start, tr.end) for i in range(n)]
+    breaks = plans[0].breaks
+    coeffs = np.zeros((n + 1, *plans[0].coeffs.shape))
+    for i, pp in enumerate(plans):
+        coeffs[i + 1] = pp.coeffs
     return breaks, coeffs
 
 

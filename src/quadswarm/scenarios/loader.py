@@ -52,7 +52,8 @@ def _loc(loc: tuple[Any, ...]) -> str:
 
 def _from_validation_error(e: ValidationError) -> ConfigError:
     err = e.errors()[0]
-    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith(("function-", "literal["))))
+    loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith(("function-", "literal[", "list[",
+                                                                                      "tuple[", "union["))))
     msg = err["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
@@ -127,6 +128,9 @@ def _cross_check_002(s) -> None:
                           f"got {len(s.initial.positions)}")
     if s.simulation.duration < s.simulation.dt:
         raise ConfigError("simulation.duration", "must be at least one step dt")
+    if s.vehicle.motors and s.vehicle.motor_time_constant < s.simulation.dt:
+        raise ConfigError("vehicle.motor_time_constant", f"{s.vehicle.motor_time_constant:g} s is shorter than the "
+                          f"step dt = {s.simulation.dt:g} s (explicit RK4 on the motor lag needs dt < 2.78 tau)")
 
 
 def parse_scenario(data: Any, *, source: str = "scenario"):

@@ -231,7 +231,7 @@ class ComparisonConfig(Strict):
 
 
 class MetricsConfig(Strict):
-    epsilons: list[PositiveFloat] = [0.05, 0.02]        # m, settling tolerances (spec 10.4)
+    epsilons: Annotated[list[PositiveFloat], Field(min_length=1)] = [0.05, 0.02]  # m; the first is primary
     velocity_epsilon: PositiveFloat = 0.05              # m/s
 
 

@@ -66,7 +66,7 @@ RHS = None
 POST_STEP = None
 
 
-def _integrate(model, x, n_diag, n_held, n_work, t0, dt, s0, s1, n_total,
+def _integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total,
               rec_every, ctrl_every, chan_idx, rec, status, status_time, status_agent):
     """Advance all runs from global step ``s0`` to ``s1`` with classical RK4.
 
@@ -76,8 +76,11 @@ def _integrate(model, x, n_diag, n_held, n_work, t0, dt, s0, s1, n_total,
         Parameter arrays passed through to the model functions.
     x : (R, N+1, S) float
         State, advanced in place.
-    n_diag, n_held, n_work : int
-        Sizes of the per-run diagnostics (per agent), held command (per agent) and scratch.
+    held_all : (R, N+1, H) float
+        Latched actuator commands of the zero-order hold; persists across calls, so a
+        simulation split into several calls is identical to one call.
+    n_diag, n_work : int
+        Sizes of the per-run diagnostics (per agent) and of the scratch vector.
     t0, dt : float
         Start time and step (s); step ``s`` starts at ``t0 + s dt``.
     s0, s1, n_total : int
@@ -104,7 +107,7 @@ def _integrate(model, x, n_diag, n_held, n_work, t0, dt, s0, s1, n_total,
         k4 = np.zeros((n_agents, n_state))
         xs = np.zeros((n_agents, n_state))
         diag = np.zeros((n_agents, n_diag))
-        held = np.zeros((n_agents, max(n_held, 1)))
+        held = held_all[r]
         work = np.zeros(max(n_work, 1))
         h2 = 0.5 * dt
         for s in range(s0, s1):
@@ -164,7 +167,7 @@ def make_integrator(rhs, post_step, name: str):
 
     Returns
     -------
-    Compiled function ``integrate(model, x, n_diag, n_held, n_work, t0, dt, s0, s1, n_total,
+    Compiled function ``integrate(model, x, held, n_diag, n_work, t0, dt, s0, s1, n_total,
     rec_every, ctrl_every, chan_idx, rec, status, status_time, status_agent)``.
     """
     g = dict(_integrate.__globals__)

@@ -63,6 +63,10 @@ def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, i
 def _steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
     n = int(round(duration / dt))
     every = max(1, int(round(1.0 / (rate_hz * dt))))
+    if every > n:
+        from ..errors import ConfigError
+        raise ConfigError("simulation.record_rate_hz", f"the recording period {every * dt:g} s exceeds the "
+                          f"duration {duration:g} s")
     # make the horizon a multiple of the recording period so the final state is recorded
     n = int(math.ceil(n / every) * every)
     return n, every
@@ -93,6 +97,10 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50) -> xr.Datas
     dt = sim.dt
     n_total, rec_every = _steps(sim.duration, dt, sim.record_rate_hz)
     ctrl_every = 1 if sim.control_rate_hz is None else max(1, int(round(1.0 / (sim.control_rate_hz * dt))))
+    if ctrl_every > n_total:
+        from ..errors import ConfigError
+        raise ConfigError("simulation.control_rate_hz", f"the controller period {ctrl_every * dt:g} s exceeds the "
+                          f"duration {sim.duration:g} s")
     layout = channel_layout(spec, sim.record)
     chan_idx = np.concatenate([np.arange(c, c + w) for _, c, w in layout]).astype(np.int64)
     dtype = np.float32 if sim.record_dtype == "float32" else np.float64
@@ -110,8 +118,9 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50) -> xr.Datas
         from tqdm import tqdm
         bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False)
     n_work = spec.n_work(n_agents)
+    held = np.zeros((n_runs, n_agents, max(spec.n_held, 1)))  # zero-order hold, persists across chunks
     for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-        spec.integrate(model, x, spec.n_diag, spec.n_held, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
+        spec.integrate(model, x, held, spec.n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
                        ctrl_every, chan_idx, rec, status, status_time, status_agent)
         if bar is not None:
             bar.update(int(s1 - s0))

@@ -98,7 +98,7 @@ def simulate_virtual(topology: Topology, leader: PiecewisePolynomial, coord_rows
     status = np.zeros(n_runs, dtype=np.int64)
     st_t = np.full(n_runs, np.nan)
     st_a = np.full(n_runs, -1, dtype=np.int64)
-    integrate(model, x, N_DIAG, 0, N_WORK, 0.0, dt, 0, n_total, n_total, record_every, 1,
+    integrate(model, x, np.zeros((n_runs, n + 1, 1)), N_DIAG, N_WORK, 0.0, dt, 0, n_total, n_total, record_every, 1,
                      np.arange(N_STATE, dtype=np.int64), rec, status, st_t, st_a)
     return np.arange(n_rec) * record_every * dt, rec, status
 
