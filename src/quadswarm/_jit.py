@@ -64,3 +64,9 @@ def njit(fn):
 def njit_parallel(fn):
     """Compile a kernel that loops over runs with ``numba.prange``."""
     return _compile(fn, parallel=True)
+
+
+def njit_inline(fn):
+    """Like :func:`njit`, and inlined into every caller at numba-IR level (needed for a helper
+    called inside a loop that LLVM should vectorise)."""
+    return _compile(fn, inline="always")

@@ -22,7 +22,7 @@ def test_kernel_matches_numpy_reference(protocol):
                            "simulation.record": "all", "simulation.record_dtype": "float64",
                            "simulation.record_rate_hz": 1.0})
     rs = build_runs(s)
-    ds = simulate(rs)
+    ds = simulate(rs, lanes_min_runs=10**9)  # the per-run kernel (libm, like numpy); lanes: test_lanes.py
     steps = int(round(1.0 / s.simulation.dt))
     ref = simulate_reference(rs, steps, s.simulation.dt)
     got = np.concatenate([ds[k].values[-1] for k in ("position", "velocity", "attitude", "attitude_rate",

@@ -43,6 +43,7 @@ class ModelSpec:
     diag_channels: dict[str, tuple[int, int]]
     units: dict[str, str] = field(default_factory=dict)
     axis_labels: dict[str, list[str]] = field(default_factory=dict)
+    lanes: Callable | None = None          # optional run-vectorised batch kernel (see hierarchical_lanes)
 
 
 def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, int, int]]:
@@ -72,7 +73,7 @@ def _steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
     return n, every
 
 
-def simulate(runs: Any, *, progress: bool = False, chunks: int = 50) -> xr.Dataset:
+def simulate(runs: Any, *, progress: bool = False, chunks: int = 50, lanes_min_runs: int = 8) -> xr.Dataset:
     """Simulate every run of ``runs`` in one compiled batch.
 
     Parameters
@@ -83,6 +84,9 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50) -> xr.Datas
         Show a progress bar (tqdm) over the time horizon.
     chunks
         Number of kernel calls the horizon is split into (only affects the progress bar).
+    lanes_min_runs
+        Batches of at least this many runs use the model's run-vectorised kernel when it has
+        one (paper 000 with a continuous-time controller); the result is the same to rounding.
 
     Returns
     -------
@@ -118,12 +122,16 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50) -> xr.Datas
         from tqdm import tqdm
         bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False)
     n_work = spec.n_work(n_agents)
-    held = np.zeros((n_runs, n_agents, max(spec.n_held, 1)))  # zero-order hold, persists across chunks
-    for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-        spec.integrate(model, x, held, spec.n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
-                       ctrl_every, chan_idx, rec, status, status_time, status_agent)
-        if bar is not None:
-            bar.update(int(s1 - s0))
+    if spec.lanes is not None and ctrl_every == 1 and n_runs >= lanes_min_runs:
+        # batched paper-000 runs: the kernel vectorised over runs
+        spec.lanes(runs, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent, bar)
+    else:
+        held = np.zeros((n_runs, n_agents, max(spec.n_held, 1)))  # zero-order hold, persists across chunks
+        for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
+            spec.integrate(model, x, held, spec.n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
+                           ctrl_every, chan_idx, rec, status, status_time, status_agent)
+            if bar is not None:
+                bar.update(int(s1 - s0))
     if bar is not None:
         bar.close()
     return _to_dataset(runs, spec, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent)

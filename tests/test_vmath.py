@@ -1,0 +1,76 @@
+"""Branch-free elementary functions of the vectorised kernel against numpy."""
+
+import numpy as np
+from numba import njit
+
+from quadswarm import _vmath as vm
+
+
+@njit(cache=True)
+def _apply(fn_id, x, y, out):
+    for i in range(x.size):
+        if fn_id == 0:
+            out[i] = vm.exp(x[i])
+        elif fn_id == 1:
+            out[i] = vm.log(x[i])
+        elif fn_id == 2:
+            out[i] = vm.pow_pos(x[i], y[i])
+        elif fn_id == 3:
+            out[i] = vm.sincos(x[i])[0]
+        elif fn_id == 4:
+            out[i] = vm.sincos(x[i])[1]
+        elif fn_id == 5:
+            out[i] = vm.atan2(x[i], y[i])
+        else:
+            out[i] = vm.asin(x[i])
+
+
+def run(fn_id, x, y=None):
+    out = np.empty_like(x)
+    _apply(fn_id, x, x if y is None else y, out)
+    return out
+
+
+TINY = np.finfo(float).tiny
+
+
+def ulps(got, want, floor=TINY):
+    return np.abs(got - want) / np.spacing(np.maximum(np.abs(want), floor))
+
+
+RNG = np.random.default_rng(0)
+
+
+def test_exp_log():
+    x = np.concatenate([RNG.uniform(-700, 700, 20000), RNG.uniform(-1, 1, 20000), [0.0]])
+    assert ulps(run(0, x), np.exp(x)).max() <= 4
+    y = np.concatenate([10.0 ** RNG.uniform(-300, 300, 20000), RNG.uniform(0.5, 2, 20000)])
+    err = np.abs(run(1, y) - np.log(y))
+    # relative to |log y| away from y = 1, absolute (~1e-16) near it
+    assert np.all(err <= 4 * np.spacing(np.maximum(np.abs(np.log(y)), 0.25)))
+
+
+def test_pow_pos_for_consensus_exponents():
+    a = 10.0 ** RNG.uniform(-12, 6, 40000)
+    b = RNG.choice([0.2, 1.8, 0.5, 2 / 3, 43 / 49, 55 / 49, 0.6, 1.4, 1.0], a.size)
+    e = ulps(run(2, a, b), a**b)
+    # the rounding of y = b log a (|y| <= 33 here) is an absolute error ulp(32) = 7e-15 in y,
+    # i.e. up to ~64 ulp relative in e^y, plus the roundings of log and exp: bound 128 ulp
+    assert e.max() <= 128 and np.median(e) <= 2
+
+
+def test_sin_cos():
+    x = np.concatenate([RNG.uniform(-4, 4, 40000), RNG.uniform(-1e3, 1e3, 20000), [0.0, np.pi / 2, -np.pi]])
+    scale = np.spacing(np.maximum(1.0, np.abs(x)))
+    assert np.max(np.abs(run(3, x) - np.sin(x)) / scale) <= 4
+    assert np.max(np.abs(run(4, x) - np.cos(x)) / scale) <= 4
+
+
+def test_atan2_and_asin():
+    y = RNG.normal(size=40000) * 10.0 ** RNG.uniform(-3, 3, 40000)
+    x = RNG.normal(size=40000) * 10.0 ** RNG.uniform(-3, 3, 40000)
+    assert np.max(np.abs(run(5, y, x) - np.arctan2(y, x))) <= 8 * np.spacing(np.pi)
+    for yy, xx in ((0.0, 1.0), (1.0, 0.0), (0.0, -1.0), (-1.0, 0.0), (1.0, -1.0)):
+        assert abs(run(5, np.array([yy]), np.array([xx]))[0] - np.arctan2(yy, xx)) <= 4 * np.spacing(np.pi)
+    s = np.concatenate([RNG.uniform(-1, 1, 40000), [-1.0, 1.0, 0.0, 0.999999]])
+    assert np.max(np.abs(run(6, s) - np.arcsin(s))) <= 8 * np.spacing(np.pi / 2)
