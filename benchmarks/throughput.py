@@ -62,14 +62,7 @@ def _time_002(n_agents: int, steps: int, with_ref: bool) -> dict:
     dt = s.simulation.dt
     s = with_overrides(s, {"simulation.duration": steps * dt, "simulation.record_rate_hz": 1.0 / (steps * dt)})
     rs = build_runs_002(s)
-    t0 = time.perf_counter()
-    simulate(rs, chunks=1)
-    first = time.perf_counter() - t0
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        simulate(rs, chunks=1)
-        best = min(best, time.perf_counter() - t0)
+    first, best = _first_and_best(lambda: simulate(rs, chunks=1))
     row = {"scenario": "paper-002-formation", "agents": rs.n_agents, "runs": 1, "steps": steps,
            "agent_steps_per_s": rs.n_agents * steps / best, "closed_loop_steps_per_s": steps / best,
            "seconds": best, "first_call_s": first}
@@ -116,20 +109,26 @@ def _ring_runs(n_followers: int):
     return s, build_runs(s)
 
 
+def _first_and_best(fn, repeat: int = 3) -> tuple[float, float]:
+    """Seconds of the first call (compile or cache load) and the best of ``repeat`` further calls."""
+    t0 = time.perf_counter()
+    fn()
+    first = time.perf_counter() - t0
+    best = np.inf
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t0)
+    return first, best
+
+
 def _time_kernel(rs, steps: int, dt: float = 0.002) -> tuple[float, float]:
     """Seconds for ``steps`` steps (best of 3) and the first call's time (compile or cache load)."""
     s = rs.scenario
     s2 = with_overrides(s, {"simulation.duration": steps * dt, "simulation.dt": dt,
                             "simulation.record_rate_hz": 1.0 / (steps * dt)})
     rs2 = type(rs)(**{**rs.__dict__, "scenario": s2})
-    t0 = time.perf_counter()
-    simulate(rs2, chunks=1)
-    first = time.perf_counter() - t0
-    best = np.inf
-    for _ in range(3):
-        t0 = time.perf_counter()
-        simulate(rs2, chunks=1)
-        best = min(best, time.perf_counter() - t0)
+    first, best = _first_and_best(lambda: simulate(rs2, chunks=1))
     return best, first
 
 

@@ -40,6 +40,12 @@ def _load(args: argparse.Namespace):
     return s
 
 
+def _require_paper(s, paper: str, command: str, other: str) -> None:
+    if s.paper != paper:
+        raise ConfigError("scenario", f"{s.name} is a paper-{s.paper} scenario; `{command}` is for paper {paper} "
+                          f"(use `quadswarm {other}` instead)")
+
+
 def _report_status(ds) -> int:
     from .sim.engine import STATUS_NAMES
     bad = [int(r) for r in ds.run.values if int(ds.status.values[r]) != 0]
@@ -98,9 +104,7 @@ def _cmd_reproduce(args: argparse.Namespace) -> int:
 def _cmd_gains(args: argparse.Namespace) -> int:
     from .reproduce002 import certificate_text, certify
     s = _load(args)
-    if s.paper != "002":
-        raise ConfigError("scenario", f"{s.name} is a paper-{s.paper} scenario; `gains` certifies paper-002 "
-                          "controllers (use `quadswarm bounds` for paper 000)")
+    _require_paper(s, "002", "gains", "bounds")
     cert = certify(s, select=args.select)
     print(f"Theorem 1-2 certificates (paper 002, Algorithm 1) for {s.name}:")
     print(certificate_text(cert))
@@ -128,9 +132,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     from .coordination.bounds import fixed_time_bounds, format_bounds
     from .scenarios.loader import topology_of
     s = _load(args)
-    if s.paper != "000":
-        raise ConfigError("scenario", f"{s.name} is a paper-{s.paper} scenario; `bounds` is for paper 000 "
-                          "(use `quadswarm gains` for paper 002)")
+    _require_paper(s, "000", "bounds", "gains")
     ft = s.coordination.fixed_time
     topo = topology_of(s)
     b = [fixed_time_bounds(topo, ft.alpha1, ft.beta1, ft.alpha2, ft.beta2, ft.p, ft.q, form=f, mapping=ft.mapping)

@@ -26,8 +26,22 @@ from .models import CoordinationConfig, Scenario, TrackingConfig
 __all__ = ["RunSet", "build_runs", "tracking_gains", "coordination_row", "vehicle_params", "leader_of"]
 
 
+class RunSetBase:
+    """What every run set shares: ``x0 (R, N+1, S)`` and the sizes derived from it."""
+
+    x0: np.ndarray
+
+    @property
+    def n_runs(self) -> int:
+        return self.x0.shape[0]
+
+    @property
+    def n_agents(self) -> int:
+        return self.x0.shape[1]
+
+
 @dataclass(frozen=True)
-class RunSet:
+class RunSet(RunSetBase):
     """Everything one batched simulation needs, with per-run labels.
 
     Arrays have leading axes ``(runs, agents, ...)``; agent 0 is the virtual leader.
@@ -49,14 +63,6 @@ class RunSet:
 
     #: fields with one entry per run (sliced by sweeps)
     PER_RUN = ("x0", "offsets", "coord", "track", "vehicle", "limits", "protocol", "preset", "range", "draw")
-
-    @property
-    def n_runs(self) -> int:
-        return self.x0.shape[0]
-
-    @property
-    def n_agents(self) -> int:
-        return self.x0.shape[1]
 
     @property
     def spec(self):

@@ -22,6 +22,7 @@ from ..planning.polynomial import PiecewisePolynomial
 from ..sim import flatness_formation as FF
 from ..vehicles.motors import RotorParams, hover_rpm
 from ..vehicles.rigid_body import N_STATE, S_POS, S_ROT, S_ROTOR, RigidBodyParams
+from .builder import RunSetBase
 from .loader import topology_of
 from .models002 import Scenario002
 
@@ -129,7 +130,7 @@ def rigid_body_params(s: Scenario002) -> RigidBodyParams:
 
 
 @dataclass(frozen=True)
-class RunSet002:
+class RunSet002(RunSetBase):
     """Arrays of one batched paper-002 simulation (runs = gain presets)."""
 
     scenario: Scenario002
@@ -151,14 +152,6 @@ class RunSet002:
 
     #: fields with one entry per run (sliced by sweeps)
     PER_RUN = ("x0", "gains", "body", "rotor", "opts", "preset")
-
-    @property
-    def n_runs(self) -> int:
-        return self.x0.shape[0]
-
-    @property
-    def n_agents(self) -> int:
-        return self.x0.shape[1]
 
     @property
     def spec(self):
