@@ -7,7 +7,11 @@ Prints one line per case; with ``--json`` one JSON object per line with the keys
 Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)-(4), RK4):
 
 * ``paper-000-batch``: the paper's formation (4 followers + virtual leader = 5 agents)
-  batched over runs so that agents x runs = 5, 100, 1000, 10000, 100000;
+  batched over runs so that agents x runs = 5, 100, 1000, 10000, 100000, once with the
+  continuous-time controller (``controller: continuous``, evaluated at every RK4 stage: the
+  per-run kernel for 1 run, the run-vectorised kernel otherwise) and once with the sampled
+  digital controller at the step rate (``controller: sampled``, 500 Hz at dt = 2 ms: the
+  run x agent kernel of ``sim/hierarchical_sampled.py``);
 * ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations;
 * ``paper-002-formation``: paper 002 closed loop (flatness feed-forward, distributed law
   (17)-(18), mixer, motor lag, rigid body on SO(3), RK4 at 1 kHz), one run with N agents
@@ -146,9 +150,11 @@ def main() -> None:
         agents, runs = rs.n_agents, rs.n_runs
         steps = int(max(50, min(10000, budget / (agents * runs))))
         sec, first = _time_kernel(rs, steps)
-        row = {"scenario": "paper-000-batch", "agents": agents, "runs": runs, "steps": steps,
-               "agent_steps_per_s": agents * runs * steps / sec, "closed_loop_steps_per_s": steps / sec,
-               "seconds": sec, "first_call_s": first, "threads": args.threads}
+        row = {"scenario": "paper-000-batch", "controller": "continuous", "agents": agents, "runs": runs,
+               "steps": steps, "agent_steps_per_s": agents * runs * steps / sec,
+               "closed_loop_steps_per_s": steps / sec, "seconds": sec, "first_call_s": first, "threads": args.threads}
+        s_sampled = with_overrides(rs.scenario, {"simulation.controller": "sampled"})
+        sec_s, first_s = _time_kernel(type(rs)(**{**rs.__dict__, "scenario": s_sampled}), steps)
         if agents * runs <= 10000:
             ref_steps = max(20, min(400, int(2e5 / (agents * runs))))
             t0 = time.perf_counter()
@@ -157,6 +163,9 @@ def main() -> None:
             row["numpy_reference_agent_steps_per_s"] = agents * runs / ref
             row["speedup_vs_numpy"] = row["agent_steps_per_s"] / row["numpy_reference_agent_steps_per_s"]
         rows.append(row)
+        rows.append({**{k: v for k, v in row.items() if "numpy" not in k}, "controller": "sampled",
+                     "agent_steps_per_s": agents * runs * steps / sec_s, "closed_loop_steps_per_s": steps / sec_s,
+                     "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s})
     for n in (100, 1000, 10000):
         s, rs = _ring_runs(n)
         steps = int(max(50, min(10000, budget / rs.n_agents)))
@@ -175,7 +184,8 @@ def main() -> None:
             print(json.dumps(r))
         else:
             extra = f"  x{r['speedup_vs_numpy']:.1f} vs numpy" if "speedup_vs_numpy" in r else ""
-            print(f"{r['scenario']:16s} agents={r['agents']:6d} runs={r['runs']:6d} steps={r['steps']:6d} "
+            ctrl = f" [{r['controller']}]" if "controller" in r else ""
+            print(f"{r['scenario'] + ctrl:30s} agents={r['agents']:6d} runs={r['runs']:6d} steps={r['steps']:6d} "
                   f"{r['agent_steps_per_s'] / 1e6:8.2f} M agent-steps/s{extra}")
 
 

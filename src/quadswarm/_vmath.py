@@ -87,7 +87,16 @@ def _log_hi_lo(x):
     big = m > 1.4142135623730951
     m = m * 0.5 if big else m
     ef = float(e + 1 if big else e)
-    f = (m - 1.0) / (m + 1.0)
+    # f = (m - 1) / (m + 1) with the reciprocal of d = m + 1 in [1.707, 2.415] by Newton's
+    # iteration from the linear guess 1 - d/4 (relative error < 0.05; each step squares it, four
+    # reach < 1 ulp): a vector division costs as much as ~30 fused multiply-adds
+    d = m + 1.0
+    y = 1.0 - 0.25 * d
+    y = y + y * (1.0 - d * y)
+    y = y + y * (1.0 - d * y)
+    y = y + y * (1.0 - d * y)
+    y = y + y * (1.0 - d * y)
+    f = (m - 1.0) * y
     f2 = f * f
     s = 1.0 / 21.0
     s = s * f2 + 1.0 / 19.0
@@ -163,7 +172,12 @@ PI_2 = 1.57079632679489661923
 def _atan_unit(t):
     """atan on [0, 1]."""
     big = t > TAN_PI_8
-    u = (t - 1.0) / (t + 1.0) if big else t
+    return _atan_poly((t - 1.0) / (t + 1.0) if big else t, big)
+
+
+@_inl
+def _atan_poly(u, big):
+    """``atan(u) (+ pi/4 when big)`` for ``|u| <= tan(pi/8)``."""
     u2 = u * u
     p = 1.0 / 41.0
     for n in range(39, 0, -2):
@@ -195,7 +209,10 @@ def atan2(y, x):
     swap = ay > ax
     num = ax if swap else ay
     den = ay if swap else ax
-    a = _atan_unit(num / den)
+    # reduced argument of _atan_unit with a single division: t = num/den, u = (t - 1)/(t + 1)
+    big = num > TAN_PI_8 * den
+    u = (num - den if big else num) / (num + den if big else den)
+    a = _atan_poly(u, big)
     a = PI_2 - a if swap else a
     a = math.pi - a if x < 0.0 else a
     return sign(y) * a

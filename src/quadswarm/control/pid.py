@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import njit
+from .. import _vmath as vm
+from .._jit import njit, njit_inline
 from ..vehicles.euler_drag import (
     V_ARM,
     V_CYAW,
@@ -212,6 +213,96 @@ def track_agent(x, ph, vh, vhat_dot, ip, ia, vp, tp, cmd, dx):
     u1 = kpa * e1 + kia * x[ia + 1] - kda * x[10]
     u2 = kpa * e2 + kia * x[ia + 2] - kda * x[11]
     cmd[7], cmd[8], cmd[9] = torques(u0, u1, u2, x[9], x[10], x[11], vp)
+
+
+N_SCALAR = 15
+
+
+def scalar_params(tp: np.ndarray) -> np.ndarray:
+    """Tracking rows ``(..., N_TRACK)`` -> ``(N_SCALAR, ...)``, the values :func:`track_scalar` takes:
+    ``kp, ki, kd, ff, kp', ki', kd', clamp, attitude clamp, U_z floor, tilt on (1/0), tan(tilt_max),
+    cos(psi_d), sin(psi_d), psi_d``."""
+    tp = np.asarray(tp, dtype=float)
+    return np.stack([tp[..., T_KP], tp[..., T_KI], tp[..., T_KD], tp[..., T_FF], tp[..., T_KP_ATT],
+                     tp[..., T_KI_ATT], tp[..., T_KD_ATT], tp[..., T_INT_CLAMP], tp[..., T_ATT_INT_CLAMP],
+                     tp[..., T_UZ_MIN], (tp[..., T_TILT_MAX] > 0.0).astype(float), tp[..., T_TAN_TILT],
+                     tp[..., T_COS_PSI_D], tp[..., T_SIN_PSI_D], tp[..., T_PSI_D]])
+
+
+@njit_inline
+def track_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy, vdz,
+                 phi, theta, psi, dphi, dtheta, dpsi, ia0, ia1, ia2, ts, vs):
+    """Tracking layer (9)-(14) of one follower on scalars: branch-free and inlinable.
+
+    The same law as :func:`track_agent` (safeguards as selects, elementary functions from
+    :mod:`quadswarm._vmath`) for the vectorised kernels.
+
+    Parameters
+    ----------
+    ex, ey, ez : float
+        Position error ``p_hat - p`` (m).
+    evx, evy, evz : float
+        Velocity error ``v_hat - v`` (m/s), the D-reference of (9).
+    ipx, ipy, ipz, ia0, ia1, ia2 : float
+        Position (m s) and attitude (rad s) integrators.
+    vx, vy, vz : float
+        Velocity (m/s), for the drag compensation of (11).
+    vdx, vdy, vdz : float
+        Virtual acceleration ``v_hat_dot`` (m/s^2), the feed-forward of (9).
+    phi, theta, psi, dphi, dtheta, dpsi : float
+        Euler angles (rad) and rates (rad/s).
+    ts, vs : tuples
+        Tracking values of :func:`scalar_params` and vehicle values of
+        :func:`quadswarm.vehicles.euler_drag.scalar_params`.
+
+    Returns
+    -------
+    ``(U_x, U_y, U_z, u, phi_d, theta_d, tau_phi, tau_theta, tau_psi, dip_x, dip_y, dip_z,
+    dia_0, dia_1, dia_2)``: virtual input (m/s^2), thrust (N), desired roll and pitch (rad),
+    torques of (14), integrator rates (conditional integration when clamped).
+    """
+    kp, ki, kd, ff, kpa, kia, kda, clamp, aclamp, uz_min, tilt_on, tan_tilt, cps, sps, psi_d = ts
+    m, _, g, k1d, k2d, k3d, c0, d0, _, c1, d1, _, c2, d2, _, s0, s1, s2 = vs
+    # eq. (9)
+    ux = kp * ex + ki * ipx + kd * evx + ff * vdx
+    uy = kp * ey + ki * ipy + kd * evy + ff * vdy
+    uz = kp * ez + ki * ipz + kd * evz + ff * vdz
+    dipx = 0.0 if (abs(ipx) >= clamp and ipx * ex > 0.0) else ex
+    dipy = 0.0 if (abs(ipy) >= clamp and ipy * ey > 0.0) else ey
+    dipz = 0.0 if (abs(ipz) >= clamp and ipz * ez > 0.0) else ez
+    # eqs. (10)-(12) with the safeguards (thrust floor, tilt cone)
+    bx = ux + k1d * vx
+    by = uy + k2d * vy
+    bz = max(uz + g + k3d * vz, uz_min)
+    on = tilt_on > 0.0
+    bz = max(bz, 1e-6) if on else bz
+    h2 = bx * bx + by * by
+    hmax = tan_tilt * bz
+    sc = hmax / math.sqrt(max(h2, 1e-300)) if (on and h2 > hmax * hmax) else 1.0
+    bx *= sc
+    by *= sc
+    n2 = bx * bx + by * by + bz * bz
+    u = m * math.sqrt(n2)
+    sr = bx * sps - by * cps                      # |U_bar| sin(phi_d)
+    phi_d = vm.atan2(sr, math.sqrt(max(n2 - sr * sr, 0.0)))  # asin(sr / |U_bar|) without a division
+    theta_d = vm.atan2(bx * cps + by * sps, bz)
+    # eq. (13), derivative on measurement; yaw error wrapped to (-pi, pi]
+    e0 = phi_d - phi
+    e1 = theta_d - theta
+    e2 = psi_d - psi
+    e2 = e2 - 2.0 * math.pi * math.floor((e2 + math.pi) / (2.0 * math.pi))
+    e2 = e2 + 2.0 * math.pi if e2 <= -math.pi else e2
+    dia0 = 0.0 if (abs(ia0) >= aclamp and ia0 * e0 > 0.0) else e0
+    dia1 = 0.0 if (abs(ia1) >= aclamp and ia1 * e1 > 0.0) else e1
+    dia2 = 0.0 if (abs(ia2) >= aclamp and ia2 * e2 > 0.0) else e2
+    u0 = kpa * e0 + kia * ia0 - kda * dphi
+    u1 = kpa * e1 + kia * ia1 - kda * dtheta
+    u2 = kpa * e2 + kia * ia2 - kda * dpsi
+    # eq. (14)
+    t0 = s0 * (u0 - c0 * dtheta * dpsi + d0 * dphi)
+    t1 = s1 * (u1 - c1 * dphi * dpsi + d1 * dtheta)
+    t2 = s2 * (u2 - c2 * dphi * dtheta + d2 * dpsi)
+    return ux, uy, uz, u, phi_d, theta_d, t0, t1, t2, dipx, dipy, dipz, dia0, dia1, dia2
 
 
 #: named tracking presets (spec 000 Sec. 11 and 13.1 item 2)

@@ -22,7 +22,8 @@ import math
 
 import numpy as np
 
-from .._jit import njit
+from .. import _vmath as vm
+from .._jit import njit, njit_inline
 
 FIXED_TIME = 0
 FINITE_TIME = 1
@@ -65,6 +66,23 @@ def sig_pair(x: float, mu: float) -> tuple[float, float]:
         return 0.0, 0.0
     am = a**mu
     return math.copysign(am, x), math.copysign(a * (a / am), x)
+
+
+@njit_inline
+def sig_pair_select(x: float, mu: float) -> tuple[float, float]:
+    """:func:`sig_pair` branch-free (selects and :mod:`quadswarm._vmath`), for vectorised loops."""
+    a = abs(x)
+    am = vm.pow_pos(max(a, 1e-300), mu)
+    sg = vm.sign(x) if a > 1e-300 else 0.0
+    return sg * am, sg * (a * (a / am))
+
+
+@njit_inline
+def sig_select(x: float, gamma: float) -> float:
+    """:func:`sig` branch-free, for vectorised loops."""
+    a = abs(x)
+    sg = vm.sign(x) if a > 1e-300 else 0.0
+    return sg * vm.pow_pos(max(a, 1e-300), gamma)
 
 
 @njit

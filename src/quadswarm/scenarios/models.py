@@ -183,7 +183,13 @@ RECORD_CHANNELS = (
 class SimulationConfig(Strict):
     dt: Annotated[float, Field(gt=0, le=0.01)] = 0.002            # s, RK4 step
     duration: Annotated[float, Field(gt=0, le=3600)] = 20.0       # s
-    control_rate_hz: PositiveFloat | None = None                  # None: continuous-time controller
+    control_rate_hz: PositiveFloat | None = None                  # None: every step (see `controller`)
+    # "continuous": the controller is part of the ODE (evaluated at every RK4 stage); with
+    # control_rate_hz set, only the actuator commands are held between ticks.
+    # "sampled": a digital controller: coordination + tracking once per tick (control_rate_hz,
+    # default 1/dt), outputs held, virtual states and integrators updated by their exact-hold /
+    # rectangular discretisation (sim/hierarchical_sampled.py); the fast run x agent kernel.
+    controller: Literal["continuous", "sampled"] = "continuous"
     record_rate_hz: PositiveFloat = 100.0
     record: list[Literal[RECORD_CHANNELS]] | Literal["all"] = "all"  # type: ignore[valid-type]
     record_dtype: Literal["float32", "float64"] = "float64"

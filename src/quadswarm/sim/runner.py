@@ -44,6 +44,7 @@ class ModelSpec:
     units: dict[str, str] = field(default_factory=dict)
     axis_labels: dict[str, list[str]] = field(default_factory=dict)
     lanes: Callable | None = None          # optional run-vectorised batch kernel (see hierarchical_lanes)
+    sampled: Callable | None = None        # optional sampled-controller kernel (see hierarchical_sampled)
 
 
 def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, int, int]]:
@@ -122,7 +123,13 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50, lanes_min_r
         from tqdm import tqdm
         bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False)
     n_work = spec.n_work(n_agents)
-    if spec.lanes is not None and ctrl_every == 1 and n_runs >= lanes_min_runs:
+    if getattr(sim, "controller", "continuous") == "sampled":
+        if spec.sampled is None:
+            from ..errors import ConfigError
+            raise ConfigError("simulation.controller", f"'sampled' is not available for the {spec.name} model")
+        spec.sampled(runs, x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
+                     status_agent, bar)
+    elif spec.lanes is not None and ctrl_every == 1 and n_runs >= lanes_min_runs:
         # batched paper-000 runs: the kernel vectorised over runs
         spec.lanes(runs, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent, bar)
     else:
