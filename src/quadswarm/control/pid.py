@@ -218,15 +218,14 @@ def track_agent(x, ph, vh, vhat_dot, ip, ia, vp, tp, cmd, dx):
 N_SCALAR = 15
 
 
-def scalar_params(tp: np.ndarray) -> np.ndarray:
-    """Tracking rows ``(..., N_TRACK)`` -> ``(N_SCALAR, ...)``, the values :func:`track_scalar` takes:
+@njit
+def scalar_params(tp):
+    """Tracking row ``(N_TRACK,)`` -> the ``N_SCALAR`` values (a tuple) :func:`track_scalar` takes:
     ``kp, ki, kd, ff, kp', ki', kd', clamp, attitude clamp, U_z floor, tilt on (1/0), tan(tilt_max),
     cos(psi_d), sin(psi_d), psi_d``."""
-    tp = np.asarray(tp, dtype=float)
-    return np.stack([tp[..., T_KP], tp[..., T_KI], tp[..., T_KD], tp[..., T_FF], tp[..., T_KP_ATT],
-                     tp[..., T_KI_ATT], tp[..., T_KD_ATT], tp[..., T_INT_CLAMP], tp[..., T_ATT_INT_CLAMP],
-                     tp[..., T_UZ_MIN], (tp[..., T_TILT_MAX] > 0.0).astype(float), tp[..., T_TAN_TILT],
-                     tp[..., T_COS_PSI_D], tp[..., T_SIN_PSI_D], tp[..., T_PSI_D]])
+    return (tp[T_KP], tp[T_KI], tp[T_KD], tp[T_FF], tp[T_KP_ATT], tp[T_KI_ATT], tp[T_KD_ATT], tp[T_INT_CLAMP],
+            tp[T_ATT_INT_CLAMP], tp[T_UZ_MIN], 1.0 if tp[T_TILT_MAX] > 0.0 else 0.0, tp[T_TAN_TILT],
+            tp[T_COS_PSI_D], tp[T_SIN_PSI_D], tp[T_PSI_D])
 
 
 @njit_inline

@@ -13,13 +13,10 @@ per-run kernel to rounding (``tests/sim/test_lanes.py``).
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import prange
 
-from .. import _vmath as vm
-from .._jit import njit, njit_inline, njit_parallel
+from .._jit import njit, njit_parallel
 from ..control import pid as T
 from ..coordination import protocols as P
 from ..planning.polynomial import pp_eval
@@ -47,22 +44,6 @@ from .hierarchical import (
 BLOCK = 64  # runs per block (one thread works on one block at a time)
 
 
-@njit_inline
-def _sig_pair(x, mu):
-    """``(sig^mu(x), sig^(2-mu)(x))`` (as :func:`..coordination.protocols.sig_pair`), select-only."""
-    a = abs(x)
-    am = vm.pow_pos(max(a, 1e-300), mu)
-    sg = vm.sign(x) if a > 1e-300 else 0.0
-    return sg * am, sg * (a * (a / am))
-
-
-@njit_inline
-def _sig(x, g):
-    a = abs(x)
-    sg = vm.sign(x) if a > 1e-300 else 0.0
-    return sg * vm.pow_pos(max(a, 1e-300), g)
-
-
 @njit
 def _rhs(t, x, dx, diag, acc, vdot, lead, breaks, coeffs, indptr, indices, weights, off, cp, tp, vp, proto):
     """Right-hand side of a block of runs with common parameters.
@@ -78,18 +59,8 @@ def _rhs(t, x, dx, diag, acc, vdot, lead, breaks, coeffs, indptr, indices, weigh
     mu = cp[P.C_MU]
     gv_mu, gv_nu, gp_mu, gp_nu = cp[P.C_GV_MU], cp[P.C_GV_NU], cp[P.C_GP_MU], cp[P.C_GP_NU]
     ck1, ck2, g1, g2, lff = cp[P.C_K1], cp[P.C_K2], cp[P.C_GAMMA1], cp[P.C_GAMMA2], cp[P.C_LEADER_FF]
-    m, g = vp[V.V_MASS], vp[V.V_G]
-    ix, iy, iz, la = vp[V.V_IX], vp[V.V_IY], vp[V.V_IZ], vp[V.V_ARM]
-    k1d, k2d, k3d = vp[V.V_K1] / m, vp[V.V_K2] / m, vp[V.V_K3] / m
-    k4, k5, k6, cy = vp[V.V_K4], vp[V.V_K5], vp[V.V_K6], vp[V.V_CYAW]
-    kp, ki, kd, ff = tp[T.T_KP], tp[T.T_KI], tp[T.T_KD], tp[T.T_FF]
-    clamp, aclamp = tp[T.T_INT_CLAMP], tp[T.T_ATT_INT_CLAMP]
-    uz_min = tp[T.T_UZ_MIN]
-    tilt_on = tp[T.T_TILT_MAX] > 0.0
-    tan_tilt = tp[T.T_TAN_TILT]
-    cps, sps, psi_d = tp[T.T_COS_PSI_D], tp[T.T_SIN_PSI_D], tp[T.T_PSI_D]
-    kpa, kia, kda = tp[T.T_KP_ATT], tp[T.T_KI_ATT], tp[T.T_KD_ATT]
-    two_pi = 2.0 * math.pi
+    ts, vs = T.scalar_params(tp), V.scalar_params(vp)
+    psi_d = tp[T.T_PSI_D]
     for c in range(x.shape[0]):
         for r in range(nb):
             dx[c, 0, r] = 0.0
@@ -118,24 +89,24 @@ def _rhs(t, x, dx, diag, acc, vdot, lead, breaks, coeffs, indptr, indices, weigh
                     for r in range(nb):
                         dp = x[X_PHAT + k, i, r] - sel * x[X_PHAT + k, jj, r] - oj
                         dv = x[X_VHAT + k, i, r] - sel * x[X_VHAT + k, jj, r] - cv
-                        s1, s2 = _sig_pair(dp, mu)
+                        s1, s2 = P.sig_pair_select(dp, mu)
                         acc[0, r] += w * s1
                         acc[1, r] += w * s2
-                        s1, s2 = _sig_pair(dv, mu)
+                        s1, s2 = P.sig_pair_select(dv, mu)
                         acc[2, r] += w * s1
                         acc[3, r] += w * s2
                 elif proto == P.FINITE_TIME:
                     for r in range(nb):
                         dp = x[X_PHAT + k, i, r] - sel * x[X_PHAT + k, jj, r] - oj
                         dv = x[X_VHAT + k, i, r] - sel * x[X_VHAT + k, jj, r] - cv
-                        acc[0, r] += w * _sig(dp, g1)
-                        acc[2, r] += w * _sig(dv, g2)
+                        acc[0, r] += w * P.sig_select(dp, g1)
+                        acc[2, r] += w * P.sig_select(dv, g2)
                 elif proto == P.FINITE_TIME_B:
                     for r in range(nb):
                         dp = x[X_PHAT + k, i, r] - sel * x[X_PHAT + k, jj, r] - oj
                         dv = x[X_VHAT + k, i, r] - sel * x[X_VHAT + k, jj, r] - cv
-                        acc[0, r] += w * _sig(dp, g1)
-                        acc[2, r] += w * _sig(dv, g1)
+                        acc[0, r] += w * P.sig_select(dp, g1)
+                        acc[2, r] += w * P.sig_select(dv, g1)
                 else:
                     for r in range(nb):
                         acc[0, r] += w * (x[X_PHAT + k, i, r] - sel * x[X_PHAT + k, jj, r] - oj)
@@ -167,67 +138,26 @@ def _rhs(t, x, dx, diag, acc, vdot, lead, breaks, coeffs, indptr, indices, weigh
             phi, th, psi = x[X_ETA, i, r], x[X_ETA + 1, i, r], x[X_ETA + 2, i, r]
             dphi, dth, dpsi = x[X_RATE, i, r], x[X_RATE + 1, i, r], x[X_RATE + 2, i, r]
             vdx, vdy, vdz = vdot[0, r], vdot[1, r], vdot[2, r]
-            # eq. (9)
-            ex = x[X_PHAT, i, r] - px
-            ey = x[X_PHAT + 1, i, r] - py
-            ez = x[X_PHAT + 2, i, r] - pz
-            ipx, ipy, ipz = x[X_IPOS, i, r], x[X_IPOS + 1, i, r], x[X_IPOS + 2, i, r]
-            ux = kp * ex + ki * ipx + kd * (x[X_VHAT, i, r] - vx) + ff * vdx
-            uy = kp * ey + ki * ipy + kd * (x[X_VHAT + 1, i, r] - vy) + ff * vdy
-            uz = kp * ez + ki * ipz + kd * (x[X_VHAT + 2, i, r] - vz) + ff * vdz
-            dipx = 0.0 if (abs(ipx) >= clamp and ipx * ex > 0.0) else ex
-            dipy = 0.0 if (abs(ipy) >= clamp and ipy * ey > 0.0) else ey
-            dipz = 0.0 if (abs(ipz) >= clamp and ipz * ez > 0.0) else ez
-            # eqs. (10)-(12) with the safeguards
-            bx = ux + k1d * vx
-            by = uy + k2d * vy
-            bz = max(uz + g + k3d * vz, uz_min)
-            bz = max(bz, 1e-6) if tilt_on else bz
-            h2 = bx * bx + by * by
-            hmax = tan_tilt * bz
-            over = tilt_on and h2 > hmax * hmax
-            sc = hmax / math.sqrt(max(h2, 1e-300)) if over else 1.0
-            bx *= sc
-            by *= sc
-            nbv = math.sqrt(bx * bx + by * by + bz * bz)
-            u = m * nbv
-            sphi = min(1.0, max(-1.0, (bx * sps - by * cps) / nbv))
-            phi_d = vm.asin(sphi)
-            theta_d = vm.atan2(bx * cps + by * sps, bz)
-            # eq. (13), derivative on measurement; psi error wrapped to (-pi, pi]
-            e0 = phi_d - phi
-            e1 = theta_d - th
-            e2 = psi_d - psi
-            e2 = e2 - two_pi * math.floor((e2 + math.pi) / two_pi)
-            e2 = e2 + two_pi if e2 <= -math.pi else e2
-            ia0, ia1, ia2 = x[X_IATT, i, r], x[X_IATT + 1, i, r], x[X_IATT + 2, i, r]
-            dia0 = 0.0 if (abs(ia0) >= aclamp and ia0 * e0 > 0.0) else e0
-            dia1 = 0.0 if (abs(ia1) >= aclamp and ia1 * e1 > 0.0) else e1
-            dia2 = 0.0 if (abs(ia2) >= aclamp and ia2 * e2 > 0.0) else e2
-            u0 = kpa * e0 + kia * ia0 - kda * dphi
-            u1 = kpa * e1 + kia * ia1 - kda * dth
-            u2 = kpa * e2 + kia * ia2 - kda * dpsi
-            # eq. (14)
-            t0_ = ix / la * (u0 - (iy - iz) / ix * dth * dpsi + k4 * la / ix * dphi)
-            t1_ = iy / la * (u1 - (iz - ix) / iy * dphi * dpsi + k5 * la / iy * dth)
-            t2_ = iz / cy * (u2 - (ix - iy) / iz * dphi * dth + k6 / iz * dpsi)
-            # eqs. (3)-(4)
-            sph, cph = vm.sincos(phi)
-            sth, cth = vm.sincos(th)
-            sps_, cps_ = vm.sincos(psi)
-            um = u / m
+            # eqs. (9)-(14), then (3)-(4)
+            ux, uy, uz, u, phi_d, theta_d, t0_, t1_, t2_, dipx, dipy, dipz, dia0, dia1, dia2 = T.track_scalar(
+                x[X_PHAT, i, r] - px, x[X_PHAT + 1, i, r] - py, x[X_PHAT + 2, i, r] - pz,
+                x[X_VHAT, i, r] - vx, x[X_VHAT + 1, i, r] - vy, x[X_VHAT + 2, i, r] - vz,
+                x[X_IPOS, i, r], x[X_IPOS + 1, i, r], x[X_IPOS + 2, i, r], vx, vy, vz, vdx, vdy, vdz,
+                phi, th, psi, dphi, dth, dpsi, x[X_IATT, i, r], x[X_IATT + 1, i, r], x[X_IATT + 2, i, r], ts, vs)
+            ax, ay, az, aphi, ath, apsi = V.derivative_scalar(vx, vy, vz, phi, th, psi, dphi, dth, dpsi, u,
+                                                              t0_, t1_, t2_, vs)
             dx[X_POS, i, r] = vx
             dx[X_POS + 1, i, r] = vy
             dx[X_POS + 2, i, r] = vz
-            dx[X_VEL, i, r] = um * (cph * sth * cps_ + sph * sps_) - k1d * vx
-            dx[X_VEL + 1, i, r] = um * (cph * sth * sps_ - sph * cps_) - k2d * vy
-            dx[X_VEL + 2, i, r] = um * cph * cth - g - k3d * vz
+            dx[X_VEL, i, r] = ax
+            dx[X_VEL + 1, i, r] = ay
+            dx[X_VEL + 2, i, r] = az
             dx[X_ETA, i, r] = dphi
             dx[X_ETA + 1, i, r] = dth
             dx[X_ETA + 2, i, r] = dpsi
-            dx[X_RATE, i, r] = (iy - iz) / ix * dth * dpsi - k4 * la / ix * dphi + la / ix * t0_
-            dx[X_RATE + 1, i, r] = (iz - ix) / iy * dphi * dpsi - k5 * la / iy * dth + la / iy * t1_
-            dx[X_RATE + 2, i, r] = (ix - iy) / iz * dphi * dth - k6 / iz * dpsi + cy / iz * t2_
+            dx[X_RATE, i, r] = aphi
+            dx[X_RATE + 1, i, r] = ath
+            dx[X_RATE + 2, i, r] = apsi
             dx[X_IPOS, i, r] = dipx
             dx[X_IPOS + 1, i, r] = dipy
             dx[X_IPOS + 2, i, r] = dipz

@@ -420,8 +420,8 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
     for g, chunk in enumerate(chunks):
         r_first = chunk[0]
         par[g, :P_TS] = protocol_coefficients(runs.coord[r_first])[:, 0]
-        par[g, P_TS:P_VS] = T.scalar_params(runs.track[r_first])
-        par[g, P_VS:P_LIM] = V.scalar_params(runs.vehicle[r_first])
+        par[g, P_TS:P_VS] = T.scalar_params(np.ascontiguousarray(runs.track[r_first]))
+        par[g, P_VS:P_LIM] = V.scalar_params(np.ascontiguousarray(runs.vehicle[r_first]))
         par[g, P_LIM] = runs.limits[r_first, 0]
         for m, r in enumerate(chunk):
             lanes = m * nf + np.arange(nf)

@@ -100,21 +100,21 @@ def derivative(x, u, tau_phi, tau_theta, tau_psi, vp, out):
 N_SCALAR = 18
 
 
-def scalar_params(vp: np.ndarray) -> np.ndarray:
-    """Vehicle rows ``(..., N_VEHICLE)`` -> ``(N_SCALAR, ...)``: the division-free coefficients
+@njit
+def scalar_params(vp):
+    """Vehicle row ``(N_VEHICLE,)`` -> the ``N_SCALAR`` division-free coefficients (a tuple) that
     :func:`derivative_scalar` and :func:`quadswarm.control.pid.track_scalar` take.
 
     ``m, 1/m, g, K1/m, K2/m, K3/m``, then per axis (roll, pitch, yaw) the coefficients of (4)
     ``c = (I_y - I_z)/I_x, d = K4 l/I_x, b = l/I_x`` (roll; pitch and yaw alike, yaw with
     ``K6/I_z`` and ``c/I_z``), then the torque scales of (14) ``I_x/l, I_y/l, I_z/c``.
     """
-    vp = np.asarray(vp, dtype=float)
-    m, ix, iy, iz, la, cy = (vp[..., k] for k in (V_MASS, V_IX, V_IY, V_IZ, V_ARM, V_CYAW))
-    return np.stack([m, 1.0 / m, vp[..., V_G], vp[..., V_K1] / m, vp[..., V_K2] / m, vp[..., V_K3] / m,
-                     (iy - iz) / ix, vp[..., V_K4] * la / ix, la / ix,
-                     (iz - ix) / iy, vp[..., V_K5] * la / iy, la / iy,
-                     (ix - iy) / iz, vp[..., V_K6] / iz, cy / iz,
-                     ix / la, iy / la, iz / cy])
+    m, ix, iy, iz, la, cy = vp[V_MASS], vp[V_IX], vp[V_IY], vp[V_IZ], vp[V_ARM], vp[V_CYAW]
+    return (m, 1.0 / m, vp[V_G], vp[V_K1] / m, vp[V_K2] / m, vp[V_K3] / m,
+            (iy - iz) / ix, vp[V_K4] * la / ix, la / ix,
+            (iz - ix) / iy, vp[V_K5] * la / iy, la / iy,
+            (ix - iy) / iz, vp[V_K6] / iz, cy / iz,
+            ix / la, iy / la, iz / cy)
 
 
 @njit_inline
