@@ -87,16 +87,7 @@ def _log_hi_lo(x):
     big = m > 1.4142135623730951
     m = m * 0.5 if big else m
     ef = float(e + 1 if big else e)
-    # f = (m - 1) / (m + 1) with the reciprocal of d = m + 1 in [1.707, 2.415] by Newton's
-    # iteration from the linear guess 1 - d/4 (relative error < 0.05; each step squares it, four
-    # reach < 1 ulp): a vector division costs as much as ~30 fused multiply-adds
-    d = m + 1.0
-    y = 1.0 - 0.25 * d
-    y = y + y * (1.0 - d * y)
-    y = y + y * (1.0 - d * y)
-    y = y + y * (1.0 - d * y)
-    y = y + y * (1.0 - d * y)
-    f = (m - 1.0) * y
+    f = (m - 1.0) / (m + 1.0)
     f2 = f * f
     s = 1.0 / 21.0
     s = s * f2 + 1.0 / 19.0

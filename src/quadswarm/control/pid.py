@@ -85,12 +85,10 @@ class TrackingGains:
         ])
 
 
-@njit
+@njit_inline
 def clamped_rate(integral: float, error: float, clamp: float) -> float:
-    """Conditional integration: stop integrating outward once ``|integral| >= clamp``."""
-    if abs(integral) >= clamp and integral * error > 0.0:
-        return 0.0
-    return error
+    """Conditional integration: stop integrating outward once ``|integral| >= clamp`` (a select)."""
+    return 0.0 if (abs(integral) >= clamp and integral * error > 0.0) else error
 
 
 @njit
@@ -229,12 +227,72 @@ def scalar_params(tp):
 
 
 @njit_inline
+def wrap_select(a: float) -> float:
+    """Wrap an angle to (-pi, pi] with a floor and a select (branch-free form of :func:`wrap`)."""
+    a = a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+    return a + 2.0 * math.pi if a <= -math.pi else a
+
+
+@njit_inline
+def position_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy, vdz, ts, vs):
+    """Eqs. (9)-(12) on scalars: virtual input ``U``, thrust ``u`` and desired roll/pitch.
+
+    Branch-free and inlinable (safeguards as selects, :mod:`quadswarm._vmath`); arguments as
+    :func:`track_scalar`.  Returns ``(U_x, U_y, U_z, u, phi_d, theta_d)``.
+    """
+    kp, ki, kd, ff, _, _, _, _, _, uz_min, tilt_on, tan_tilt, cps, sps, _ = ts
+    m, _, g, k1d, k2d, k3d = vs[:6]
+    ux = kp * ex + ki * ipx + kd * evx + ff * vdx     # eq. (9)
+    uy = kp * ey + ki * ipy + kd * evy + ff * vdy
+    uz = kp * ez + ki * ipz + kd * evz + ff * vdz
+    # eqs. (10)-(12) with the safeguards (thrust floor, tilt cone)
+    bx = ux + k1d * vx
+    by = uy + k2d * vy
+    bz = max(uz + g + k3d * vz, uz_min)
+    on = tilt_on > 0.0
+    bz = max(bz, 1e-6) if on else bz
+    h2 = bx * bx + by * by
+    hmax = tan_tilt * bz
+    sc = hmax / math.sqrt(max(h2, 1e-300)) if (on and h2 > hmax * hmax) else 1.0
+    bx *= sc
+    by *= sc
+    n2 = bx * bx + by * by + bz * bz
+    sr = bx * sps - by * cps                      # |U_bar| sin(phi_d)
+    phi_d = vm.atan2(sr, math.sqrt(max(n2 - sr * sr, 0.0)))  # asin(sr / |U_bar|) without a division
+    theta_d = vm.atan2(bx * cps + by * sps, bz)
+    return ux, uy, uz, m * math.sqrt(n2), phi_d, theta_d
+
+
+@njit_inline
+def attitude_errors(phi_d, theta_d, phi, theta, psi, ts):
+    """Attitude errors of (13): ``eta_d - eta``, the yaw error wrapped to (-pi, pi]."""
+    return phi_d - phi, theta_d - theta, wrap_select(ts[14] - psi)
+
+
+@njit_inline
+def attitude_scalar(e0, e1, e2, dphi, dtheta, dpsi, ia0, ia1, ia2, ts, vs):
+    """Eqs. (13)-(14) on scalars: attitude PID (derivative on measurement) and the torque inversion.
+
+    Returns ``(tau_phi, tau_theta, tau_psi)``; ``vs`` holds the division-free coefficients.
+    """
+    kpa, kia, kda = ts[4], ts[5], ts[6]
+    c0, d0, c1, d1, c2, d2, s0, s1, s2 = vs[6], vs[7], vs[9], vs[10], vs[12], vs[13], vs[15], vs[16], vs[17]
+    u0 = kpa * e0 + kia * ia0 - kda * dphi
+    u1 = kpa * e1 + kia * ia1 - kda * dtheta
+    u2 = kpa * e2 + kia * ia2 - kda * dpsi
+    return (s0 * (u0 - c0 * dtheta * dpsi + d0 * dphi),
+            s1 * (u1 - c1 * dphi * dpsi + d1 * dtheta),
+            s2 * (u2 - c2 * dphi * dtheta + d2 * dpsi))
+
+
+@njit_inline
 def track_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy, vdz,
                  phi, theta, psi, dphi, dtheta, dpsi, ia0, ia1, ia2, ts, vs):
     """Tracking layer (9)-(14) of one follower on scalars: branch-free and inlinable.
 
     The same law as :func:`track_agent` (safeguards as selects, elementary functions from
-    :mod:`quadswarm._vmath`) for the vectorised kernels.
+    :mod:`quadswarm._vmath`) for the vectorised kernels: :func:`position_scalar`, then
+    :func:`attitude_scalar`, and the integrator rates.
 
     Parameters
     ----------
@@ -260,48 +318,14 @@ def track_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy,
     dia_0, dia_1, dia_2)``: virtual input (m/s^2), thrust (N), desired roll and pitch (rad),
     torques of (14), integrator rates (conditional integration when clamped).
     """
-    kp, ki, kd, ff, kpa, kia, kda, clamp, aclamp, uz_min, tilt_on, tan_tilt, cps, sps, psi_d = ts
-    m, _, g, k1d, k2d, k3d, c0, d0, _, c1, d1, _, c2, d2, _, s0, s1, s2 = vs
-    # eq. (9)
-    ux = kp * ex + ki * ipx + kd * evx + ff * vdx
-    uy = kp * ey + ki * ipy + kd * evy + ff * vdy
-    uz = kp * ez + ki * ipz + kd * evz + ff * vdz
-    dipx = 0.0 if (abs(ipx) >= clamp and ipx * ex > 0.0) else ex
-    dipy = 0.0 if (abs(ipy) >= clamp and ipy * ey > 0.0) else ey
-    dipz = 0.0 if (abs(ipz) >= clamp and ipz * ez > 0.0) else ez
-    # eqs. (10)-(12) with the safeguards (thrust floor, tilt cone)
-    bx = ux + k1d * vx
-    by = uy + k2d * vy
-    bz = max(uz + g + k3d * vz, uz_min)
-    on = tilt_on > 0.0
-    bz = max(bz, 1e-6) if on else bz
-    h2 = bx * bx + by * by
-    hmax = tan_tilt * bz
-    sc = hmax / math.sqrt(max(h2, 1e-300)) if (on and h2 > hmax * hmax) else 1.0
-    bx *= sc
-    by *= sc
-    n2 = bx * bx + by * by + bz * bz
-    u = m * math.sqrt(n2)
-    sr = bx * sps - by * cps                      # |U_bar| sin(phi_d)
-    phi_d = vm.atan2(sr, math.sqrt(max(n2 - sr * sr, 0.0)))  # asin(sr / |U_bar|) without a division
-    theta_d = vm.atan2(bx * cps + by * sps, bz)
-    # eq. (13), derivative on measurement; yaw error wrapped to (-pi, pi]
-    e0 = phi_d - phi
-    e1 = theta_d - theta
-    e2 = psi_d - psi
-    e2 = e2 - 2.0 * math.pi * math.floor((e2 + math.pi) / (2.0 * math.pi))
-    e2 = e2 + 2.0 * math.pi if e2 <= -math.pi else e2
-    dia0 = 0.0 if (abs(ia0) >= aclamp and ia0 * e0 > 0.0) else e0
-    dia1 = 0.0 if (abs(ia1) >= aclamp and ia1 * e1 > 0.0) else e1
-    dia2 = 0.0 if (abs(ia2) >= aclamp and ia2 * e2 > 0.0) else e2
-    u0 = kpa * e0 + kia * ia0 - kda * dphi
-    u1 = kpa * e1 + kia * ia1 - kda * dtheta
-    u2 = kpa * e2 + kia * ia2 - kda * dpsi
-    # eq. (14)
-    t0 = s0 * (u0 - c0 * dtheta * dpsi + d0 * dphi)
-    t1 = s1 * (u1 - c1 * dphi * dpsi + d1 * dtheta)
-    t2 = s2 * (u2 - c2 * dphi * dtheta + d2 * dpsi)
-    return ux, uy, uz, u, phi_d, theta_d, t0, t1, t2, dipx, dipy, dipz, dia0, dia1, dia2
+    clamp, aclamp = ts[7], ts[8]
+    ux, uy, uz, u, phi_d, theta_d = position_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz,
+                                                    vdx, vdy, vdz, ts, vs)
+    e0, e1, e2 = attitude_errors(phi_d, theta_d, phi, theta, psi, ts)
+    t0, t1, t2 = attitude_scalar(e0, e1, e2, dphi, dtheta, dpsi, ia0, ia1, ia2, ts, vs)
+    return (ux, uy, uz, u, phi_d, theta_d, t0, t1, t2,
+            clamped_rate(ipx, ex, clamp), clamped_rate(ipy, ey, clamp), clamped_rate(ipz, ez, clamp),
+            clamped_rate(ia0, e0, aclamp), clamped_rate(ia1, e1, aclamp), clamped_rate(ia2, e2, aclamp))
 
 
 #: named tracking presets (spec 000 Sec. 11 and 13.1 item 2)

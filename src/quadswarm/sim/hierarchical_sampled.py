@@ -105,158 +105,206 @@ def _vs(pg):
             pg[o + 17])
 
 
+# rows of a group's state array Z (flat, row c of lane q at [c * n + q]); every stage loop reads and
+# writes Z in place at constant row offsets, which is what LLVM vectorises
+Z_XP = 0                  # vehicle state p, v, eta, eta_dot (12)
+Z_XC = Z_XP + N_PHYS      # controller memory p_hat, v_hat, integrators (12)
+Z_OUT = Z_XC + N_CTRL     # held outputs (13) + integrator rates (6)
+Z_VD = Z_OUT + N_OUT      # v_hat_dot of the tick (3)
+Z_CORR = Z_VD + 3         # p_hat_dot - v_hat of the tick (3)
+N_Z = Z_CORR + 3
+# rows of the coordination work array CW: own virtual state, sums, outputs, then one block per slot
+C_OWN = 0                 # p_hat_i, v_hat_i (6)
+C_ACC = 6                 # S^ep(dp), S^(2-ep)(dp), S^ev(dv), S^(2-ev)(dv), per axis (12)
+C_SLOT = 18               # slot m at C_SLOT + SLOT_ROWS m: weight, leader flag, r_i - r_j (3), p_hat_j, v_hat_j (6)
+SLOT_ROWS = 11
+
+
 @njit
-def coordinate(XC, lead, nbr, ell, pg, CV, n):
+def coordinate(Z, CW, nbr, lead, pg, n, n_slot):
     """Coordinating layer at a tick for a group's ``n`` lanes: eqs. (7)/(8), (34), (34-B), linear.
 
-    Arrays are flat, row ``c`` of lane ``q`` at ``[c * n + q]`` (see :func:`integrate_sampled`).
-
-    Writes CV[0:3] = p_hat_dot - v_hat (m/s) and CV[3:6] = v_hat_dot (m/s^2).
-    ``lead (3, 3)`` holds the leader's position, velocity and acceleration at the tick.
+    Gathers each lane's neighbours into its slot rows of ``CW`` (the only indirect loop), then
+    sums the sig terms slot by slot with the lanes innermost, and writes ``v_hat_dot`` and
+    ``c = p_hat_dot - v_hat`` into rows ``Z_VD``, ``Z_CORR`` of ``Z``.
     """
-    n_slot = nbr.size // n
-    XB, EB, NB, OB = XC, ell, nbr, CV
     ep, ev, lff = pg[P_EP], pg[P_EV], pg[P_LFF]
     a1c, a2c, a3c, b1c, b2c = pg[P_A1], pg[P_A2], pg[P_A3], pg[P_B1], pg[P_B2]
-    for k in range(3):
-        p0k, v0k, a0k = lead[0, k], lead[1, k], lead[2, k]
+    for c in range(6):
         for q in range(n):
-                pi = XB[k * n + q]
-                vi = XB[(3 + k) * n + q]
-                sp1 = 0.0
-                sp2 = 0.0
-                sv1 = 0.0
-                sv2 = 0.0
-                for m in range(n_slot):
-                    j = NB[m * n + q]
-                    w = EB[(N_ELL * m) * n + q]
-                    lead_slot = EB[(N_ELL * m + 1) * n + q] > 0.0
-                    pj = p0k if lead_slot else XC[k * n + j]
-                    vj = v0k if lead_slot else XC[(3 + k) * n + j]
-                    a1, a2 = P.sig_pair_select((pi - pj) - EB[(N_ELL * m + 2 + k) * n + q], ep)
-                    b1, b2 = P.sig_pair_select(vi - vj, ev)
-                    sp1 += w * a1
-                    sp2 += w * a2
-                    sv1 += w * b1
-                    sv2 += w * b2
-                OB[k * n + q] = -(b1c * sp1 + b2c * sp2)
-                OB[(3 + k) * n + q] = lff * a0k - (a1c * sv1 + a2c * sv2 + a3c * sp1)
-
-
-@njit
-def track(XP, XC, CV, pg, OUT, n):
-    """Tracking layer (9)-(14) at a tick for the lanes of a group.
-
-    Writes ``OUT (19, L)``: the held outputs (``v_hat_dot, U, u, eta_d, tau`` in the diagnostics
-    order) and the integrator rates (position, attitude).
-    """
-    PB, CB, VB, OB = XP, XC, CV, OUT
-    ts, vs = _ts(pg), _vs(pg)
-    psi_d = pg[P_TS + 14]
-    for q in range(n):
-            vdx, vdy, vdz = VB[3 * n + q], VB[4 * n + q], VB[5 * n + q]
-            px, py, pz = PB[q], PB[n + q], PB[2 * n + q]
-            vx, vy, vz = PB[3 * n + q], PB[4 * n + q], PB[5 * n + q]
-            ux, uy, uz, u, phi_d, theta_d, t0, t1, t2, d0, d1, d2, d3, d4, d5 = T.track_scalar(
-                CB[q] - px, CB[n + q] - py, CB[2 * n + q] - pz,
-                CB[3 * n + q] - vx, CB[4 * n + q] - vy, CB[5 * n + q] - vz,
-                CB[6 * n + q], CB[7 * n + q], CB[8 * n + q], vx, vy, vz, vdx, vdy, vdz,
-                PB[6 * n + q], PB[7 * n + q], PB[8 * n + q], PB[9 * n + q], PB[10 * n + q], PB[11 * n + q],
-                CB[9 * n + q], CB[10 * n + q], CB[11 * n + q], ts, vs)
-            OB[D_VHAT_DOT * n + q] = vdx
-            OB[(D_VHAT_DOT + 1) * n + q] = vdy
-            OB[(D_VHAT_DOT + 2) * n + q] = vdz
-            OB[D_U * n + q] = ux
-            OB[(D_U + 1) * n + q] = uy
-            OB[(D_U + 2) * n + q] = uz
-            OB[D_THRUST * n + q] = u
-            OB[D_ETA_D * n + q] = phi_d
-            OB[(D_ETA_D + 1) * n + q] = theta_d
-            OB[(D_ETA_D + 2) * n + q] = psi_d
-            OB[D_TAU * n + q] = t0
-            OB[(D_TAU + 1) * n + q] = t1
-            OB[(D_TAU + 2) * n + q] = t2
-            OB[N_HELD * n + q] = d0
-            OB[(N_HELD + 1) * n + q] = d1
-            OB[(N_HELD + 2) * n + q] = d2
-            OB[(N_HELD + 3) * n + q] = d3
-            OB[(N_HELD + 4) * n + q] = d4
-            OB[(N_HELD + 5) * n + q] = d5
-
-
-@njit
-def update(XC, CV, OUT, h, n):
-    """Controller memory from one tick to the next (exact hold of the virtual layer,
-    rectangular integrators; see the module docstring), in place."""
-    hh = 0.5 * h * h
-    CB, VB, OB, NB = XC, CV, OUT, XC
-    for k in range(3):
+            CW[(C_OWN + c) * n + q] = Z[(Z_XC + c) * n + q]
+    for c in range(12):
+        for q in range(n):
+            CW[(C_ACC + c) * n + q] = 0.0
+    for m in range(n_slot):
+        base = C_SLOT + SLOT_ROWS * m
+        for c in range(6):
             for q in range(n):
-                vh = CB[(3 + k) * n + q]
-                vd = VB[(3 + k) * n + q]
-                NB[k * n + q] = CB[k * n + q] + h * (vh + VB[k * n + q]) + hh * vd
-                NB[(3 + k) * n + q] = vh + h * vd
-                NB[(6 + k) * n + q] = CB[(6 + k) * n + q] + h * OB[(N_HELD + k) * n + q]
-                NB[(9 + k) * n + q] = CB[(9 + k) * n + q] + h * OB[(N_HELD + 3 + k) * n + q]
+                CW[(base + 5 + c) * n + q] = Z[(Z_XC + c) * n + nbr[m * n + q]]
+    for m in range(n_slot):
+        base = C_SLOT + SLOT_ROWS * m
+        for k in range(3):
+            p0k, v0k = lead[0, k], lead[1, k]
+            for q in range(n):
+                w = CW[base * n + q]
+                lead_slot = CW[(base + 1) * n + q] > 0.0
+                pj = p0k if lead_slot else CW[(base + 5 + k) * n + q]
+                vj = v0k if lead_slot else CW[(base + 8 + k) * n + q]
+                a1, a2 = P.sig_pair_select((CW[(C_OWN + k) * n + q] - pj) - CW[(base + 2 + k) * n + q], ep)
+                b1, b2 = P.sig_pair_select(CW[(C_OWN + 3 + k) * n + q] - vj, ev)
+                CW[(C_ACC + k) * n + q] += w * a1
+                CW[(C_ACC + 3 + k) * n + q] += w * a2
+                CW[(C_ACC + 6 + k) * n + q] += w * b1
+                CW[(C_ACC + 9 + k) * n + q] += w * b2
+    for k in range(3):
+        a0k = lead[2, k]
+        for q in range(n):
+            sp1, sp2 = CW[(C_ACC + k) * n + q], CW[(C_ACC + 3 + k) * n + q]
+            sv1, sv2 = CW[(C_ACC + 6 + k) * n + q], CW[(C_ACC + 9 + k) * n + q]
+            Z[(Z_CORR + k) * n + q] = -(b1c * sp1 + b2c * sp2)
+            Z[(Z_VD + k) * n + q] = lff * a0k - (a1c * sv1 + a2c * sv2 + a3c * sp1)
+
+
+@njit_inline
+def _position_lane(Z, q, n, ts, vs):
+    """:func:`quadswarm.control.pid.position_scalar` on lane ``q`` of ``Z``."""
+    c = Z_XC
+    vx, vy, vz = Z[3 * n + q], Z[4 * n + q], Z[5 * n + q]
+    return T.position_scalar(
+        Z[c * n + q] - Z[q], Z[(c + 1) * n + q] - Z[n + q], Z[(c + 2) * n + q] - Z[2 * n + q],
+        Z[(c + 3) * n + q] - vx, Z[(c + 4) * n + q] - vy, Z[(c + 5) * n + q] - vz,
+        Z[(c + 6) * n + q], Z[(c + 7) * n + q], Z[(c + 8) * n + q], vx, vy, vz,
+        Z[Z_VD * n + q], Z[(Z_VD + 1) * n + q], Z[(Z_VD + 2) * n + q], ts, vs)
+
+
+@njit_inline
+def _attitude_errors_lane(Z, q, n, ts):
+    return T.attitude_errors(Z[(Z_OUT + D_ETA_D) * n + q], Z[(Z_OUT + D_ETA_D + 1) * n + q],
+                             Z[6 * n + q], Z[7 * n + q], Z[8 * n + q], ts)
 
 
 @njit
-def derive_integrate(XP, OUT, pg, dt, n):
-    """One RK4 step of the vehicles (3)-(4) of a group's lanes under the held ``u, tau``, in place
-    (a loop that reads and writes one array at ``[c * n + q]`` is one LLVM can prove free of
-    dependences; a second output array would need run-time alias checks it gives up on)."""
+def track(Z, pg, n):
+    """Tracking layer (9)-(14) at a tick for a group's lanes, in place on ``Z``: thrust, desired
+    attitude, torques and integrator rates (the other recorded outputs: :func:`track_diagnostics`).
+
+    The law is :func:`quadswarm.control.pid.track_scalar` in its pieces, one loop each: LLVM
+    vectorises a loop with up to four stores into ``Z`` and gives up on more ("unsafe dependent
+    memory operations"), so the costly piece (9)-(12) is evaluated once and the rest read its
+    outputs back.
+    """
+    ts, vs = _ts(pg), _vs(pg)
+    o = Z_OUT
+    clamp, aclamp = ts[7], ts[8]
+    for q in range(n):                                   # (9)-(12)
+        _, _, _, u, phi_d, theta_d = _position_lane(Z, q, n, ts, vs)
+        Z[(o + D_THRUST) * n + q] = u
+        Z[(o + D_ETA_D) * n + q] = phi_d
+        Z[(o + D_ETA_D + 1) * n + q] = theta_d
+    for q in range(n):                                   # (13)-(14)
+        e0, e1, e2 = _attitude_errors_lane(Z, q, n, ts)
+        t0, t1, t2 = T.attitude_scalar(e0, e1, e2, Z[9 * n + q], Z[10 * n + q], Z[11 * n + q],
+                                       Z[(Z_XC + 9) * n + q], Z[(Z_XC + 10) * n + q], Z[(Z_XC + 11) * n + q], ts, vs)
+        Z[(o + D_TAU) * n + q] = t0
+        Z[(o + D_TAU + 1) * n + q] = t1
+        Z[(o + D_TAU + 2) * n + q] = t2
+    for k in range(3):                                   # integrator rates, conditional integration
+        for q in range(n):
+            Z[(o + N_HELD + k) * n + q] = T.clamped_rate(Z[(Z_XC + 6 + k) * n + q],
+                                                         Z[(Z_XC + k) * n + q] - Z[k * n + q], clamp)
+    for q in range(n):
+        e0, e1, e2 = _attitude_errors_lane(Z, q, n, ts)
+        Z[(o + N_HELD + 3) * n + q] = T.clamped_rate(Z[(Z_XC + 9) * n + q], e0, aclamp)
+        Z[(o + N_HELD + 4) * n + q] = T.clamped_rate(Z[(Z_XC + 10) * n + q], e1, aclamp)
+        Z[(o + N_HELD + 5) * n + q] = T.clamped_rate(Z[(Z_XC + 11) * n + q], e2, aclamp)
+
+
+@njit
+def track_diagnostics(Z, pg, n):
+    """The other recorded outputs of a tick (``v_hat_dot, U, psi_d``), only on ticks that are recorded."""
+    ts, vs = _ts(pg), _vs(pg)
+    o = Z_OUT
+    for q in range(n):
+        ux, uy, uz, _, _, _ = _position_lane(Z, q, n, ts, vs)
+        Z[(o + D_U) * n + q] = ux
+        Z[(o + D_U + 1) * n + q] = uy
+        Z[(o + D_U + 2) * n + q] = uz
+    psi_d = ts[14]
+    for q in range(n):
+        Z[(o + D_VHAT_DOT) * n + q] = Z[Z_VD * n + q]
+        Z[(o + D_VHAT_DOT + 1) * n + q] = Z[(Z_VD + 1) * n + q]
+        Z[(o + D_VHAT_DOT + 2) * n + q] = Z[(Z_VD + 2) * n + q]
+        Z[(o + D_ETA_D + 2) * n + q] = psi_d
+
+
+@njit
+def update(Z, h, n):
+    """Controller memory from one tick to the next, in place (exact hold of the virtual layer,
+    rectangular integrators; see the module docstring)."""
+    hh = 0.5 * h * h
+    for k in range(3):
+        for q in range(n):
+            vh = Z[(Z_XC + 3 + k) * n + q]
+            vd = Z[(Z_VD + k) * n + q]
+            Z[(Z_XC + k) * n + q] += h * (vh + Z[(Z_CORR + k) * n + q]) + hh * vd
+            Z[(Z_XC + 3 + k) * n + q] = vh + h * vd
+            Z[(Z_XC + 6 + k) * n + q] += h * Z[(Z_OUT + N_HELD + k) * n + q]
+            Z[(Z_XC + 9 + k) * n + q] += h * Z[(Z_OUT + N_HELD + 3 + k) * n + q]
+
+
+@njit
+def derive_integrate(Z, pg, dt, n):
+    """One RK4 step of the vehicles (3)-(4) of a group's lanes under the held ``u, tau``, in place."""
     h2 = 0.5 * dt
     h6 = dt / 6.0
-    XB, OB, NB = XP, OUT, XP
     vs = _vs(pg)
     for q in range(n):
-            u, t0, t1, t2 = OB[D_THRUST * n + q], OB[D_TAU * n + q], OB[(D_TAU + 1) * n + q], OB[(D_TAU + 2) * n + q]
-            vx, vy, vz = XB[3 * n + q], XB[4 * n + q], XB[5 * n + q]
-            e0, e1, e2 = XB[6 * n + q], XB[7 * n + q], XB[8 * n + q]
-            r0, r1, r2 = XB[9 * n + q], XB[10 * n + q], XB[11 * n + q]
-            a1 = V.derivative_scalar(vx, vy, vz, e0, e1, e2, r0, r1, r2, u, t0, t1, t2, vs)
-            v2 = (vx + h2 * a1[0], vy + h2 * a1[1], vz + h2 * a1[2])
-            w2 = (r0 + h2 * a1[3], r1 + h2 * a1[4], r2 + h2 * a1[5])
-            a2 = V.derivative_scalar(v2[0], v2[1], v2[2], e0 + h2 * r0, e1 + h2 * r1, e2 + h2 * r2,
-                                     w2[0], w2[1], w2[2], u, t0, t1, t2, vs)
-            v3 = (vx + h2 * a2[0], vy + h2 * a2[1], vz + h2 * a2[2])
-            w3 = (r0 + h2 * a2[3], r1 + h2 * a2[4], r2 + h2 * a2[5])
-            a3 = V.derivative_scalar(v3[0], v3[1], v3[2], e0 + h2 * w2[0], e1 + h2 * w2[1], e2 + h2 * w2[2],
-                                     w3[0], w3[1], w3[2], u, t0, t1, t2, vs)
-            v4 = (vx + dt * a3[0], vy + dt * a3[1], vz + dt * a3[2])
-            w4 = (r0 + dt * a3[3], r1 + dt * a3[4], r2 + dt * a3[5])
-            a4 = V.derivative_scalar(v4[0], v4[1], v4[2], e0 + dt * w3[0], e1 + dt * w3[1], e2 + dt * w3[2],
-                                     w4[0], w4[1], w4[2], u, t0, t1, t2, vs)
-            NB[0 * n + q] = XB[0 * n + q] + h6 * (vx + 2.0 * (v2[0] + v3[0]) + v4[0])
-            NB[1 * n + q] = XB[1 * n + q] + h6 * (vy + 2.0 * (v2[1] + v3[1]) + v4[1])
-            NB[2 * n + q] = XB[2 * n + q] + h6 * (vz + 2.0 * (v2[2] + v3[2]) + v4[2])
-            NB[3 * n + q] = vx + h6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])
-            NB[4 * n + q] = vy + h6 * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1])
-            NB[5 * n + q] = vz + h6 * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2])
-            NB[6 * n + q] = e0 + h6 * (r0 + 2.0 * (w2[0] + w3[0]) + w4[0])
-            NB[7 * n + q] = e1 + h6 * (r1 + 2.0 * (w2[1] + w3[1]) + w4[1])
-            NB[8 * n + q] = e2 + h6 * (r2 + 2.0 * (w2[2] + w3[2]) + w4[2])
-            NB[9 * n + q] = r0 + h6 * (a1[3] + 2.0 * (a2[3] + a3[3]) + a4[3])
-            NB[10 * n + q] = r1 + h6 * (a1[4] + 2.0 * (a2[4] + a3[4]) + a4[4])
-            NB[11 * n + q] = r2 + h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5])
+        u = Z[(Z_OUT + D_THRUST) * n + q]
+        t0, t1, t2 = Z[(Z_OUT + D_TAU) * n + q], Z[(Z_OUT + D_TAU + 1) * n + q], Z[(Z_OUT + D_TAU + 2) * n + q]
+        vx, vy, vz = Z[3 * n + q], Z[4 * n + q], Z[5 * n + q]
+        e0, e1, e2 = Z[6 * n + q], Z[7 * n + q], Z[8 * n + q]
+        r0, r1, r2 = Z[9 * n + q], Z[10 * n + q], Z[11 * n + q]
+        a1 = V.derivative_scalar(vx, vy, vz, e0, e1, e2, r0, r1, r2, u, t0, t1, t2, vs)
+        v2 = (vx + h2 * a1[0], vy + h2 * a1[1], vz + h2 * a1[2])
+        w2 = (r0 + h2 * a1[3], r1 + h2 * a1[4], r2 + h2 * a1[5])
+        a2 = V.derivative_scalar(v2[0], v2[1], v2[2], e0 + h2 * r0, e1 + h2 * r1, e2 + h2 * r2,
+                                 w2[0], w2[1], w2[2], u, t0, t1, t2, vs)
+        v3 = (vx + h2 * a2[0], vy + h2 * a2[1], vz + h2 * a2[2])
+        w3 = (r0 + h2 * a2[3], r1 + h2 * a2[4], r2 + h2 * a2[5])
+        a3 = V.derivative_scalar(v3[0], v3[1], v3[2], e0 + h2 * w2[0], e1 + h2 * w2[1], e2 + h2 * w2[2],
+                                 w3[0], w3[1], w3[2], u, t0, t1, t2, vs)
+        v4 = (vx + dt * a3[0], vy + dt * a3[1], vz + dt * a3[2])
+        w4 = (r0 + dt * a3[3], r1 + dt * a3[4], r2 + dt * a3[5])
+        a4 = V.derivative_scalar(v4[0], v4[1], v4[2], e0 + dt * w3[0], e1 + dt * w3[1], e2 + dt * w3[2],
+                                 w4[0], w4[1], w4[2], u, t0, t1, t2, vs)
+        Z[q] += h6 * (vx + 2.0 * (v2[0] + v3[0]) + v4[0])
+        Z[n + q] += h6 * (vy + 2.0 * (v2[1] + v3[1]) + v4[1])
+        Z[2 * n + q] += h6 * (vz + 2.0 * (v2[2] + v3[2]) + v4[2])
+        Z[3 * n + q] = vx + h6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])
+        Z[4 * n + q] = vy + h6 * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1])
+        Z[5 * n + q] = vz + h6 * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2])
+        Z[6 * n + q] = e0 + h6 * (r0 + 2.0 * (w2[0] + w3[0]) + w4[0])
+        Z[7 * n + q] = e1 + h6 * (r1 + 2.0 * (w2[1] + w3[1]) + w4[1])
+        Z[8 * n + q] = e2 + h6 * (r2 + 2.0 * (w2[2] + w3[2]) + w4[2])
+        Z[9 * n + q] = r0 + h6 * (a1[3] + 2.0 * (a2[3] + a3[3]) + a4[3])
+        Z[10 * n + q] = r1 + h6 * (a1[4] + 2.0 * (a2[4] + a3[4]) + a4[4])
+        Z[11 * n + q] = r2 + h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5])
 
 
 @njit
-def _check(XP, XC, pg, run_of, agent_of, lane0_of_run, lane1_of_run, flags, t, status, status_time,
-           status_agent, n):
+def _check(Z, pg, run_of, agent_of, lane0_of_run, lane1_of_run, flags, t, status, status_time, status_agent, n):
     """Divergence of the runs of a group's lanes after a step (a diverged run is set to NaN):
     a non-finite state, or ``|phi|``/``|theta|`` beyond the limit."""
     any_bad = 0
-    PB, CB, FB = XP, XC, flags
     lim = pg[P_LIM]
     for q in range(n):
-            tot = 0.0
-            for c in range(N_PHYS):
-                tot += PB[c * n + q] + CB[c * n + q]
-            bad_att = not (abs(PB[6 * n + q]) <= lim and abs(PB[7 * n + q]) <= lim)
-            code = DIVERGED_NONFINITE if not np.isfinite(tot) else (DIVERGED_ATTITUDE if bad_att else RUNNING)
-            FB[q] = code
-            any_bad = max(any_bad, code)
+        tot = 0.0
+        for c in range(N_STATE):
+            tot += Z[c * n + q]
+        bad_att = not (abs(Z[6 * n + q]) <= lim and abs(Z[7 * n + q]) <= lim)
+        code = DIVERGED_NONFINITE if not np.isfinite(tot) else (DIVERGED_ATTITUDE if bad_att else RUNNING)
+        flags[q] = code
+        any_bad = max(any_bad, code)
     if any_bad == RUNNING:
         return
     for q in range(n):
@@ -273,13 +321,12 @@ def _check(XP, XC, pg, run_of, agent_of, lane0_of_run, lane1_of_run, flags, t, s
         status_time[r] = t
         status_agent[r] = agent
         for ln in range(lane0_of_run[r], lane1_of_run[r]):
-            for c in range(N_PHYS):
-                XP[c * n + ln] = np.nan
-                XC[c * n + ln] = np.nan
+            for c in range(N_STATE):
+                Z[c * n + ln] = np.nan
 
 
 @njit
-def _record(rec, kk, XP, XC, OUT, lead, OFF, run_of, agent_of, run_ids, r0, r1, lead_rows, chan_idx, status, n):
+def _record(rec, kk, Z, lead, OFF, run_of, agent_of, run_ids, r0, r1, lead_rows, chan_idx, status, n):
     """Recorded channels of runs ``run_ids[r0:r1]`` (leader rows from the plan) and of the group's lanes."""
     for m in range(r0, r1):
         r = run_ids[m]
@@ -308,47 +355,49 @@ def _record(rec, kk, XP, XC, OUT, lead, OFF, run_of, agent_of, run_ids, r0, r1, 
         i = agent_of[lane]
         for c in range(chan_idx.size):
             ci = chan_idx[c]
-            if ci < N_PHYS:
-                v = XP[ci * n + lane]
-            elif ci < N_STATE:
-                v = XC[(ci - N_PHYS) * n + lane]
+            d = ci - N_STATE
+            if ci < N_STATE:               # Z rows 0:24 are the per-run kernel's state columns
+                v = Z[ci * n + lane]
+            elif d < D_REF_POS:
+                v = Z[(Z_OUT + d) * n + lane]
+            elif d < D_REF_VEL:
+                v = lead[0, d - D_REF_POS] + OFF[(d - D_REF_POS) * n + lane]
             else:
-                d = ci - N_STATE
-                if d < D_REF_POS:
-                    v = OUT[d * n + lane]
-                elif d < D_REF_VEL:
-                    v = lead[0, d - D_REF_POS] + OFF[(d - D_REF_POS) * n + lane]
-                else:
-                    v = lead[1, d - D_REF_VEL]
+                v = lead[1, d - D_REF_VEL]
             rec[kk, r, i, c] = v
 
 
 @njit
-def _tick(XP, XC, lead, nbr, ell, pg, CV, OUT, n):
-    coordinate(XC, lead, nbr, ell, pg, CV, n)
-    track(XP, XC, CV, pg, OUT, n)
+def _tick(Z, CW, nbr, lead, pg, n, n_slot, diagnostics):
+    coordinate(Z, CW, nbr, lead, pg, n, n_slot)
+    track(Z, pg, n)
+    if diagnostics:
+        track_diagnostics(Z, pg, n)
 
 
 @njit_parallel
-def integrate_sampled(breaks, coeffs, nbr, ell, PAR, OFF, XP, XC, OUT, group_runs, run_ids, run_of, agent_of,
-                      lane0_of_run, lane1_of_run, lead_rows, t0, dt, ctrl_every, s0, s1, n_total, rec_every,
-                      chan_idx, rec, status, status_time, status_agent):
+def integrate_sampled(breaks, coeffs, nbr, ell, PAR, OFF, Z, group_runs, run_ids, run_of, agent_of, lane0_of_run,
+                      lane1_of_run, lead_rows, t0, dt, ctrl_every, s0, s1, n_total, rec_every, chan_idx, rec,
+                      status, status_time, status_agent):
     """Advance every lane from global step ``s0`` to ``s1``; one thread per group of runs.
 
-    Arrays are group-major, ``(G, rows, n)`` with ``n % W == 0`` lanes per group (so every
-    ``XP[g]`` is C-contiguous and the lane loops vectorise): ``XP (G, 12, n)``, ``XC (G, 12, n)``
-    and ``OUT (G, 19, n)`` persist across calls (a split simulation equals one call).  A
-    controller tick happens at every step ``s`` with ``s % ctrl_every == 0`` (period
-    ``h = ctrl_every dt``).  Other arguments as :func:`quadswarm.sim.engine._integrate`; the ELL
-    table and per-lane values come from :func:`lane_layout`.
+    Arrays are group-major and flat per group: ``Z (G, N_Z n)`` (rows ``Z_*``; the state and held
+    outputs persist across calls, so a split simulation equals one call), ``nbr (G, K n)``,
+    ``ell (G, N_ELL K n)``, ``OFF (G, 3 n)``, ``PAR (G, N_PAR)``.  A controller tick happens at
+    every step ``s`` with ``s % ctrl_every == 0`` (period ``h = ctrl_every dt``).  Other arguments
+    as :func:`quadswarm.sim.engine._integrate`; the layout comes from :func:`lane_layout`.
     """
     h = ctrl_every * dt
     n = OFF.shape[1] // 3
-    for g in prange(XP.shape[0]):
+    n_slot = nbr.shape[1] // n
+    for g in prange(Z.shape[0]):
         r0, r1 = group_runs[g], group_runs[g + 1]
-        xp, xc, out, par, el, nb, off = XP[g], XC[g], OUT[g], PAR[g], ell[g], nbr[g], OFF[g]
-        ro, ao = run_of[g], agent_of[g]
-        cv = np.zeros(6 * n)
+        z, par, nb, off, ro, ao = Z[g], PAR[g], nbr[g], OFF[g], run_of[g], agent_of[g]
+        cw = np.zeros((C_SLOT + SLOT_ROWS * n_slot) * n)
+        for m in range(n_slot):       # the slots' constant rows: weight, leader flag, r_i - r_j
+            for c in range(N_ELL):
+                for q in range(n):
+                    cw[(C_SLOT + SLOT_ROWS * m + c) * n + q] = ell[g, (N_ELL * m + c) * n + q]
         flags = np.zeros(n, dtype=np.int64)
         lead = np.zeros((3, 3))
         for s in range(s0, s1):
@@ -357,22 +406,21 @@ def integrate_sampled(breaks, coeffs, nbr, ell, PAR, OFF, XP, XC, OUT, group_run
             if tick or s % rec_every == 0:
                 pp_eval(breaks, coeffs, t, 2, lead)
             if tick:
-                _tick(xp, xc, lead, nb, el, par, cv, out, n)
+                # diagnostics only when a recorded step falls within this tick's hold
+                next_rec = ((s + rec_every - 1) // rec_every) * rec_every
+                _tick(z, cw, nb, lead, par, n, n_slot, next_rec < s + ctrl_every)
             if s % rec_every == 0:
-                _record(rec, s // rec_every, xp, xc, out, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx,
-                        status, n)
+                _record(rec, s // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
             if tick:
-                update(xc, cv, out, h, n)
-            derive_integrate(xp, out, par, dt, n)
-            _check(xp, xc, par, ro, ao, lane0_of_run, lane1_of_run, flags, t + dt, status, status_time, status_agent,
-                   n)
+                update(z, h, n)
+            derive_integrate(z, par, dt, n)
+            _check(z, par, ro, ao, lane0_of_run, lane1_of_run, flags, t + dt, status, status_time, status_agent, n)
         if s1 == n_total and n_total % rec_every == 0:
             t = t0 + n_total * dt
             pp_eval(breaks, coeffs, t, 2, lead)
             if n_total % ctrl_every == 0:
-                _tick(xp, xc, lead, nb, el, par, cv, out, n)
-            _record(rec, n_total // rec_every, xp, xc, out, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx,
-                    status, n)
+                _tick(z, cw, nb, lead, par, n, n_slot, True)
+            _record(rec, n_total // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
 
 
 def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
@@ -456,20 +504,19 @@ def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: 
     src = np.where(ro >= 0, ro, lay["run_ids"][lay["group_runs"][:-1]][:, None])   # padding: the group's first run
     X = np.moveaxis(x[src, ao], 2, 1)                                              # (G, S, n)
     n_groups, n = X.shape[0], X.shape[2]
-    XP = np.ascontiguousarray(X[:, :N_PHYS]).reshape(n_groups, -1)                 # flat rows: [c * n + q]
-    XC = np.ascontiguousarray(X[:, N_PHYS:N_STATE]).reshape(n_groups, -1)
-    OUT = np.zeros((n_groups, N_OUT * n))
+    Z = np.zeros((n_groups, N_Z, n))
+    Z[:, :N_STATE] = X                                                             # Z rows 0:24 = state columns
+    Z = Z.reshape(n_groups, -1)                                                    # flat rows: [c * n + q]
     lead_rows = np.ascontiguousarray(x[:, 0, :N_STATE])
     for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-        integrate_sampled(runs.leader.breaks, runs.leader.coeffs, lay["nbr"], lay["ell"], lay["PAR"], lay["OFF"],
-                          XP, XC, OUT, lay["group_runs"], lay["run_ids"], lay["run_of"], lay["agent_of"],
-                          lay["lane0_of_run"], lay["lane1_of_run"], lead_rows, 0.0, dt, ctrl_every, int(a), int(b),
-                          n_total, rec_every, chan_idx, rec, status, status_time, status_agent)
+        integrate_sampled(runs.leader.breaks, runs.leader.coeffs, lay["nbr"], lay["ell"], lay["PAR"], lay["OFF"], Z,
+                          lay["group_runs"], lay["run_ids"], ro, ao, lay["lane0_of_run"], lay["lane1_of_run"],
+                          lead_rows, 0.0, dt, ctrl_every, int(a), int(b), n_total, rec_every, chan_idx, rec, status,
+                          status_time, status_agent)
         if bar is not None:
             bar.update(int(b - a))
     real = ro >= 0
-    x[ro[real], ao[real], :N_PHYS] = np.moveaxis(XP.reshape(n_groups, N_PHYS, n), 1, 2)[real]
-    x[ro[real], ao[real], N_PHYS:N_STATE] = np.moveaxis(XC.reshape(n_groups, N_CTRL, n), 1, 2)[real]
+    x[ro[real], ao[real], :N_STATE] = np.moveaxis(Z.reshape(n_groups, N_Z, n)[:, :N_STATE], 1, 2)[real]
     lead = np.zeros((3, 3))
     pp_eval(runs.leader.breaks, runs.leader.coeffs, n_total * dt, 2, lead)   # the leader row at the end
     for k0 in (X_POS, X_PHAT):
