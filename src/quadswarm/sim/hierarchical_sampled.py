@@ -46,7 +46,7 @@ from ..vehicles import euler_drag as V
 from .engine import DIVERGED_ATTITUDE, DIVERGED_NONFINITE, RUNNING
 from .hierarchical import D_ETA_D, D_REF_POS, D_REF_VEL, D_TAU, D_THRUST, D_U, D_VHAT_DOT, N_STATE, X_PHAT, X_POS
 
-W = 8               # lane padding (one 512-bit vector of float64)
+W = 4               # lane padding (one 256-bit vector of float64)
 GROUP_LANES = 512   # target lanes per group (one thread; fits in L2)
 N_PHYS = 12         # vehicle state rows of XP: p, v, eta, eta_dot (the per-run kernel's columns 0:12)
 N_CTRL = 12         # controller memory rows of XC: p_hat, v_hat, position / attitude integrators (columns 12:24)
@@ -237,7 +237,7 @@ def track_diagnostics(Z, pg, n):
         Z[(o + D_ETA_D + 2) * n + q] = psi_d
 
 
-@njit
+@njit_inline
 def update(Z, h, n):
     """Controller memory from one tick to the next, in place (exact hold of the virtual layer,
     rectangular integrators; see the module docstring)."""
@@ -252,7 +252,7 @@ def update(Z, h, n):
             Z[(Z_XC + 9 + k) * n + q] += h * Z[(Z_OUT + N_HELD + 3 + k) * n + q]
 
 
-@njit
+@njit_inline  # inlined into the kernel: a call per step cost ~0.3 us in the 5-agent case (compile +13 s)
 def derive_integrate(Z, pg, dt, n):
     """One RK4 step of the vehicles (3)-(4) of a group's lanes under the held ``u, tau``, in place."""
     h2 = 0.5 * dt
@@ -291,7 +291,7 @@ def derive_integrate(Z, pg, dt, n):
         Z[11 * n + q] = r2 + h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5])
 
 
-@njit
+@njit_inline
 def _check(Z, pg, run_of, agent_of, lane0_of_run, lane1_of_run, flags, t, status, status_time, status_agent, n):
     """Divergence of the runs of a group's lanes after a step (a diverged run is set to NaN):
     a non-finite state, or ``|phi|``/``|theta|`` beyond the limit."""
@@ -367,7 +367,7 @@ def _record(rec, kk, Z, lead, OFF, run_of, agent_of, run_ids, r0, r1, lead_rows,
             rec[kk, r, i, c] = v
 
 
-@njit
+@njit_inline
 def _tick(Z, CW, nbr, lead, pg, n, n_slot, diagnostics):
     coordinate(Z, CW, nbr, lead, pg, n, n_slot)
     track(Z, pg, n)
@@ -439,18 +439,19 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
     nf = n1 - 1
     k_slots = max(1, int(np.diff(indptr)[1:].max()))
     per_group = max(1, group_lanes // nf)
-    keys: dict[bytes, list[int]] = {}
-    for r in range(n_runs):
-        key = (runs.coord[r].tobytes() + runs.track[r].tobytes() + runs.vehicle[r].tobytes()
-               + runs.limits[r].tobytes())
-        keys.setdefault(key, []).append(r)
-    chunks = [members[a:a + per_group] for members in keys.values() for a in range(0, len(members), per_group)]
+    # runs with identical parameter rows (np.unique on the concatenated rows; first-seen order kept)
+    rows = np.concatenate([runs.coord, runs.track, runs.vehicle, runs.limits], axis=1)
+    _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    chunks = []
+    for key in np.argsort(first):
+        members = np.flatnonzero(inverse.ravel() == key)
+        chunks += [members[a:a + per_group] for a in range(0, members.size, per_group)]
     n_groups = len(chunks)
-    n = int(math.ceil(max(len(c) for c in chunks) * nf / W) * W)
+    n = int(math.ceil(max(c.size for c in chunks) * nf / W) * W)
     # the follower graph of one run in ELL form (follower index - 1; own index for leader / padding)
     slot_j = np.repeat(np.arange(nf)[None], k_slots, 0)
     slot_e = np.zeros((N_ELL * k_slots, nf))
-    slot_n = np.full((k_slots, nf), -1)
+    slot_n = np.zeros((k_slots, nf), np.int64)       # neighbour agent index (0: leader or padding)
     for i in range(1, n1):
         for slot, m in enumerate(range(indptr[i], indptr[i + 1])):
             j = indices[m]
@@ -458,6 +459,7 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
             slot_e[N_ELL * slot, i - 1] = weights[m]
             slot_e[N_ELL * slot + 1, i - 1] = 1.0 if j == 0 else 0.0
             slot_n[slot, i - 1] = j
+    has = slot_e[0::N_ELL] != 0.0                      # (K, nf) real slots
     run_of = np.full((n_groups, n), -1, np.int64)
     agent_of = np.ones((n_groups, n), np.int64)
     nbr = np.repeat(np.arange(n, dtype=np.int64)[None, None], k_slots, 1).repeat(n_groups, 0)
@@ -471,20 +473,21 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
         par[g, P_TS:P_VS] = T.scalar_params(np.ascontiguousarray(runs.track[r_first]))
         par[g, P_VS:P_LIM] = V.scalar_params(np.ascontiguousarray(runs.vehicle[r_first]))
         par[g, P_LIM] = runs.limits[r_first, 0]
-        for m, r in enumerate(chunk):
-            lanes = m * nf + np.arange(nf)
-            lane0[r] = lanes[0]
-            run_of[g, lanes], agent_of[g, lanes] = r, np.arange(1, n1)
-            nbr[g][:, lanes] = lanes[0] + slot_j
-            ell[g][:, lanes] = slot_e
-            off = runs.offsets[r]
-            off_l[g][:, lanes] = off[1:].T
-            for slot in range(k_slots):
-                has = slot_n[slot] >= 0
-                diff = off[1:] - off[np.maximum(slot_n[slot], 0)]
-                ell[g, N_ELL * slot + 2:N_ELL * slot + 5, lanes] = np.where(has[:, None], diff, 0.0)
-    order = [r for c in chunks for r in c]
-    group_runs = np.cumsum([0] + [len(c) for c in chunks]).astype(np.int64)
+        m = chunk.size
+        lanes = (np.arange(m)[:, None] * nf + np.arange(nf)).ravel()      # run-major
+        lane0[chunk] = np.arange(m) * nf
+        run_of[g, lanes] = np.repeat(chunk, nf)
+        agent_of[g, lanes] = np.tile(np.arange(1, n1), m)
+        nbr[g][:, lanes] = (np.arange(m)[None, :, None] * nf + slot_j[:, None, :]).reshape(k_slots, -1)
+        ell[g][:, lanes] = np.tile(slot_e, (1, m))
+        off = runs.offsets[chunk]                                        # (m, N+1, 3)
+        off_l[g][:, lanes] = off[:, 1:].reshape(-1, 3).T
+        for slot in range(k_slots):
+            diff = off[:, 1:] - off[:, slot_n[slot]]                     # (m, nf, 3)
+            diff = np.where(has[slot][None, :, None], diff, 0.0)
+            ell[g][N_ELL * slot + 2:N_ELL * slot + 5, lanes] = diff.reshape(-1, 3).T
+    order = np.concatenate(chunks)
+    group_runs = np.cumsum([0] + [c.size for c in chunks]).astype(np.int64)
     flat = (n_groups, -1)
     return {"nbr": nbr.reshape(flat), "ell": ell.reshape(flat), "PAR": par, "OFF": off_l.reshape(flat),
             "group_runs": group_runs, "n": n,
