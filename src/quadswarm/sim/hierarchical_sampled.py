@@ -58,7 +58,7 @@ P_TS = 8                                                     # tracking values (
 P_VS = P_TS + T.N_SCALAR                                     # vehicle values (euler_drag.scalar_params)
 P_LIM = P_VS + V.N_SCALAR                                    # attitude limit (rad)
 N_PAR = P_LIM + 1
-N_ELL = 5           # per slot: weight, leader flag, r_i - r_j (3)
+
 
 
 def protocol_coefficients(coord: np.ndarray) -> np.ndarray:
@@ -113,54 +113,60 @@ Z_OUT = Z_XC + N_CTRL     # held outputs (13) + integrator rates (6)
 Z_VD = Z_OUT + N_OUT      # v_hat_dot of the tick (3)
 Z_CORR = Z_VD + 3         # p_hat_dot - v_hat of the tick (3)
 N_Z = Z_CORR + 3
-# rows of the coordination work array CW: own virtual state, sums, outputs, then one block per slot
-C_OWN = 0                 # p_hat_i, v_hat_i (6)
-C_ACC = 6                 # S^ep(dp), S^(2-ep)(dp), S^ev(dv), S^(2-ev)(dv), per axis (12)
-C_SLOT = 18               # slot m at C_SLOT + SLOT_ROWS m: weight, leader flag, r_i - r_j (3), p_hat_j, v_hat_j (6)
-SLOT_ROWS = 11
+# rows of a group's edge array EW (flat, row c of edge e at [c * ne + e]): each undirected edge {a, b}
+# (or leader link, b = leader) is evaluated once, sig being odd
+E_LEAD = 0                # 1.0: b is the leader
+E_OFF = 1                 # r_a - r_b (3)
+E_A = 4                   # p_hat_a, v_hat_a (6), gathered at the tick
+E_B = 10                  # p_hat_b, v_hat_b (6)
+E_S = 16                  # row E_S + 3j + k, axis k: j = 0..3: sig^ep(dp), sig^(2-ep)(dp), sig^ev(dv), sig^(2-ev)(dv)
+N_EW = E_S + 12
+N_ECONST = E_A            # constant rows (leader flag, offsets), from the layout
+# rows of the coordination sums CW (per lane): S^ep(dp), S^(2-ep)(dp), S^ev(dv), S^(2-ev)(dv), per axis
+N_CW = 12
 
 
 @njit
-def coordinate(Z, CW, nbr, lead, pg, n, n_slot):
+def coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc):
     """Coordinating layer at a tick for a group's ``n`` lanes: eqs. (7)/(8), (34), (34-B), linear.
 
-    Gathers each lane's neighbours into its slot rows of ``CW`` (the only indirect loop), then
-    sums the sig terms slot by slot with the lanes innermost, and writes ``v_hat_dot`` and
-    ``c = p_hat_dot - v_hat`` into rows ``Z_VD``, ``Z_CORR`` of ``Z``.
+    Edge by edge (``ne`` edges, lanes ``ea``/``eb``): gather both ends' virtual states (indirect,
+    scalar), evaluate the sig terms of ``x_a - x_b - (r_a - r_b)`` once (vectorised, in place on
+    ``EW``); then each lane sums its incident edges with the coefficients ``cf`` (``a_ab`` for the
+    ``a`` end, ``-a_ba`` for the ``b`` end: sig is odd) and the protocol's formula writes
+    ``v_hat_dot`` and ``c = p_hat_dot - v_hat`` into rows ``Z_VD``, ``Z_CORR`` of ``Z``.
     """
     ep, ev, lff = pg[P_EP], pg[P_EV], pg[P_LFF]
     a1c, a2c, a3c, b1c, b2c = pg[P_A1], pg[P_A2], pg[P_A3], pg[P_B1], pg[P_B2]
     for c in range(6):
+        for e in range(ne):
+            EW[(E_A + c) * ne + e] = Z[(Z_XC + c) * n + ea[e]]
+            EW[(E_B + c) * ne + e] = Z[(Z_XC + c) * n + eb[e]]
+    for k in range(3):
+        p0k, v0k = lead[0, k], lead[1, k]
+        for e in range(ne):
+            lead_b = EW[E_LEAD * ne + e] > 0.0
+            pb = p0k if lead_b else EW[(E_B + k) * ne + e]
+            vb = v0k if lead_b else EW[(E_B + 3 + k) * ne + e]
+            a1, a2 = P.sig_pair_select((EW[(E_A + k) * ne + e] - pb) - EW[(E_OFF + k) * ne + e], ep)
+            b1, b2 = P.sig_pair_select(EW[(E_A + 3 + k) * ne + e] - vb, ev)
+            # rows at a distance from the loaded rows that does not depend on k: LLVM then proves
+            # the loop free of dependences (E_S + 4k + j would not vectorise)
+            EW[(E_S + k) * ne + e] = a1
+            EW[(E_S + 3 + k) * ne + e] = a2
+            EW[(E_S + 6 + k) * ne + e] = b1
+            EW[(E_S + 9 + k) * ne + e] = b2
+    for c in range(N_CW):
+        row = (E_S + c) * ne
         for q in range(n):
-            CW[(C_OWN + c) * n + q] = Z[(Z_XC + c) * n + q]
-    for c in range(12):
-        for q in range(n):
-            CW[(C_ACC + c) * n + q] = 0.0
-    for m in range(n_slot):
-        base = C_SLOT + SLOT_ROWS * m
-        for c in range(6):
+            CW[c * n + q] = 0.0
+        for m in range(n_inc):
             for q in range(n):
-                CW[(base + 5 + c) * n + q] = Z[(Z_XC + c) * n + nbr[m * n + q]]
-    for m in range(n_slot):
-        base = C_SLOT + SLOT_ROWS * m
-        for k in range(3):
-            p0k, v0k = lead[0, k], lead[1, k]
-            for q in range(n):
-                w = CW[base * n + q]
-                lead_slot = CW[(base + 1) * n + q] > 0.0
-                pj = p0k if lead_slot else CW[(base + 5 + k) * n + q]
-                vj = v0k if lead_slot else CW[(base + 8 + k) * n + q]
-                a1, a2 = P.sig_pair_select((CW[(C_OWN + k) * n + q] - pj) - CW[(base + 2 + k) * n + q], ep)
-                b1, b2 = P.sig_pair_select(CW[(C_OWN + 3 + k) * n + q] - vj, ev)
-                CW[(C_ACC + k) * n + q] += w * a1
-                CW[(C_ACC + 3 + k) * n + q] += w * a2
-                CW[(C_ACC + 6 + k) * n + q] += w * b1
-                CW[(C_ACC + 9 + k) * n + q] += w * b2
+                CW[c * n + q] += cf[m * n + q] * EW[row + inc[m * n + q]]
     for k in range(3):
         a0k = lead[2, k]
         for q in range(n):
-            sp1, sp2 = CW[(C_ACC + k) * n + q], CW[(C_ACC + 3 + k) * n + q]
-            sv1, sv2 = CW[(C_ACC + 6 + k) * n + q], CW[(C_ACC + 9 + k) * n + q]
+            sp1, sp2, sv1, sv2 = CW[k * n + q], CW[(3 + k) * n + q], CW[(6 + k) * n + q], CW[(9 + k) * n + q]
             Z[(Z_CORR + k) * n + q] = -(b1c * sp1 + b2c * sp2)
             Z[(Z_VD + k) * n + q] = lff * a0k - (a1c * sv1 + a2c * sv2 + a3c * sp1)
 
@@ -368,36 +374,38 @@ def _record(rec, kk, Z, lead, OFF, run_of, agent_of, run_ids, r0, r1, lead_rows,
 
 
 @njit_inline
-def _tick(Z, CW, nbr, lead, pg, n, n_slot, diagnostics):
-    coordinate(Z, CW, nbr, lead, pg, n, n_slot)
+def _tick(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, diagnostics):
+    coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc)
     track(Z, pg, n)
     if diagnostics:
         track_diagnostics(Z, pg, n)
 
 
 @njit_parallel
-def integrate_sampled(breaks, coeffs, nbr, ell, PAR, OFF, Z, group_runs, run_ids, run_of, agent_of, lane0_of_run,
-                      lane1_of_run, lead_rows, t0, dt, ctrl_every, s0, s1, n_total, rec_every, chan_idx, rec,
-                      status, status_time, status_agent):
+def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, group_runs, run_ids, run_of, agent_of,
+                      lane0_of_run, lane1_of_run, lead_rows, t0, dt, ctrl_every, s0, s1, n_total, rec_every, chan_idx,
+                      rec, status, status_time, status_agent):
     """Advance every lane from global step ``s0`` to ``s1``; one thread per group of runs.
 
     Arrays are group-major and flat per group: ``Z (G, N_Z n)`` (rows ``Z_*``; the state and held
-    outputs persist across calls, so a split simulation equals one call), ``nbr (G, K n)``,
-    ``ell (G, N_ELL K n)``, ``OFF (G, 3 n)``, ``PAR (G, N_PAR)``.  A controller tick happens at
-    every step ``s`` with ``s % ctrl_every == 0`` (period ``h = ctrl_every dt``).  Other arguments
-    as :func:`quadswarm.sim.engine._integrate`; the layout comes from :func:`lane_layout`.
+    outputs persist across calls, so a split simulation equals one call); edges ``EA, EB (G, ne)``
+    (lanes of both ends), ``ECONST (G, N_ECONST ne)``; lane incidence ``INC, CF (G, n_inc n)``;
+    ``OFF (G, 3 n)``, ``PAR (G, N_PAR)``.  A controller tick happens at every step ``s`` with
+    ``s % ctrl_every == 0`` (period ``h = ctrl_every dt``).  Other arguments as
+    :func:`quadswarm.sim.engine._integrate`; the layout comes from :func:`lane_layout`.
     """
     h = ctrl_every * dt
     n = OFF.shape[1] // 3
-    n_slot = nbr.shape[1] // n
+    ne = EA.shape[1]
+    n_inc = INC.shape[1] // n
     for g in prange(Z.shape[0]):
         r0, r1 = group_runs[g], group_runs[g + 1]
-        z, par, nb, off, ro, ao = Z[g], PAR[g], nbr[g], OFF[g], run_of[g], agent_of[g]
-        cw = np.zeros((C_SLOT + SLOT_ROWS * n_slot) * n)
-        for m in range(n_slot):       # the slots' constant rows: weight, leader flag, r_i - r_j
-            for c in range(N_ELL):
-                for q in range(n):
-                    cw[(C_SLOT + SLOT_ROWS * m + c) * n + q] = ell[g, (N_ELL * m + c) * n + q]
+        z, par, off, ro, ao = Z[g], PAR[g], OFF[g], run_of[g], agent_of[g]
+        ea, eb, inc, cf = EA[g], EB[g], INC[g], CF[g]
+        ew = np.zeros(N_EW * ne)
+        for i in range(N_ECONST * ne):
+            ew[i] = ECONST[g, i]
+        cw = np.zeros(N_CW * n)
         flags = np.zeros(n, dtype=np.int64)
         lead = np.zeros((3, 3))
         for s in range(s0, s1):
@@ -408,7 +416,7 @@ def integrate_sampled(breaks, coeffs, nbr, ell, PAR, OFF, Z, group_runs, run_ids
             if tick:
                 # diagnostics only when a recorded step falls within this tick's hold
                 next_rec = ((s + rec_every - 1) // rec_every) * rec_every
-                _tick(z, cw, nb, lead, par, n, n_slot, next_rec < s + ctrl_every)
+                _tick(z, ew, ea, eb, inc, cf, cw, lead, par, n, ne, n_inc, next_rec < s + ctrl_every)
             if s % rec_every == 0:
                 _record(rec, s // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
             if tick:
@@ -419,7 +427,7 @@ def integrate_sampled(breaks, coeffs, nbr, ell, PAR, OFF, Z, group_runs, run_ids
             t = t0 + n_total * dt
             pp_eval(breaks, coeffs, t, 2, lead)
             if n_total % ctrl_every == 0:
-                _tick(z, cw, nb, lead, par, n, n_slot, True)
+                _tick(z, ew, ea, eb, inc, cf, cw, lead, par, n, ne, n_inc, True)
             _record(rec, n_total // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
 
 
@@ -437,7 +445,6 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
     indptr, indices, weights = runs.topology.csr()
     n_runs, n1 = runs.x0.shape[0], runs.x0.shape[1]
     nf = n1 - 1
-    k_slots = max(1, int(np.diff(indptr)[1:].max()))
     per_group = max(1, group_lanes // nf)
     # runs with identical parameter rows (np.unique on the concatenated rows; first-seen order kept)
     rows = np.concatenate([runs.coord, runs.track, runs.vehicle, runs.limits], axis=1)
@@ -445,25 +452,40 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
     chunks = []
     for key in np.argsort(first):
         members = np.flatnonzero(inverse.ravel() == key)
-        chunks += [members[a:a + per_group] for a in range(0, members.size, per_group)]
+        chunks += np.array_split(members, int(math.ceil(members.size / per_group)))   # even sizes: little padding
     n_groups = len(chunks)
     n = int(math.ceil(max(c.size for c in chunks) * nf / W) * W)
-    # the follower graph of one run in ELL form (follower index - 1; own index for leader / padding)
-    slot_j = np.repeat(np.arange(nf)[None], k_slots, 0)
-    slot_e = np.zeros((N_ELL * k_slots, nf))
-    slot_n = np.zeros((k_slots, nf), np.int64)       # neighbour agent index (0: leader or padding)
+    # the graph of one run as edges: {a, b} with a < b followers, or (a, leader); coefficients
+    # a_ab for the a end and -a_ba for the b end (sig is odd), 0 where a direction is absent
+    w = {}
     for i in range(1, n1):
-        for slot, m in enumerate(range(indptr[i], indptr[i + 1])):
-            j = indices[m]
-            slot_j[slot, i - 1] = i - 1 if j == 0 else j - 1
-            slot_e[N_ELL * slot, i - 1] = weights[m]
-            slot_e[N_ELL * slot + 1, i - 1] = 1.0 if j == 0 else 0.0
-            slot_n[slot, i - 1] = j
-    has = slot_e[0::N_ELL] != 0.0                      # (K, nf) real slots
+        for m in range(indptr[i], indptr[i + 1]):
+            w[(i, int(indices[m]))] = float(weights[m])
+    pairs = sorted({(i, 0) if j == 0 else (min(i, j), max(i, j)) for (i, j) in w})
+    e_a = np.array([a for a, _ in pairs])                     # agent indices (1..N)
+    e_b = np.array([b for _, b in pairs])                     # 0: leader
+    coef_a = np.array([w.get((a, b), 0.0) for a, b in pairs])
+    coef_b = np.array([-w.get((b, a), 0.0) if b else 0.0 for a, b in pairs])
+    n_er = len(pairs)
+    incidence = [[] for _ in range(nf)]                      # per follower: (edge, coefficient)
+    for e, (a, b) in enumerate(pairs):
+        incidence[a - 1].append((e, coef_a[e]))
+        if b:
+            incidence[b - 1].append((e, coef_b[e]))
+    n_inc = max(1, max(len(x) for x in incidence))
+    inc_e = np.zeros((n_inc, nf), np.int64)
+    inc_c = np.zeros((n_inc, nf))
+    for i, lst in enumerate(incidence):
+        for m, (e, c) in enumerate(lst):
+            inc_e[m, i], inc_c[m, i] = e, c
+    ne = int(math.ceil(max(c.size for c in chunks) * n_er / W) * W)
+    EA = np.zeros((n_groups, ne), np.int64)
+    EB = np.zeros((n_groups, ne), np.int64)
+    ECONST = np.zeros((n_groups, N_ECONST, ne))
+    INC = np.zeros((n_groups, n_inc, n), np.int64)
+    CF = np.zeros((n_groups, n_inc, n))
     run_of = np.full((n_groups, n), -1, np.int64)
     agent_of = np.ones((n_groups, n), np.int64)
-    nbr = np.repeat(np.arange(n, dtype=np.int64)[None, None], k_slots, 1).repeat(n_groups, 0)
-    ell = np.zeros((n_groups, N_ELL * k_slots, n))
     off_l = np.zeros((n_groups, 3, n))
     lane0 = np.zeros(n_runs, np.int64)
     par = np.zeros((n_groups, N_PAR))
@@ -478,19 +500,21 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
         lane0[chunk] = np.arange(m) * nf
         run_of[g, lanes] = np.repeat(chunk, nf)
         agent_of[g, lanes] = np.tile(np.arange(1, n1), m)
-        nbr[g][:, lanes] = (np.arange(m)[None, :, None] * nf + slot_j[:, None, :]).reshape(k_slots, -1)
-        ell[g][:, lanes] = np.tile(slot_e, (1, m))
         off = runs.offsets[chunk]                                        # (m, N+1, 3)
         off_l[g][:, lanes] = off[:, 1:].reshape(-1, 3).T
-        for slot in range(k_slots):
-            diff = off[:, 1:] - off[:, slot_n[slot]]                     # (m, nf, 3)
-            diff = np.where(has[slot][None, :, None], diff, 0.0)
-            ell[g][N_ELL * slot + 2:N_ELL * slot + 5, lanes] = diff.reshape(-1, 3).T
+        edges = (np.arange(m)[:, None] * n_er + np.arange(n_er)).ravel()
+        base = np.repeat(np.arange(m) * nf, n_er)
+        EA[g, edges] = base + np.tile(e_a - 1, m)
+        EB[g, edges] = np.where(np.tile(e_b, m) > 0, base + np.tile(e_b - 1, m), EA[g, edges])
+        ECONST[g, E_LEAD, edges] = np.tile((e_b == 0).astype(float), m)
+        ECONST[g][E_OFF:E_OFF + 3, edges] = (off[:, e_a] - off[:, e_b]).reshape(-1, 3).T
+        INC[g][:, lanes] = (np.arange(m)[None, :, None] * n_er + inc_e[:, None, :]).reshape(n_inc, -1)
+        CF[g][:, lanes] = np.tile(inc_c, (1, m))
     order = np.concatenate(chunks)
     group_runs = np.cumsum([0] + [c.size for c in chunks]).astype(np.int64)
     flat = (n_groups, -1)
-    return {"nbr": nbr.reshape(flat), "ell": ell.reshape(flat), "PAR": par, "OFF": off_l.reshape(flat),
-            "group_runs": group_runs, "n": n,
+    return {"EA": EA, "EB": EB, "ECONST": ECONST.reshape(flat), "INC": INC.reshape(flat), "CF": CF.reshape(flat),
+            "PAR": par, "OFF": off_l.reshape(flat), "group_runs": group_runs, "n": n,
             "run_ids": np.asarray(order, np.int64), "run_of": run_of, "agent_of": agent_of,
             "lane0_of_run": lane0, "lane1_of_run": lane0 + nf}
 
@@ -512,7 +536,8 @@ def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: 
     Z = Z.reshape(n_groups, -1)                                                    # flat rows: [c * n + q]
     lead_rows = np.ascontiguousarray(x[:, 0, :N_STATE])
     for a, b in zip(bounds[:-1], bounds[1:], strict=True):
-        integrate_sampled(runs.leader.breaks, runs.leader.coeffs, lay["nbr"], lay["ell"], lay["PAR"], lay["OFF"], Z,
+        integrate_sampled(runs.leader.breaks, runs.leader.coeffs, lay["EA"], lay["EB"], lay["ECONST"], lay["INC"],
+                          lay["CF"], lay["PAR"], lay["OFF"], Z,
                           lay["group_runs"], lay["run_ids"], ro, ao, lay["lane0_of_run"], lay["lane1_of_run"],
                           lead_rows, 0.0, dt, ctrl_every, int(a), int(b), n_total, rec_every, chan_idx, rec, status,
                           status_time, status_agent)
