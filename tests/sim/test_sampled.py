@@ -152,3 +152,57 @@ def test_sampled_controller_is_refused_for_paper_002():
     with pytest.raises(ConfigError) as e:
         parse_scenario(s)
     assert "simulation" in str(e.value) and "controller" in str(e.value)
+
+
+def _graph_runs(directed: bool, protocol: str):
+    edges = [[1, 2, 1.0], [2, 3, 2.0], [3, 4, 0.5], [4, 5, 1.0], [5, 6, 1.5], [6, 1, 1.0], [1, 4, 0.7]]
+    if directed:
+        edges = [[1, 2, 1.0], [2, 1, 0.3], [2, 3, 2.0], [3, 4, 0.5], [4, 3, 0.5], [4, 5, 1.0], [5, 6, 1.5],
+                 [6, 1, 1.0], [2, 5, 0.8]]
+    rng = np.random.default_rng(7)
+    s = load_scenario("paper-000-feasibility")
+    s = with_overrides(s, {"topology.followers": 6, "topology.edges": edges, "topology.directed": directed,
+                           "topology.require_undirected": not directed,
+                           "topology.leader_links": [[1, 1.0], [4, 0.5]],
+                           "formation.offsets": rng.uniform(-2, 2, (6, 3)).tolist(), "formation.adjacent_pairs": [],
+                           "initial.positions": rng.uniform(-5, 5, (6, 3)).tolist(),
+                           "coordination.protocol": protocol, "simulation.controller": "sampled"})
+    return build_run_set(s)
+
+
+@pytest.mark.parametrize("protocol", ["fixed-time", "finite-time", "linear"])
+@pytest.mark.parametrize("directed", [False, True])
+def test_edge_coordination_equals_the_per_agent_protocol(directed, protocol):
+    """The kernel's edge form (each edge's sig terms once, signed incidence sums) reproduces
+    coordinate_agent, the per-agent right-hand side of (7)/(8)/(34)/linear, for a weighted graph
+    with a chord, several leader links and (directed) one-way and unequal-weight links.
+    Tolerance: 1e-12 relative, the summation order differs (rounding only)."""
+    from quadswarm.coordination.protocols import coordinate_agent
+    from quadswarm.sim import hierarchical_sampled as S
+    rs = _graph_runs(directed, protocol)
+    lay = S.lane_layout(rs)
+    n, ne = lay["n"], lay["EA"].shape[1]
+    rng = np.random.default_rng(11)
+    n1 = rs.x0.shape[1]
+    phat = rng.uniform(-3, 3, (n1, 3))
+    vhat = rng.uniform(-2, 2, (n1, 3))
+    lead = rng.uniform(-1, 1, (3, 3))
+    phat[0], vhat[0] = lead[0], lead[1]
+    Z = np.zeros((S.N_Z, n))
+    lanes = np.flatnonzero(lay["run_of"][0] >= 0)
+    agents = lay["agent_of"][0, lanes]
+    Z[S.Z_XC:S.Z_XC + 3, lanes] = phat[agents].T
+    Z[S.Z_XC + 3:S.Z_XC + 6, lanes] = vhat[agents].T
+    Z = Z.ravel()
+    EW = np.zeros(S.N_EW * ne)
+    EW[:S.N_ECONST * ne] = lay["ECONST"][0]
+    S.coordinate(Z, EW, lay["EA"][0], lay["EB"][0], lay["INC"][0], lay["CF"][0], np.zeros(S.N_CW * n), lead,
+                 lay["PAR"][0], n, ne, lay["INC"].shape[1] // n)
+    Z = Z.reshape(S.N_Z, n)
+    indptr, indices, weights = rs.topology.csr()
+    out = np.zeros(6)
+    for lane, i in zip(lanes, agents, strict=True):
+        coordinate_agent(i, phat, vhat, rs.offsets[0], lead[0], lead[1], lead[2], indptr, indices, weights,
+                         rs.coord[0], out)
+        np.testing.assert_allclose(Z[S.Z_VD:S.Z_VD + 3, lane], out[3:], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(Z[S.Z_CORR:S.Z_CORR + 3, lane], out[:3] - vhat[i], rtol=1e-12, atol=1e-12)
