@@ -79,6 +79,43 @@ def run_scenario(s: Scenario, out: Path, *, progress: bool = False, figures: boo
     return ds, metrics
 
 
+SAMPLED_RATES_HZ = (1000.0, 250.0)
+
+
+def sampled_table2(cmp_s: Scenario, rates_hz=SAMPLED_RATES_HZ, dt: float = 0.001) -> list[dict]:
+    """Table 2 (deterministic sets) with the sampled digital controller at each rate (dt = 1 ms).
+
+    Returns rows ``{range, protocol, preset, control_rate_hz, convergence_time_s}``.
+    """
+    base = with_overrides(cmp_s, {"comparison.monte_carlo.draws": 0, "simulation.record": ["position"],
+                                  "simulation.controller": "sampled", "simulation.dt": dt})
+    out = []
+    for rate in rates_hz:
+        s = with_overrides(base, {"simulation.control_rate_hz": float(rate)})
+        ds = simulate(build_runs(s))
+        m = run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance,
+                        epsilons=s.metrics.epsilons, velocity_epsilon=s.metrics.velocity_epsilon)
+        out += [{**r, "control_rate_hz": float(rate)} for r in table2_rows(m, primary_key(s.metrics.epsilons))]
+    return out
+
+
+def _sampled_text(rows: list[dict], sampled: list[dict]) -> list[str]:
+    rates = sorted({r["control_rate_hz"] for r in sampled}, reverse=True)
+    lines = ["### Sampled (digital) controller", "",
+             "The same deterministic sets with `simulation.controller: sampled` (coordination and tracking once "
+             "per tick, outputs held, dt = 1 ms; docs/architecture.md): a flight computer's discretisation of "
+             "the paper's continuous-time controller. Settling time at 0.05 m (s).", "",
+             "| range | protocol | preset | continuous | " + " | ".join(f"sampled {r:g} Hz" for r in rates) + " |",
+             "|---|---|---|---|" + "---|" * len(rates)]
+    for r in rows:
+        cells = [_f(next((x["convergence_time_s"] for x in sampled if x["control_rate_hz"] == rate
+                          and (x["range"], x["protocol"], x["preset"]) == (r["range"], r["protocol"], r["preset"])),
+                         None)) for rate in rates]
+        lines.append(f"| {r['range']} | {r['protocol']} | {r['preset']} | {_f(r['convergence_time_s'])} | "
+                     + " | ".join(cells) + " |")
+    return lines + [""]
+
+
 def _study_text(study: dict, bounds) -> str:
     sp, ts = study["spread"], study["settling_s"]
     rig, pap = bounds[0], bounds[1]
@@ -152,6 +189,10 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
     mc = monte_carlo_stats(metrics)
     atomic_write(root / "table2.csv", lambda p: p.write_text(table2_csv(rows)))
     atomic_write(root / "monte_carlo.csv", lambda p: p.write_text(monte_carlo_csv(mc)))
+    _log("[paper-000] Table 2 with the sampled controller (1 kHz, 250 Hz)", quiet)
+    sampled = sampled_table2(cmp_s)
+    atomic_write(root / "table2_sampled.csv", lambda p: p.write_text(_csv(
+        sampled, ["range", "protocol", "preset", "control_rate_hz", "convergence_time_s"])))
     crit = criteria_comparison(rows, mc, metrics, preset="repro")
     crit_lit = criteria_comparison(rows, mc, (), preset="paper-literal")
     c4 = {p: criterion_feasibility(m) for p, (_, m) in feas.items()}
@@ -174,10 +215,11 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
     figs = save_paper000_figures(feas["repro"][0], ds_cmp, root, table=rows, metrics=metrics)
     elapsed = time.perf_counter() - t_start
     return _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed,
-                       cmp_s.comparison.monte_carlo.draws)
+                       cmp_s.comparison.monte_carlo.draws, sampled)
 
 
-def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed, draws) -> str:
+def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed, draws,
+                sampled) -> str:
     rel = root.relative_to(out)
     lines = ["## Paper 000: fixed-time hierarchical formation control", ""]
     lines += [f"All {n_runs} comparison runs (4 ranges x 3 protocols x 2 presets, deterministic sets, plus "
@@ -223,6 +265,7 @@ def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_run
               f"after 5 s it stays below {fm.get('max_formation_error_after_5s_m', float('nan')):.4f} m;",
               f"- peak actual tilt {fm.get('max_tilt_deg', nan):.1f} deg (the 70 deg limit acts on the commanded "
               f"angles); lowest follower height {fm.get('min_z_m', float('nan')):.3f} m (the model has no ground).", ""]
+    lines += _sampled_text(rows, sampled)
     lines += ["### Settling-time bounds (Theorems 1-2)", "", "```", btxt, "```", ""]
     lines += ["### Figures", ""]
     for f in figs:

@@ -21,14 +21,14 @@ times against the continuous loop).
 
 Layout (see ``docs/architecture.md``): every follower of every run is one *lane*.  Runs with
 identical parameters form groups (one thread each, about :data:`GROUP_LANES` lanes, padded to a
-multiple of :data:`W`); a group's arrays are flat, row ``c`` of lane ``q`` at ``[c * n + q]``,
-and its parameters are scalars of the loops.  The vehicle RK4 step and the controller update
-read and write one array in place, the form LLVM proves free of dependences and vectorises
-(measured: 25 ns per lane-step for the RK4 step); a loop writing a second array, or loading
-per-lane parameter rows, needs run-time alias checks LLVM gives up on and stays scalar.  The
-coordination's neighbour gathers (padded ELL table ``nbr``, leader slots and padding point to
-the lane itself) are such a case and are the kernel's bottleneck.  Every protocol is one
-branch-free formula with coefficients from :func:`protocol_coefficients`.
+multiple of :data:`W`); a group's state is one flat array ``Z``, row ``c`` of lane ``q`` at
+``[c * n + q]``, and its parameters are scalars of the loops.  Every stage loop runs over the
+lanes innermost and reads and writes one array at row offsets that differ by constant multiples
+of the row length, the form LLVM proves free of dependences and vectorises; a second output
+array, per-lane parameter rows or more than four stores to unread rows make it give up.  The
+coordination works on edges (:func:`coordinate`): each undirected edge's sig terms once, then
+signed incidence sums.  Every protocol is one branch-free formula with coefficients from
+:func:`protocol_coefficients`.
 """
 
 from __future__ import annotations
