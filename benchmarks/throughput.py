@@ -12,7 +12,8 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
   per-run kernel for 1 run, the run-vectorised kernel otherwise) and once with the sampled
   digital controller at the step rate (``controller: sampled``, 500 Hz at dt = 2 ms: the
   run x agent kernel of ``sim/hierarchical_sampled.py``);
-* ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations;
+* ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations, both
+  controllers;
 * ``paper-002-formation``: paper 002 closed loop (flatness feed-forward, distributed law
   (17)-(18), mixer, motor lag, rigid body on SO(3), RK4 at 1 kHz), one run with N agents
   (leader + N - 1 followers on a 1 m lattice, every follower hears the leader, chain among
@@ -170,9 +171,14 @@ def main() -> None:
         s, rs = _ring_runs(n)
         steps = int(max(50, min(10000, budget / rs.n_agents)))
         sec, first = _time_kernel(rs, steps)
-        rows.append({"scenario": "paper-000-ring", "agents": rs.n_agents, "runs": 1, "steps": steps,
-                     "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
-                     "threads": args.threads})
+        row = {"scenario": "paper-000-ring", "controller": "continuous", "agents": rs.n_agents, "runs": 1,
+               "steps": steps, "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
+               "threads": args.threads}
+        rows.append(row)
+        s_sampled = with_overrides(rs.scenario, {"simulation.controller": "sampled"})
+        sec_s, first_s = _time_kernel(type(rs)(**{**rs.__dict__, "scenario": s_sampled}), steps)
+        rows.append({**row, "controller": "sampled", "agent_steps_per_s": rs.n_agents * steps / sec_s,
+                     "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s})
     for n in (1, 10, 100, 1000, 10000):
         n_eff = max(n, 2)  # N = 1: the leader alone needs one follower in a formation; reported as 2 agents
         steps = int(max(50, min(20000, budget / n_eff)))

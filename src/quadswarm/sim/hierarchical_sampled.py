@@ -138,10 +138,11 @@ def coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc):
     """
     ep, ev, lff = pg[P_EP], pg[P_EV], pg[P_LFF]
     a1c, a2c, a3c, b1c, b2c = pg[P_A1], pg[P_A2], pg[P_A3], pg[P_B1], pg[P_B2]
-    for c in range(6):
-        for e in range(ne):
-            EW[(E_A + c) * ne + e] = Z[(Z_XC + c) * n + ea[e]]
-            EW[(E_B + c) * ne + e] = Z[(Z_XC + c) * n + eb[e]]
+    for e in range(ne):                # indirect loads: scalar, one loop
+        a, b = ea[e], eb[e]
+        for c in range(6):
+            EW[(E_A + c) * ne + e] = Z[(Z_XC + c) * n + a]
+            EW[(E_B + c) * ne + e] = Z[(Z_XC + c) * n + b]
     for k in range(3):
         p0k, v0k = lead[0, k], lead[1, k]
         for e in range(ne):
@@ -156,13 +157,14 @@ def coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc):
             EW[(E_S + 3 + k) * ne + e] = a2
             EW[(E_S + 6 + k) * ne + e] = b1
             EW[(E_S + 9 + k) * ne + e] = b2
-    for c in range(N_CW):
-        row = (E_S + c) * ne
+    for c in range(N_CW * n):
+        CW[c] = 0.0
+    for m in range(n_inc):            # indirect loads: scalar; one loop per slot keeps the loop count low
         for q in range(n):
-            CW[c * n + q] = 0.0
-        for m in range(n_inc):
-            for q in range(n):
-                CW[c * n + q] += cf[m * n + q] * EW[row + inc[m * n + q]]
+            e = inc[m * n + q]
+            w = cf[m * n + q]
+            for c in range(N_CW):
+                CW[c * n + q] += w * EW[(E_S + c) * ne + e]
     for k in range(3):
         a0k = lead[2, k]
         for q in range(n):
