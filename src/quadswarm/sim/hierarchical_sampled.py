@@ -434,15 +434,17 @@ def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, grou
 
 
 def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
-    """Lanes, groups, the ELL neighbour table and the parameters of a paper-000 run set.
+    """Lanes, groups, edges and parameters of a paper-000 run set.
 
     Every follower ``i >= 1`` of run ``r`` is a lane.  A group holds whole runs with identical
     parameter rows (protocol, gains, vehicle, limit; offsets and initial states may differ), at
     most about ``group_lanes`` lanes, padded to ``n`` lanes (a multiple of :data:`W`) with inert
-    lanes (weight 0, ``run_of = -1``).  Arrays are group-major ``(G, rows, n)``; ``nbr`` holds
-    lane indices local to the group (leader slots and padding: the lane itself); ``PAR (G, N_PAR)``
-    holds each group's parameters -- scalars of the lane loops, which is what lets LLVM
-    vectorise them (per-lane parameter rows would need too many run-time alias checks).
+    lanes (no incident edge, ``run_of = -1``).  Arrays are group-major and flat per group: edges
+    ``EA, EB`` (lane indices of both ends, local to the group; ``EB = EA`` for a leader link),
+    ``ECONST`` (leader flag, ``r_a - r_b``), incidence ``INC, CF`` (edge and coefficient per lane
+    slot, padding: coefficient 0), ``OFF`` (``r_i``), and ``PAR (G, N_PAR)``, each group's
+    parameters -- scalars of the lane loops, which is what lets LLVM vectorise them (per-lane
+    parameter rows would need too many run-time alias checks).
     """
     indptr, indices, weights = runs.topology.csr()
     n_runs, n1 = runs.x0.shape[0], runs.x0.shape[1]

@@ -47,6 +47,7 @@ simulation:
   record: [position, velocity, attitude, virtual_position, virtual_velocity, reference_position]
   record_dtype: float32
   attitude_limit_deg: 120.0                # |phi| or |theta| beyond this: the run is reported diverged
+  controller: continuous                 # or sampled: a digital controller at control_rate_hz (default 1/dt)
 comparison:
   ranges: [[0, 2], [3, 5], [5, 10], [10, 20]]
   protocols: [fixed-time, finite-time, linear]

@@ -47,6 +47,7 @@ simulation:
   record_rate_hz: 100.0
   record: all
   attitude_limit_deg: 120.0                # |phi| or |theta| beyond this: the run is reported diverged
+  controller: continuous                 # or sampled: a digital controller at control_rate_hz (default 1/dt)
 metrics:
   epsilons: [0.05, 0.02]
   velocity_epsilon: 0.05
