@@ -74,3 +74,27 @@ def test_atan2_and_asin():
         assert abs(run(5, np.array([yy]), np.array([xx]))[0] - np.arctan2(yy, xx)) <= 4 * np.spacing(np.pi)
     s = np.concatenate([RNG.uniform(-1, 1, 40000), [-1.0, 1.0, 0.0, 0.999999]])
     assert np.max(np.abs(run(6, s) - np.arcsin(s))) <= 8 * np.spacing(np.pi / 2)
+
+
+@njit(cache=True)
+def _shift(x, d, out):
+    for i in range(x.size):
+        s, c = vm.sincos(x[i])
+        out[0, i], out[1, i] = vm.sincos_shift(s, c, d[i])
+
+
+def test_sincos_shift_is_the_angle_addition_within_its_bound():
+    """sin/cos(x + d) from sin/cos x: rounding only for |d| <= SHIFT_MAX, the stated truncation
+    bound |d|^11/11! beyond (the Runge-Kutta stage angles of the sampled kernel use it)."""
+    x = RNG.uniform(-4, 4, 40000)
+    for dmax, tol in ((vm.SHIFT_MAX, 8 * np.spacing(1.0)), (0.5, 0.5**11 / 39916800 + 8 * np.spacing(1.0))):
+        d = RNG.uniform(-dmax, dmax, x.size)
+        out = np.empty((2, x.size))
+        _shift(x, d, out)
+        # tolerance: the few roundings of s cd + c sd (|s|, |c| <= 1), plus the truncation
+        assert np.max(np.abs(out[0] - np.sin(x + d))) <= tol
+        assert np.max(np.abs(out[1] - np.cos(x + d))) <= tol
+    # the truncation is real: at |d| = 1 the error exceeds rounding (the test can fail)
+    d = np.full(x.size, 1.0)
+    _shift(x, d, out)
+    assert np.max(np.abs(out[0] - np.sin(x + d))) > 1e-9

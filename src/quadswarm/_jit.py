@@ -19,10 +19,20 @@ import hashlib
 import os
 from pathlib import Path
 
+import llvmlite.binding as llvm
 import numba
 from numba.core import config as _nb_config
 
 FASTMATH = {"nsz", "contract"}
+
+# LLVM's loop vectoriser gives up on a loop whose memory accesses need more run-time overlap
+# checks or dependence pairs than a few (defaults 8 / 100): the kernels' lane loops update a dozen
+# rows of one array in place, which it would then leave scalar ("too many memory checks needed").
+# Raised once, process-wide, before anything is compiled; they only let more loops vectorise.
+LLVM_OPTIONS = ("-runtime-memory-check-threshold=256", "-vectorize-memory-check-threshold=1024",
+                "-memory-check-merge-threshold=1024", "-max-dependences=10000")
+for _opt in LLVM_OPTIONS:
+    llvm.set_option("", _opt)
 
 
 def _source_hash() -> str:

@@ -25,7 +25,7 @@ from numba.extending import intrinsic
 
 from ._jit import FASTMATH
 
-__all__ = ["exp", "log", "pow_pos", "sincos", "atan", "atan2", "asin", "sign"]
+__all__ = ["exp", "log", "pow_pos", "sincos", "sincos_shift", "atan", "atan2", "asin", "sign"]
 
 _inl = numba.njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
 
@@ -152,6 +152,32 @@ def sincos(x):
     sgs = -1.0 if (q & 2) else 1.0
     sgc = -1.0 if ((q + 1) & 2) else 1.0
     return sgs * sa, sgc * ca
+
+
+SHIFT_MAX = 0.2   # |d| (rad) up to which sincos_shift is within 1 ulp-level of sincos(x + d)
+
+
+@_inl
+def sincos_shift(s, c, d):
+    """``(sin(x + d), cos(x + d))`` from ``s = sin x``, ``c = cos x`` and a small shift ``d``.
+
+    The angle-addition formulas with Taylor polynomials of ``sin d`` (to ``d^9``) and ``cos d``
+    (to ``d^10``): truncation below ``|d|^11 / 11! = 5e-16`` for ``|d| <= SHIFT_MAX = 0.2``
+    (2e-11 at 0.5, 3e-8 at 1), at about half the operations of :func:`sincos`.  Used for the
+    Runge-Kutta stage angles ``x + h w``, where ``|h w|`` is the attitude change over a step.
+    """
+    d2 = d * d
+    sd = 1.0 / 362880.0
+    sd = sd * d2 - 1.0 / 5040.0
+    sd = sd * d2 + 1.0 / 120.0
+    sd = sd * d2 - 1.0 / 6.0
+    sd = d + d * d2 * sd
+    cd = -1.0 / 3628800.0
+    cd = cd * d2 + 1.0 / 40320.0
+    cd = cd * d2 - 1.0 / 720.0
+    cd = cd * d2 + 1.0 / 24.0
+    cd = (1.0 - 0.5 * d2) + d2 * d2 * cd
+    return s * cd + c * sd, c * cd - s * sd
 
 
 TAN_PI_8 = 0.41421356237309503

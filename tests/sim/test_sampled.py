@@ -170,39 +170,52 @@ def _graph_runs(directed: bool, protocol: str):
     return build_run_set(s)
 
 
+_PER_RUN = ("x0", "offsets", "coord", "track", "vehicle", "limits", "protocol", "preset", "range", "draw")
+
+
+@pytest.mark.parametrize("runs", [1, 6])
 @pytest.mark.parametrize("protocol", ["fixed-time", "finite-time", "linear"])
 @pytest.mark.parametrize("directed", [False, True])
-def test_edge_coordination_equals_the_per_agent_protocol(directed, protocol):
+def test_edge_coordination_equals_the_per_agent_protocol(directed, protocol, runs):
     """The kernel's edge form (each edge's sig terms once, signed incidence sums) reproduces
     coordinate_agent, the per-agent right-hand side of (7)/(8)/(34)/linear, for a weighted graph
-    with a chord, several leader links and (directed) one-way and unequal-weight links.
+    with a chord, several leader links and (directed) one-way and unequal-weight links; one run
+    uses the run-major layout (indirect gathers), six runs with their own offsets the block layout.
     Tolerance: 1e-12 relative, the summation order differs (rounding only)."""
     from quadswarm.coordination.protocols import coordinate_agent
     from quadswarm.sim import hierarchical_sampled as S
     rs = _graph_runs(directed, protocol)
-    lay = S.lane_layout(rs)
-    n, ne = lay["n"], lay["EA"].shape[1]
     rng = np.random.default_rng(11)
+    rs = type(rs)(**{**rs.__dict__, **{k: np.repeat(getattr(rs, k), runs, axis=0) for k in _PER_RUN}})
+    rs.offsets[:, 1:] += rng.uniform(-1, 1, rs.offsets[:, 1:].shape) * (np.arange(runs) > 0)[:, None, None]
+    lay = S.lane_layout(rs)
+    assert (lay["group_block"] > 0).all() == (runs >= S.W)
+    n, ne = lay["n"], lay["EA"].shape[1]
     n1 = rs.x0.shape[1]
-    phat = rng.uniform(-3, 3, (n1, 3))
-    vhat = rng.uniform(-2, 2, (n1, 3))
+    phat = rng.uniform(-3, 3, (runs, n1, 3))
+    vhat = rng.uniform(-2, 2, (runs, n1, 3))
     lead = rng.uniform(-1, 1, (3, 3))
-    phat[0], vhat[0] = lead[0], lead[1]
+    phat[:, 0], vhat[:, 0] = lead[0], lead[1]
     Z = np.zeros((S.N_Z, n))
     lanes = np.flatnonzero(lay["run_of"][0] >= 0)
-    agents = lay["agent_of"][0, lanes]
-    Z[S.Z_XC:S.Z_XC + 3, lanes] = phat[agents].T
-    Z[S.Z_XC + 3:S.Z_XC + 6, lanes] = vhat[agents].T
+    agents, rr = lay["agent_of"][0, lanes], lay["run_of"][0, lanes]
+    assert sorted(zip(rr, agents, strict=True)) == [(r, i) for r in range(runs) for i in range(1, n1)]
+    Z[S.Z_XC:S.Z_XC + 3, lanes] = phat[rr, agents].T
+    Z[S.Z_XC + 3:S.Z_XC + 6, lanes] = vhat[rr, agents].T
     Z = Z.ravel()
     EW = np.zeros(S.N_EW * ne)
     EW[:S.N_ECONST * ne] = lay["ECONST"][0]
-    S.coordinate(Z, EW, lay["EA"][0], lay["EB"][0], lay["INC"][0], lay["CF"][0], np.zeros(S.N_CW * n), lead,
-                 lay["PAR"][0], n, ne, lay["INC"].shape[1] // n)
+    args = (Z, EW, lay["EA"][0], lay["EB"][0], lay["INC"][0], lay["CF"][0], np.zeros(S.N_CW * n), lead,
+            lay["PAR"][0], n, ne)
+    if lay["group_block"][0]:
+        S.coordinate_blocks(*args, lay["n_inc"], lay["nf"], lay["n_er"], lay["group_block"][0])
+    else:
+        S.coordinate(*args, lay["INC"].shape[1] // n)
     Z = Z.reshape(S.N_Z, n)
     indptr, indices, weights = rs.topology.csr()
     out = np.zeros(6)
-    for lane, i in zip(lanes, agents, strict=True):
-        coordinate_agent(i, phat, vhat, rs.offsets[0], lead[0], lead[1], lead[2], indptr, indices, weights,
-                         rs.coord[0], out)
+    for lane, r, i in zip(lanes, rr, agents, strict=True):
+        coordinate_agent(i, phat[r], vhat[r], rs.offsets[r], lead[0], lead[1], lead[2], indptr, indices, weights,
+                         rs.coord[r], out)
         np.testing.assert_allclose(Z[S.Z_VD:S.Z_VD + 3, lane], out[3:], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(Z[S.Z_CORR:S.Z_CORR + 3, lane], out[:3] - vhat[i], rtol=1e-12, atol=1e-12)
+        np.testing.assert_allclose(Z[S.Z_CORR:S.Z_CORR + 3, lane], out[:3] - vhat[r, i], rtol=1e-12, atol=1e-12)

@@ -38,6 +38,7 @@ import math
 import numpy as np
 from numba import prange
 
+from .. import _vmath as vm
 from .._jit import njit, njit_inline, njit_parallel
 from ..control import pid as T
 from ..coordination import protocols as P
@@ -112,7 +113,10 @@ Z_XC = Z_XP + N_PHYS      # controller memory p_hat, v_hat, integrators (12)
 Z_OUT = Z_XC + N_CTRL     # held outputs (13) + integrator rates (6)
 Z_VD = Z_OUT + N_OUT      # v_hat_dot of the tick (3)
 Z_CORR = Z_VD + 3         # p_hat_dot - v_hat of the tick (3)
-N_Z = Z_CORR + 3
+Z_FLAG = Z_CORR + 3      # vehicle check of the last step: 0 fine, 1 non-finite, 2 attitude beyond the limit
+Z_CSUM = Z_FLAG + 1      # sum of the controller memory after the last tick (non-finite when any entry is)
+N_Z = Z_CSUM + 1
+FINITE_MAX = 1.7976931348623157e308   # |x| <= FINITE_MAX: x is finite (a compare, vectorisable)
 # rows of a group's edge array EW (flat, row c of edge e at [c * ne + e]): each undirected edge {a, b}
 # (or leader link, b = leader) is evaluated once, sig being odd
 E_LEAD = 0                # 1.0: b is the leader
@@ -126,23 +130,9 @@ N_ECONST = E_A            # constant rows (leader flag, offsets), from the layou
 N_CW = 12
 
 
-@njit
-def coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc):
-    """Coordinating layer at a tick for a group's ``n`` lanes: eqs. (7)/(8), (34), (34-B), linear.
-
-    Edge by edge (``ne`` edges, lanes ``ea``/``eb``): gather both ends' virtual states (indirect,
-    scalar), evaluate the sig terms of ``x_a - x_b - (r_a - r_b)`` once (vectorised, in place on
-    ``EW``); then each lane sums its incident edges with the coefficients ``cf`` (``a_ab`` for the
-    ``a`` end, ``-a_ba`` for the ``b`` end: sig is odd) and the protocol's formula writes
-    ``v_hat_dot`` and ``c = p_hat_dot - v_hat`` into rows ``Z_VD``, ``Z_CORR`` of ``Z``.
-    """
-    ep, ev, lff = pg[P_EP], pg[P_EV], pg[P_LFF]
-    a1c, a2c, a3c, b1c, b2c = pg[P_A1], pg[P_A2], pg[P_A3], pg[P_B1], pg[P_B2]
-    for e in range(ne):                # indirect loads: scalar, one loop
-        a, b = ea[e], eb[e]
-        for c in range(6):
-            EW[(E_A + c) * ne + e] = Z[(Z_XC + c) * n + a]
-            EW[(E_B + c) * ne + e] = Z[(Z_XC + c) * n + b]
+@njit_inline
+def _edge_sig(EW, lead, ep, ev, ne):
+    """The sig terms of ``x_a - x_b - (r_a - r_b)`` of every edge, in place on ``EW`` (vectorised)."""
     for k in range(3):
         p0k, v0k = lead[0, k], lead[1, k]
         for e in range(ne):
@@ -157,6 +147,38 @@ def coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc):
             EW[(E_S + 3 + k) * ne + e] = a2
             EW[(E_S + 6 + k) * ne + e] = b1
             EW[(E_S + 9 + k) * ne + e] = b2
+
+
+@njit_inline
+def _protocol_formula(Z, CW, lead, pg, n):
+    """``v_hat_dot`` and ``c = p_hat_dot - v_hat`` (rows ``Z_VD``, ``Z_CORR``) from the incidence sums ``CW``."""
+    lff = pg[P_LFF]
+    a1c, a2c, a3c, b1c, b2c = pg[P_A1], pg[P_A2], pg[P_A3], pg[P_B1], pg[P_B2]
+    for k in range(3):
+        a0k = lead[2, k]
+        for q in range(n):
+            sp1, sp2, sv1, sv2 = CW[k * n + q], CW[(3 + k) * n + q], CW[(6 + k) * n + q], CW[(9 + k) * n + q]
+            Z[(Z_CORR + k) * n + q] = -(b1c * sp1 + b2c * sp2)
+            Z[(Z_VD + k) * n + q] = lff * a0k - (a1c * sv1 + a2c * sv2 + a3c * sp1)
+
+
+@njit
+def coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc):
+    """Coordinating layer at a tick for a group's ``n`` lanes: eqs. (7)/(8), (34), (34-B), linear.
+
+    Lane layout ``q = r * N + i`` (run-major; any graph, any number of runs).  Edge by edge
+    (``ne`` edges, lanes ``ea``/``eb``): gather both ends' virtual states (indirect, scalar),
+    evaluate the sig terms of ``x_a - x_b - (r_a - r_b)`` once (vectorised, in place on ``EW``);
+    then each lane sums its incident edges with the coefficients ``cf`` (``a_ab`` for the ``a``
+    end, ``-a_ba`` for the ``b`` end: sig is odd) and the protocol's formula writes
+    ``v_hat_dot`` and ``c = p_hat_dot - v_hat`` into rows ``Z_VD``, ``Z_CORR`` of ``Z``.
+    """
+    for e in range(ne):                # indirect loads: scalar, one loop
+        a, b = ea[e], eb[e]
+        for c in range(6):
+            EW[(E_A + c) * ne + e] = Z[(Z_XC + c) * n + a]
+            EW[(E_B + c) * ne + e] = Z[(Z_XC + c) * n + b]
+    _edge_sig(EW, lead, pg[P_EP], pg[P_EV], ne)
     for c in range(N_CW * n):
         CW[c] = 0.0
     for m in range(n_inc):            # indirect loads: scalar; one loop per slot keeps the loop count low
@@ -165,12 +187,44 @@ def coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc):
             w = cf[m * n + q]
             for c in range(N_CW):
                 CW[c * n + q] += w * EW[(E_S + c) * ne + e]
-    for k in range(3):
-        a0k = lead[2, k]
-        for q in range(n):
-            sp1, sp2, sv1, sv2 = CW[k * n + q], CW[(3 + k) * n + q], CW[(6 + k) * n + q], CW[(9 + k) * n + q]
-            Z[(Z_CORR + k) * n + q] = -(b1c * sp1 + b2c * sp2)
-            Z[(Z_VD + k) * n + q] = lff * a0k - (a1c * sv1 + a2c * sv2 + a3c * sp1)
+    _protocol_formula(Z, CW, lead, pg, n)
+
+
+@njit
+def coordinate_blocks(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, nf, n_er, m):
+    """:func:`coordinate` for the block layout ``q = i * m + r`` (agent-major, ``m`` runs of one graph).
+
+    Every edge of the graph (``n_er``, agent indices ``ea``/``eb``, 0-based followers) is a block of
+    ``m`` edges, one per run, at ``e * m + r``; follower ``i``'s incidence slot ``s`` is
+    ``inc[s * nf + i]`` with coefficient ``cf[s * nf + i]``.  Gathers and incidence sums are then
+    contiguous copies and multiply-adds over the runs (vectorised, no indirect loads); the sig
+    terms and the formula are those of :func:`coordinate`, in the same order, so a run gives the
+    same numbers in either layout.
+    """
+    # loops over views indexed from 0: LLVM then drops the per-access index arithmetic and
+    # wraparound selects (measured: gathers 11.5 -> 4.5, sums 27.7 -> 8.5 ns per lane, 100 runs)
+    for e in range(n_er):
+        a, b = ea[e] * m, eb[e] * m
+        for c in range(6):
+            za, zb = (Z_XC + c) * n + a, (Z_XC + c) * n + b
+            wa, wb = (E_A + c) * ne + e * m, (E_B + c) * ne + e * m
+            src_a, src_b, dst_a, dst_b = Z[za:za + m], Z[zb:zb + m], EW[wa:wa + m], EW[wb:wb + m]
+            for r in range(m):
+                dst_a[r] = src_a[r]
+                dst_b[r] = src_b[r]
+    _edge_sig(EW, lead, pg[P_EP], pg[P_EV], ne)
+    for c in range(N_CW * n):
+        CW[c] = 0.0
+    for s in range(n_inc):
+        for i in range(nf):
+            e = inc[s * nf + i] * m
+            w = cf[s * nf + i]
+            for c in range(N_CW):
+                o, oe = c * n + i * m, (E_S + c) * ne + e
+                acc, term = CW[o:o + m], EW[oe:oe + m]
+                for r in range(m):
+                    acc[r] += w * term[r]
+    _protocol_formula(Z, CW, lead, pg, n)
 
 
 @njit_inline
@@ -248,89 +302,137 @@ def track_diagnostics(Z, pg, n):
 @njit_inline
 def update(Z, h, n):
     """Controller memory from one tick to the next, in place (exact hold of the virtual layer,
-    rectangular integrators; see the module docstring)."""
+    rectangular integrators; see the module docstring); row ``Z_CSUM`` gets the sum of the new
+    memory for the divergence check (it only changes here)."""
     hh = 0.5 * h * h
-    for k in range(3):
-        for q in range(n):
-            vh = Z[(Z_XC + 3 + k) * n + q]
+    x, o = Z_XC, Z_OUT + N_HELD
+    for q in range(n):
+        tot = 0.0
+        for k in range(3):          # unrolled by LLVM (constant trip count): 12 in-place stores per lane
+            vh = Z[(x + 3 + k) * n + q]
             vd = Z[(Z_VD + k) * n + q]
-            Z[(Z_XC + k) * n + q] += h * (vh + Z[(Z_CORR + k) * n + q]) + hh * vd
-            Z[(Z_XC + 3 + k) * n + q] = vh + h * vd
-            Z[(Z_XC + 6 + k) * n + q] += h * Z[(Z_OUT + N_HELD + k) * n + q]
-            Z[(Z_XC + 9 + k) * n + q] += h * Z[(Z_OUT + N_HELD + 3 + k) * n + q]
+            ph = Z[(x + k) * n + q] + (h * (vh + Z[(Z_CORR + k) * n + q]) + hh * vd)
+            vn = vh + h * vd
+            ip = Z[(x + 6 + k) * n + q] + h * Z[(o + k) * n + q]
+            ia = Z[(x + 9 + k) * n + q] + h * Z[(o + 3 + k) * n + q]
+            Z[(x + k) * n + q] = ph
+            Z[(x + 3 + k) * n + q] = vn
+            Z[(x + 6 + k) * n + q] = ip
+            Z[(x + 9 + k) * n + q] = ia
+            tot += (ph + vn) + (ip + ia)
+        Z[Z_CSUM * n + q] = tot
+
+
+@njit_inline
+def _stage_sc(s0, c0, s1, c1, s2, c2, d0, d1, d2):
+    """Sines and cosines of the three Euler angles shifted by ``d`` (:func:`quadswarm._vmath.sincos_shift`)."""
+    a0, b0 = vm.sincos_shift(s0, c0, d0)
+    a1, b1 = vm.sincos_shift(s1, c1, d1)
+    a2, b2 = vm.sincos_shift(s2, c2, d2)
+    return a0, b0, a1, b1, a2, b2
 
 
 @njit_inline  # inlined into the kernel: a call per step cost ~0.3 us in the 5-agent case (compile +13 s)
 def derive_integrate(Z, pg, dt, n):
-    """One RK4 step of the vehicles (3)-(4) of a group's lanes under the held ``u, tau``, in place."""
+    """One RK4 step of the vehicles (3)-(4) of a group's lanes under the held ``u, tau``, in place.
+
+    The stage angles ``eta + c dt w`` enter through their sines and cosines; stages 2-4 get them by
+    angle addition from stage 1's (:func:`quadswarm._vmath.sincos_shift`, exact to rounding for
+    shifts up to 0.2 rad, i.e. attitude rates up to 100 rad/s at dt = 2 ms), which halves the cost
+    of the step's twelve sine-cosine pairs.  Row ``Z_FLAG`` gets the vehicle check of the new
+    state (:func:`_check`).
+    """
     h2 = 0.5 * dt
     h6 = dt / 6.0
     vs = _vs(pg)
+    lim = pg[P_LIM]
     for q in range(n):
         u = Z[(Z_OUT + D_THRUST) * n + q]
         t0, t1, t2 = Z[(Z_OUT + D_TAU) * n + q], Z[(Z_OUT + D_TAU + 1) * n + q], Z[(Z_OUT + D_TAU + 2) * n + q]
         vx, vy, vz = Z[3 * n + q], Z[4 * n + q], Z[5 * n + q]
         e0, e1, e2 = Z[6 * n + q], Z[7 * n + q], Z[8 * n + q]
         r0, r1, r2 = Z[9 * n + q], Z[10 * n + q], Z[11 * n + q]
-        a1 = V.derivative_scalar(vx, vy, vz, e0, e1, e2, r0, r1, r2, u, t0, t1, t2, vs)
+        s0, c0 = vm.sincos(e0)
+        s1, c1 = vm.sincos(e1)
+        s2, c2 = vm.sincos(e2)
+        a1 = V.derivative_sc(vx, vy, vz, s0, c0, s1, c1, s2, c2, r0, r1, r2, u, t0, t1, t2, vs)
         v2 = (vx + h2 * a1[0], vy + h2 * a1[1], vz + h2 * a1[2])
         w2 = (r0 + h2 * a1[3], r1 + h2 * a1[4], r2 + h2 * a1[5])
-        a2 = V.derivative_scalar(v2[0], v2[1], v2[2], e0 + h2 * r0, e1 + h2 * r1, e2 + h2 * r2,
-                                 w2[0], w2[1], w2[2], u, t0, t1, t2, vs)
+        sc = _stage_sc(s0, c0, s1, c1, s2, c2, h2 * r0, h2 * r1, h2 * r2)
+        a2 = V.derivative_sc(v2[0], v2[1], v2[2], sc[0], sc[1], sc[2], sc[3], sc[4], sc[5],
+                             w2[0], w2[1], w2[2], u, t0, t1, t2, vs)
         v3 = (vx + h2 * a2[0], vy + h2 * a2[1], vz + h2 * a2[2])
         w3 = (r0 + h2 * a2[3], r1 + h2 * a2[4], r2 + h2 * a2[5])
-        a3 = V.derivative_scalar(v3[0], v3[1], v3[2], e0 + h2 * w2[0], e1 + h2 * w2[1], e2 + h2 * w2[2],
-                                 w3[0], w3[1], w3[2], u, t0, t1, t2, vs)
+        sc = _stage_sc(s0, c0, s1, c1, s2, c2, h2 * w2[0], h2 * w2[1], h2 * w2[2])
+        a3 = V.derivative_sc(v3[0], v3[1], v3[2], sc[0], sc[1], sc[2], sc[3], sc[4], sc[5],
+                             w3[0], w3[1], w3[2], u, t0, t1, t2, vs)
         v4 = (vx + dt * a3[0], vy + dt * a3[1], vz + dt * a3[2])
         w4 = (r0 + dt * a3[3], r1 + dt * a3[4], r2 + dt * a3[5])
-        a4 = V.derivative_scalar(v4[0], v4[1], v4[2], e0 + dt * w3[0], e1 + dt * w3[1], e2 + dt * w3[2],
-                                 w4[0], w4[1], w4[2], u, t0, t1, t2, vs)
-        Z[q] += h6 * (vx + 2.0 * (v2[0] + v3[0]) + v4[0])
-        Z[n + q] += h6 * (vy + 2.0 * (v2[1] + v3[1]) + v4[1])
-        Z[2 * n + q] += h6 * (vz + 2.0 * (v2[2] + v3[2]) + v4[2])
-        Z[3 * n + q] = vx + h6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])
-        Z[4 * n + q] = vy + h6 * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1])
-        Z[5 * n + q] = vz + h6 * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2])
-        Z[6 * n + q] = e0 + h6 * (r0 + 2.0 * (w2[0] + w3[0]) + w4[0])
-        Z[7 * n + q] = e1 + h6 * (r1 + 2.0 * (w2[1] + w3[1]) + w4[1])
-        Z[8 * n + q] = e2 + h6 * (r2 + 2.0 * (w2[2] + w3[2]) + w4[2])
-        Z[9 * n + q] = r0 + h6 * (a1[3] + 2.0 * (a2[3] + a3[3]) + a4[3])
-        Z[10 * n + q] = r1 + h6 * (a1[4] + 2.0 * (a2[4] + a3[4]) + a4[4])
-        Z[11 * n + q] = r2 + h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5])
+        sc = _stage_sc(s0, c0, s1, c1, s2, c2, dt * w3[0], dt * w3[1], dt * w3[2])
+        a4 = V.derivative_sc(v4[0], v4[1], v4[2], sc[0], sc[1], sc[2], sc[3], sc[4], sc[5],
+                             w4[0], w4[1], w4[2], u, t0, t1, t2, vs)
+        px = Z[q] + h6 * (vx + 2.0 * (v2[0] + v3[0]) + v4[0])
+        py = Z[n + q] + h6 * (vy + 2.0 * (v2[1] + v3[1]) + v4[1])
+        pz = Z[2 * n + q] + h6 * (vz + 2.0 * (v2[2] + v3[2]) + v4[2])
+        vxn = vx + h6 * (a1[0] + 2.0 * (a2[0] + a3[0]) + a4[0])
+        vyn = vy + h6 * (a1[1] + 2.0 * (a2[1] + a3[1]) + a4[1])
+        vzn = vz + h6 * (a1[2] + 2.0 * (a2[2] + a3[2]) + a4[2])
+        e0n = e0 + h6 * (r0 + 2.0 * (w2[0] + w3[0]) + w4[0])
+        e1n = e1 + h6 * (r1 + 2.0 * (w2[1] + w3[1]) + w4[1])
+        e2n = e2 + h6 * (r2 + 2.0 * (w2[2] + w3[2]) + w4[2])
+        r0n = r0 + h6 * (a1[3] + 2.0 * (a2[3] + a3[3]) + a4[3])
+        r1n = r1 + h6 * (a1[4] + 2.0 * (a2[4] + a3[4]) + a4[4])
+        r2n = r2 + h6 * (a1[5] + 2.0 * (a2[5] + a3[5]) + a4[5])
+        Z[q] = px
+        Z[n + q] = py
+        Z[2 * n + q] = pz
+        Z[3 * n + q] = vxn
+        Z[4 * n + q] = vyn
+        Z[5 * n + q] = vzn
+        Z[6 * n + q] = e0n
+        Z[7 * n + q] = e1n
+        Z[8 * n + q] = e2n
+        Z[9 * n + q] = r0n
+        Z[10 * n + q] = r1n
+        Z[11 * n + q] = r2n
+        tot = ((px + py) + (pz + vxn)) + ((vyn + vzn) + (e0n + e1n)) + ((e2n + r0n) + (r1n + r2n))
+        att_ok = abs(e0n) <= lim and abs(e1n) <= lim
+        Z[Z_FLAG * n + q] = (0.0 if att_ok else 2.0) if abs(tot) <= FINITE_MAX else 1.0
 
 
 @njit_inline
-def _check(Z, pg, run_of, agent_of, lane0_of_run, lane1_of_run, flags, t, status, status_time, status_agent, n):
-    """Divergence of the runs of a group's lanes after a step (a diverged run is set to NaN):
-    a non-finite state, or ``|phi|``/``|theta|`` beyond the limit."""
+def _check(Z, run_of, agent_of, lane0_of_run, lane_step_of_run, flags, t, status, status_time, status_agent, n, nf):
+    """Divergence of the runs of a group's lanes after a step (a diverged run is set to NaN): a
+    non-finite state, or ``|phi|``/``|theta|`` beyond the limit -- from the rows ``Z_FLAG``
+    (written by :func:`derive_integrate`) and ``Z_CSUM`` (by :func:`update`)."""
     any_bad = 0
-    lim = pg[P_LIM]
-    for q in range(n):
-        tot = 0.0
-        for c in range(N_STATE):
-            tot += Z[c * n + q]
-        bad_att = not (abs(Z[6 * n + q]) <= lim and abs(Z[7 * n + q]) <= lim)
-        code = DIVERGED_NONFINITE if not np.isfinite(tot) else (DIVERGED_ATTITUDE if bad_att else RUNNING)
-        flags[q] = code
-        any_bad = max(any_bad, code)
-    if any_bad == RUNNING:
+    for q in range(n):              # the common case: an integer reduction over two rows
+        ok = (Z[Z_FLAG * n + q] == 0.0) & (abs(Z[Z_CSUM * n + q]) <= FINITE_MAX)
+        any_bad = max(any_bad, 0 if ok else 1)
+    if any_bad == 0:
         return
+    for q in range(n):
+        f = Z[Z_FLAG * n + q]
+        nonfinite = f == 1.0 or not abs(Z[Z_CSUM * n + q]) <= FINITE_MAX
+        flags[q] = DIVERGED_NONFINITE if nonfinite else (DIVERGED_ATTITUDE if f == 2.0 else RUNNING)
     for q in range(n):
         r = run_of[q]
         if flags[q] == RUNNING or r < 0 or status[r] != RUNNING:
             continue
         code = flags[q]
         agent = agent_of[q]
-        for ln in range(lane0_of_run[r], lane1_of_run[r]):   # the non-finite check wins, as per run
+        l0, dl = lane0_of_run[r], lane_step_of_run[r]
+        for k in range(nf):                 # the run's lanes; the non-finite check wins, as per run
+            ln = l0 + k * dl
             if flags[ln] == DIVERGED_NONFINITE and code != DIVERGED_NONFINITE:
                 code = DIVERGED_NONFINITE
                 agent = agent_of[ln]
         status[r] = code
         status_time[r] = t
         status_agent[r] = agent
-        for ln in range(lane0_of_run[r], lane1_of_run[r]):
+        for k in range(nf):
             for c in range(N_STATE):
-                Z[c * n + ln] = np.nan
+                Z[c * n + l0 + k * dl] = np.nan
 
 
 @njit
@@ -376,23 +478,28 @@ def _record(rec, kk, Z, lead, OFF, run_of, agent_of, run_ids, r0, r1, lead_rows,
 
 
 @njit_inline
-def _tick(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, diagnostics):
-    coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc)
+def _tick(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, nf, n_er, m, diagnostics):
+    if m > 0:
+        coordinate_blocks(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, nf, n_er, m)
+    else:
+        coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc)
     track(Z, pg, n)
     if diagnostics:
         track_diagnostics(Z, pg, n)
 
 
 @njit_parallel
-def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, group_runs, run_ids, run_of, agent_of,
-                      lane0_of_run, lane1_of_run, lead_rows, t0, dt, ctrl_every, s0, s1, n_total, rec_every, chan_idx,
-                      rec, status, status_time, status_agent):
+def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, group_runs, group_block, run_ids, run_of,
+                      agent_of, lane0_of_run, lane_step_of_run, nf, n_er, lead_rows, t0, dt, ctrl_every, s0, s1,
+                      n_total, rec_every, chan_idx, rec, status, status_time, status_agent):
     """Advance every lane from global step ``s0`` to ``s1``; one thread per group of runs.
 
     Arrays are group-major and flat per group: ``Z (G, N_Z n)`` (rows ``Z_*``; the state and held
     outputs persist across calls, so a split simulation equals one call); edges ``EA, EB (G, ne)``
     (lanes of both ends), ``ECONST (G, N_ECONST ne)``; lane incidence ``INC, CF (G, n_inc n)``;
-    ``OFF (G, 3 n)``, ``PAR (G, N_PAR)``.  A controller tick happens at every step ``s`` with
+    ``OFF (G, 3 n)``, ``PAR (G, N_PAR)``; ``group_block (G,)`` is the block size ``m`` of a group in
+    the block layout (:func:`coordinate_blocks`), 0 for the run-major layout (:func:`coordinate`).
+    A controller tick happens at every step ``s`` with
     ``s % ctrl_every == 0`` (period ``h = ctrl_every dt``).  Other arguments as
     :func:`quadswarm.sim.engine._integrate`; the layout comes from :func:`lane_layout`.
     """
@@ -403,7 +510,7 @@ def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, grou
     for g in prange(Z.shape[0]):
         r0, r1 = group_runs[g], group_runs[g + 1]
         z, par, off, ro, ao = Z[g], PAR[g], OFF[g], run_of[g], agent_of[g]
-        ea, eb, inc, cf = EA[g], EB[g], INC[g], CF[g]
+        ea, eb, inc, cf, m = EA[g], EB[g], INC[g], CF[g], group_block[g]
         ew = np.zeros(N_EW * ne)
         for i in range(N_ECONST * ne):
             ew[i] = ECONST[g, i]
@@ -418,33 +525,40 @@ def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, grou
             if tick:
                 # diagnostics only when a recorded step falls within this tick's hold
                 next_rec = ((s + rec_every - 1) // rec_every) * rec_every
-                _tick(z, ew, ea, eb, inc, cf, cw, lead, par, n, ne, n_inc, next_rec < s + ctrl_every)
+                _tick(z, ew, ea, eb, inc, cf, cw, lead, par, n, ne, n_inc, nf, n_er, m, next_rec < s + ctrl_every)
             if s % rec_every == 0:
                 _record(rec, s // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
             if tick:
                 update(z, h, n)
             derive_integrate(z, par, dt, n)
-            _check(z, par, ro, ao, lane0_of_run, lane1_of_run, flags, t + dt, status, status_time, status_agent, n)
+            _check(z, ro, ao, lane0_of_run, lane_step_of_run, flags, t + dt, status, status_time, status_agent, n, nf)
         if s1 == n_total and n_total % rec_every == 0:
             t = t0 + n_total * dt
             pp_eval(breaks, coeffs, t, 2, lead)
             if n_total % ctrl_every == 0:
-                _tick(z, ew, ea, eb, inc, cf, cw, lead, par, n, ne, n_inc, True)
+                _tick(z, ew, ea, eb, inc, cf, cw, lead, par, n, ne, n_inc, nf, n_er, m, True)
             _record(rec, n_total // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
 
 
-def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
+def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> dict[str, np.ndarray]:
     """Lanes, groups, edges and parameters of a paper-000 run set.
 
     Every follower ``i >= 1`` of run ``r`` is a lane.  A group holds whole runs with identical
     parameter rows (protocol, gains, vehicle, limit; offsets and initial states may differ), at
-    most about ``group_lanes`` lanes, padded to ``n`` lanes (a multiple of :data:`W`) with inert
-    lanes (no incident edge, ``run_of = -1``).  Arrays are group-major and flat per group: edges
-    ``EA, EB`` (lane indices of both ends, local to the group; ``EB = EA`` for a leader link),
-    ``ECONST`` (leader flag, ``r_a - r_b``), incidence ``INC, CF`` (edge and coefficient per lane
-    slot, padding: coefficient 0), ``OFF`` (``r_i``), and ``PAR (G, N_PAR)``, each group's
-    parameters -- scalars of the lane loops, which is what lets LLVM vectorise them (per-lane
-    parameter rows would need too many run-time alias checks).
+    most about ``group_lanes`` lanes.  A group of at least :data:`W` runs uses the *block* layout,
+    lane ``(i - 1) * M + j`` for its ``j``-th run, ``M`` the runs per group rounded up to a
+    multiple of :data:`W` (padding runs copy the group's first run and are not recorded); a
+    smaller group (a single large formation, say), or every group when ``blocks`` is false, the
+    *run-major* layout ``j * N + i - 1``, padded to ``n`` lanes with inert lanes (no incident edge).
+    ``run_of = -1`` marks padding.
+
+    Arrays are group-major and flat per group: edges ``EA, EB`` (run-major: lane indices of both
+    ends, local to the group, ``EB = EA`` for a leader link; block layout: the graph's ``n_er``
+    edges as follower indices 0..N-1), ``ECONST`` (leader flag, ``r_a - r_b``), incidence
+    ``INC, CF`` (edge and coefficient per lane slot, run-major ``[s * n + q]``, block ``[s * N + i]``;
+    padding: coefficient 0), ``OFF`` (``r_i``), ``group_block`` (``M`` or 0) and
+    ``PAR (G, N_PAR)``, each group's parameters -- scalars of the lane loops, which is what lets
+    LLVM vectorise them (per-lane parameter rows would need too many run-time alias checks).
     """
     indptr, indices, weights = runs.topology.csr()
     n_runs, n1 = runs.x0.shape[0], runs.x0.shape[1]
@@ -458,7 +572,6 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
         members = np.flatnonzero(inverse.ravel() == key)
         chunks += np.array_split(members, int(math.ceil(members.size / per_group)))   # even sizes: little padding
     n_groups = len(chunks)
-    n = int(math.ceil(max(c.size for c in chunks) * nf / W) * W)
     # the graph of one run as edges: {a, b} with a < b followers, or (a, leader); coefficients
     # a_ab for the a end and -a_ba for the b end (sig is odd), 0 where a direction is absent
     w = {}
@@ -482,7 +595,12 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
     for i, lst in enumerate(incidence):
         for m, (e, c) in enumerate(lst):
             inc_e[m, i], inc_c[m, i] = e, c
-    ne = int(math.ceil(max(c.size for c in chunks) * n_er / W) * W)
+    sizes = np.array([c.size for c in chunks])
+    blocked = (sizes >= W) & blocks
+    block = int(math.ceil(sizes.max() / W) * W) if blocked.any() else 0       # M
+    small = int(sizes[~blocked].max()) if (~blocked).any() else 0
+    n = max(nf * block, int(math.ceil(small * nf / W) * W))
+    ne = max(n_er * block, int(math.ceil(small * n_er / W) * W))
     EA = np.zeros((n_groups, ne), np.int64)
     EB = np.zeros((n_groups, ne), np.int64)
     ECONST = np.zeros((n_groups, N_ECONST, ne))
@@ -492,6 +610,8 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
     agent_of = np.ones((n_groups, n), np.int64)
     off_l = np.zeros((n_groups, 3, n))
     lane0 = np.zeros(n_runs, np.int64)
+    lane_step = np.ones(n_runs, np.int64)
+    group_block = np.where(blocked, block, 0).astype(np.int64)
     par = np.zeros((n_groups, N_PAR))
     for g, chunk in enumerate(chunks):
         r_first = chunk[0]
@@ -500,6 +620,23 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
         par[g, P_VS:P_LIM] = V.scalar_params(np.ascontiguousarray(runs.vehicle[r_first]))
         par[g, P_LIM] = runs.limits[r_first, 0]
         m = chunk.size
+        if blocked[g]:
+            padded = np.concatenate([chunk, np.full(block - m, r_first)])        # padding runs copy the first
+            lanes = (np.arange(nf)[:, None] * block + np.arange(block)).ravel()  # agent-major
+            real = np.tile(np.arange(block) < m, nf)
+            lane0[chunk], lane_step[chunk] = np.arange(m), block
+            run_of[g, lanes] = np.where(real, np.tile(padded, nf), -1)
+            agent_of[g, lanes] = np.repeat(np.arange(1, n1), block)
+            off = runs.offsets[padded]                                           # (M, N+1, 3)
+            off_l[g][:, lanes] = off[:, 1:].transpose(2, 1, 0).reshape(3, -1)         # (3, N, M)
+            edges = (np.arange(n_er)[:, None] * block + np.arange(block)).ravel()
+            EA[g, :n_er] = e_a - 1
+            EB[g, :n_er] = np.where(e_b > 0, e_b - 1, e_a - 1)
+            ECONST[g, E_LEAD, edges] = np.repeat((e_b == 0).astype(float), block)
+            ECONST[g][E_OFF:E_OFF + 3, edges] = (off[:, e_a] - off[:, e_b]).transpose(2, 1, 0).reshape(3, -1)
+            INC[g].reshape(-1)[:n_inc * nf] = inc_e.ravel()
+            CF[g].reshape(-1)[:n_inc * nf] = inc_c.ravel()
+            continue
         lanes = (np.arange(m)[:, None] * nf + np.arange(nf)).ravel()      # run-major
         lane0[chunk] = np.arange(m) * nf
         run_of[g, lanes] = np.repeat(chunk, nf)
@@ -518,19 +655,20 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
     group_runs = np.cumsum([0] + [c.size for c in chunks]).astype(np.int64)
     flat = (n_groups, -1)
     return {"EA": EA, "EB": EB, "ECONST": ECONST.reshape(flat), "INC": INC.reshape(flat), "CF": CF.reshape(flat),
-            "PAR": par, "OFF": off_l.reshape(flat), "group_runs": group_runs, "n": n,
+            "PAR": par, "OFF": off_l.reshape(flat), "group_runs": group_runs, "group_block": group_block, "n": n,
+            "nf": nf, "n_er": n_er, "n_inc": n_inc,
             "run_ids": np.asarray(order, np.int64), "run_of": run_of, "agent_of": agent_of,
-            "lane0_of_run": lane0, "lane1_of_run": lane0 + nf}
+            "lane0_of_run": lane0, "lane_step_of_run": lane_step}
 
 
 def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: float, n_total: int,
                 rec_every: int, ctrl_every: int, bounds: np.ndarray, status: np.ndarray, status_time: np.ndarray,
-                status_agent: np.ndarray, bar=None) -> None:
+                status_agent: np.ndarray, bar=None, blocks: bool = True) -> None:
     """Simulate a paper-000 run set with the sampled controller: all runs in one call sequence.
 
     ``x (R, N+1, S)`` and ``rec (n_rec, R, N+1, C)`` are filled in place like the per-run engine.
     """
-    lay = lane_layout(runs)
+    lay = lane_layout(runs, blocks=blocks)
     ro, ao = lay["run_of"], lay["agent_of"]
     src = np.where(ro >= 0, ro, lay["run_ids"][lay["group_runs"][:-1]][:, None])   # padding: the group's first run
     X = np.moveaxis(x[src, ao], 2, 1)                                              # (G, S, n)
@@ -542,9 +680,9 @@ def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: 
     for a, b in zip(bounds[:-1], bounds[1:], strict=True):
         integrate_sampled(runs.leader.breaks, runs.leader.coeffs, lay["EA"], lay["EB"], lay["ECONST"], lay["INC"],
                           lay["CF"], lay["PAR"], lay["OFF"], Z,
-                          lay["group_runs"], lay["run_ids"], ro, ao, lay["lane0_of_run"], lay["lane1_of_run"],
-                          lead_rows, 0.0, dt, ctrl_every, int(a), int(b), n_total, rec_every, chan_idx, rec, status,
-                          status_time, status_agent)
+                          lay["group_runs"], lay["group_block"], lay["run_ids"], ro, ao, lay["lane0_of_run"],
+                          lay["lane_step_of_run"], lay["nf"], lay["n_er"], lead_rows, 0.0, dt, ctrl_every, int(a),
+                          int(b), n_total, rec_every, chan_idx, rec, status, status_time, status_agent)
         if bar is not None:
             bar.update(int(b - a))
     real = ro >= 0

@@ -125,10 +125,17 @@ def derivative_scalar(vx, vy, vz, phi, theta, psi, dphi, dtheta, dpsi, u, tau_ph
     Position and Euler-angle derivatives are the velocity and the rates themselves, so only
     the accelerations are returned: ``(a_x, a_y, a_z, phi_ddot, theta_ddot, psi_ddot)``.
     """
-    _, inv_m, g, k1d, k2d, k3d, c0, d0, b0, c1, d1, b1, c2, d2, b2, _, _, _ = vs
     sph, cph = vm.sincos(phi)
     sth, cth = vm.sincos(theta)
     sps, cps = vm.sincos(psi)
+    return derivative_sc(vx, vy, vz, sph, cph, sth, cth, sps, cps, dphi, dtheta, dpsi, u, tau_phi, tau_theta, tau_psi,
+                         vs)
+
+
+@njit_inline
+def derivative_sc(vx, vy, vz, sph, cph, sth, cth, sps, cps, dphi, dtheta, dpsi, u, tau_phi, tau_theta, tau_psi, vs):
+    """:func:`derivative_scalar` from the sines and cosines of the Euler angles (Z-Y-X, eq. 3)."""
+    _, inv_m, g, k1d, k2d, k3d, c0, d0, b0, c1, d1, b1, c2, d2, b2, _, _, _ = vs
     um = u * inv_m
     return (um * (cph * sth * cps + sph * sps) - k1d * vx,
             um * (cph * sth * sps - sph * cps) - k2d * vy,
