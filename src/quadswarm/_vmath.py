@@ -57,30 +57,33 @@ INV_LN2 = 1.44269504088896338700e+00
 
 @_inl
 def exp(x):
-    """``e^x``; arguments are clamped to [-708, 708] (results 3e-308 .. 3e307)."""
+    """``e^x``; arguments are clamped to [-708, 708] (results 3e-308 .. 3e307).
+
+    The Taylor polynomial of ``(e^r - 1 - r) / r^2`` is evaluated by Estrin's scheme (independent
+    pairs combined by ``r^2, r^4, r^8``): a third of the dependent-FMA latency of Horner's rule,
+    which is what bounds a loop that feeds this into further work (``pow_pos``).
+    """
     x = min(max(x, -708.0), 708.0)
     k = math.floor(x * INV_LN2 + 0.5)
     r = (x - k * LN2_HI) - k * LN2_LO
-    p = 1.0 / 6227020800.0
-    p = p * r + 1.0 / 479001600.0
-    p = p * r + 1.0 / 39916800.0
-    p = p * r + 1.0 / 3628800.0
-    p = p * r + 1.0 / 362880.0
-    p = p * r + 1.0 / 40320.0
-    p = p * r + 1.0 / 5040.0
-    p = p * r + 1.0 / 720.0
-    p = p * r + 1.0 / 120.0
-    p = p * r + 1.0 / 24.0
-    p = p * r + 1.0 / 6.0
-    p = p * r + 0.5
-    p = p * r + 1.0
-    p = p * r + 1.0
+    r2 = r * r
+    r4 = r2 * r2
+    r8 = r4 * r4
+    # 1/j! for j = 2..13 as pairs (c_j + c_{j+1} r)
+    p23 = 0.5 + r * (1.0 / 6.0)
+    p45 = 1.0 / 24.0 + r * (1.0 / 120.0)
+    p67 = 1.0 / 720.0 + r * (1.0 / 5040.0)
+    p89 = 1.0 / 40320.0 + r * (1.0 / 362880.0)
+    p1011 = 1.0 / 3628800.0 + r * (1.0 / 39916800.0)
+    p1213 = 1.0 / 479001600.0 + r * (1.0 / 6227020800.0)
+    tail = ((p23 + r2 * p45) + r4 * (p67 + r2 * p89)) + r8 * (p1011 + r2 * p1213)
+    p = 1.0 + (r + r2 * tail)
     return p * _i2f((numba.int64(k) + 1023) << 52)
 
 
 @_inl
 def _log_hi_lo(x):
-    """``log x = hi + lo`` for normal ``x > 0``."""
+    """``log x = hi + lo`` for normal ``x > 0`` (the series in ``f^2`` by Estrin's scheme, see :func:`exp`)."""
     b = _f2i(x)
     e = ((b >> 52) & 0x7FF) - 1023
     m = _i2f((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # [1, 2)
@@ -88,18 +91,18 @@ def _log_hi_lo(x):
     m = m * 0.5 if big else m
     ef = float(e + 1 if big else e)
     f = (m - 1.0) / (m + 1.0)
-    f2 = f * f
-    s = 1.0 / 21.0
-    s = s * f2 + 1.0 / 19.0
-    s = s * f2 + 1.0 / 17.0
-    s = s * f2 + 1.0 / 15.0
-    s = s * f2 + 1.0 / 13.0
-    s = s * f2 + 1.0 / 11.0
-    s = s * f2 + 1.0 / 9.0
-    s = s * f2 + 1.0 / 7.0
-    s = s * f2 + 1.0 / 5.0
-    s = s * f2 + 1.0 / 3.0
-    return ef * LN2_HI + 2.0 * f, ef * LN2_LO + 2.0 * f * f2 * s
+    t = f * f
+    t2 = t * t
+    t4 = t2 * t2
+    t8 = t4 * t4
+    # s = sum_j t^j / (2 j + 3), j = 0..9, as pairs
+    p01 = 1.0 / 3.0 + t * (1.0 / 5.0)
+    p23 = 1.0 / 7.0 + t * (1.0 / 9.0)
+    p45 = 1.0 / 11.0 + t * (1.0 / 13.0)
+    p67 = 1.0 / 15.0 + t * (1.0 / 17.0)
+    p89 = 1.0 / 19.0 + t * (1.0 / 21.0)
+    s = ((p01 + t2 * p23) + t4 * (p45 + t2 * p67)) + t8 * p89
+    return ef * LN2_HI + 2.0 * f, ef * LN2_LO + 2.0 * f * t * s
 
 
 @_inl

@@ -190,6 +190,13 @@ def coordinate(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc):
     _protocol_formula(Z, CW, lead, pg, n)
 
 
+@njit_inline
+def _seg(A, row, length, start, m):
+    """View of ``m`` entries of row ``row`` (row length ``length``) of the flat array ``A`` from ``start``."""
+    o = row * length + start
+    return A[o:o + m]
+
+
 @njit
 def coordinate_blocks(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, nf, n_er, m):
     """:func:`coordinate` for the block layout ``q = i * m + r`` (agent-major, ``m`` runs of one graph).
@@ -202,26 +209,38 @@ def coordinate_blocks(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, nf, n_
     same numbers in either layout.
     """
     # loops over views indexed from 0: LLVM then drops the per-access index arithmetic and
-    # wraparound selects (measured: gathers 11.5 -> 4.5, sums 27.7 -> 8.5 ns per lane, 100 runs)
+    # wraparound selects (measured: incidence sums 27.7 -> 8.5 ns per lane at 100 runs); the sig
+    # terms are read straight from both ends' rows of Z (no gather)
+    ep, ev = pg[P_EP], pg[P_EV]
     for e in range(n_er):
         a, b = ea[e] * m, eb[e] * m
-        for c in range(6):
-            za, zb = (Z_XC + c) * n + a, (Z_XC + c) * n + b
-            wa, wb = (E_A + c) * ne + e * m, (E_B + c) * ne + e * m
-            src_a, src_b, dst_a, dst_b = Z[za:za + m], Z[zb:zb + m], EW[wa:wa + m], EW[wb:wb + m]
+        to_leader = EW[E_LEAD * ne + e * m] > 0.0
+        for k in range(3):
+            p0k, v0k = lead[0, k], lead[1, k]
+            pa, va = _seg(Z, Z_XC + k, n, a, m), _seg(Z, Z_XC + 3 + k, n, a, m)
+            pb, vb = _seg(Z, Z_XC + k, n, b, m), _seg(Z, Z_XC + 3 + k, n, b, m)
+            off = _seg(EW, E_OFF + k, ne, e * m, m)
+            s1, s2 = _seg(EW, E_S + k, ne, e * m, m), _seg(EW, E_S + 3 + k, ne, e * m, m)
+            s3, s4 = _seg(EW, E_S + 6 + k, ne, e * m, m), _seg(EW, E_S + 9 + k, ne, e * m, m)
             for r in range(m):
-                dst_a[r] = src_a[r]
-                dst_b[r] = src_b[r]
-    _edge_sig(EW, lead, pg[P_EP], pg[P_EV], ne)
+                pbr = p0k if to_leader else pb[r]
+                vbr = v0k if to_leader else vb[r]
+                a1, a2 = P.sig_pair_select((pa[r] - pbr) - off[r], ep)
+                b1, b2 = P.sig_pair_select(va[r] - vbr, ev)
+                s1[r] = a1
+                s2[r] = a2
+                s3[r] = b1
+                s4[r] = b2
     for c in range(N_CW * n):
         CW[c] = 0.0
     for s in range(n_inc):
         for i in range(nf):
-            e = inc[s * nf + i] * m
             w = cf[s * nf + i]
+            if w == 0.0:               # a padding slot or an absent direction
+                continue
+            e = inc[s * nf + i] * m
             for c in range(N_CW):
-                o, oe = c * n + i * m, (E_S + c) * ne + e
-                acc, term = CW[o:o + m], EW[oe:oe + m]
+                acc, term = _seg(CW, c, n, i * m, m), _seg(EW, E_S + c, ne, e, m)
                 for r in range(m):
                     acc[r] += w * term[r]
     _protocol_formula(Z, CW, lead, pg, n)
@@ -540,6 +559,17 @@ def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, grou
             _record(rec, n_total // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
 
 
+def row_length(n: int) -> int:
+    """Row length (float64 elements) for ``n`` lanes: from 64 lanes on, rounded up to an odd number of
+    64-byte cache lines, so that the rows of ``Z``/``EW`` do not sit at multiples of 4 KiB from each
+    other (with 512 lanes they would: every load of a loop then waits on the stores to the other rows
+    of the same 4 KiB offset, "4K aliasing"; measured: the update stage 3.9 -> 10.8 ns per lane)."""
+    if n < 64:
+        return n
+    lines = -(-n // 8)
+    return 8 * (lines + 1 - lines % 2)
+
+
 def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> dict[str, np.ndarray]:
     """Lanes, groups, edges and parameters of a paper-000 run set.
 
@@ -599,8 +629,8 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
     blocked = (sizes >= W) & blocks
     block = int(math.ceil(sizes.max() / W) * W) if blocked.any() else 0       # M
     small = int(sizes[~blocked].max()) if (~blocked).any() else 0
-    n = max(nf * block, int(math.ceil(small * nf / W) * W))
-    ne = max(n_er * block, int(math.ceil(small * n_er / W) * W))
+    n = row_length(max(nf * block, int(math.ceil(small * nf / W) * W)))
+    ne = row_length(max(n_er * block, int(math.ceil(small * n_er / W) * W)))
     EA = np.zeros((n_groups, ne), np.int64)
     EB = np.zeros((n_groups, ne), np.int64)
     ECONST = np.zeros((n_groups, N_ECONST, ne))
