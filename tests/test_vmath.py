@@ -98,3 +98,17 @@ def test_sincos_shift_is_the_angle_addition_within_its_bound():
     d = np.full(x.size, 1.0)
     _shift(x, d, out)
     assert np.max(np.abs(out[0] - np.sin(x + d))) > 1e-9
+
+
+def test_polynomial_kernels_are_the_economised_series():
+    """The coefficients in _vmath are what tools/fit_vmath.py derives (exact rational economisation),
+    and its error bounds are below the double-precision rounding of each kernel."""
+    import importlib.util
+    from pathlib import Path
+    path = Path(__file__).parents[1] / "tools" / "fit_vmath.py"
+    spec = importlib.util.spec_from_file_location("fit_vmath", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    for name, (coef, bound) in mod.kernels().items():
+        assert getattr(vm, name) == tuple(coef), name
+        assert bound < 2e-16, name

@@ -1,60 +1,88 @@
-"""Near-minimax polynomial coefficients of :mod:`quadswarm._vmath` (run: ``python tools/fit_vmath.py``).
+"""Polynomial coefficients of :mod:`quadswarm._vmath` by Chebyshev economisation (``python tools/fit_vmath.py``).
 
-Each kernel is fitted by least squares in the Chebyshev basis on 4000 Chebyshev points of its
-reduced interval (within a small factor of the minimax error) and converted to monomial
-coefficients, which the module evaluates by Horner's rule.  Reference values come from series
-summed smallest term first (``exp``, ``log``) or from numpy (``atan``); their rounding (~1e-16
-relative) is damped by the factor the kernel is multiplied with (``r^2``, ``f^3``, ``u``), see
-the printed error estimates.  ``tests/test_vmath.py`` checks the resulting functions against numpy.
+For each kernel, a Taylor polynomial of high degree (exact rational coefficients) on the
+kernel's reduced interval is rewritten in the Chebyshev basis of that interval, exactly, with
+:class:`fractions.Fraction`; the highest Chebyshev terms are dropped and the rest converted back
+to monomials and rounded to float64.  Since ``|T_k| <= 1`` on the interval, the sum of the
+dropped coefficients plus the Taylor remainder bounds the error -- a guaranteed bound, printed
+with the coefficients, within a few per cent of the minimax error for these smooth kernels.
+``tests/test_vmath.py`` checks the functions built from them against numpy.
 """
 
 from __future__ import annotations
 
-import math
-
-import numpy as np
-from numpy.polynomial import Chebyshev, Polynomial
+from fractions import Fraction as Q
+from math import comb, factorial
 
 
-def _cheb_points(a: float, b: float, n: int = 4000) -> np.ndarray:
-    k = np.arange(n)
-    return 0.5 * (a + b) + 0.5 * (b - a) * np.cos(np.pi * (k + 0.5) / n)
-
-
-def _series(terms, x):
-    """Sum a series given as a function of j (j = 0..59) at x, smallest term first."""
-    out = np.zeros_like(x)
-    for j in range(59, -1, -1):
-        out += terms(j, x)
+def _shift(coef: list[Q], scale: Q, offset: Q) -> list[Q]:
+    """Coefficients of ``p(scale * y + offset)`` in ``y`` for ``p`` given by monomial ``coef``."""
+    out = [Q(0)] * len(coef)
+    for j, a in enumerate(coef):
+        for i in range(j + 1):
+            out[i] += a * comb(j, i) * scale**i * offset ** (j - i)
     return out
 
 
-def fit(name: str, x: np.ndarray, y: np.ndarray, deg: int, damp: np.ndarray) -> np.ndarray:
-    c = Chebyshev.fit(x, y, deg, domain=[x.min(), x.max()]).convert(kind=Polynomial, domain=[-1, 1], window=[-1, 1])
-    coef = c.coef
-    err = np.abs(Polynomial(coef)(x) - y) / np.abs(y)
-    print(f"{name}: degree {deg}, max relative error of the kernel {err.max():.2e}, "
-          f"damped to {np.max(err * damp):.2e} in the function")
-    print("    " + ", ".join(repr(float(v)) for v in coef))
-    return coef
+def _to_chebyshev(coef: list[Q]) -> list[Q]:
+    """Monomial -> Chebyshev coefficients on [-1, 1] (``y^j = 2^(1-j) sum_k C(j, (j-k)/2) T_k``)."""
+    out = [Q(0)] * len(coef)
+    for j, a in enumerate(coef):
+        for k in range(j % 2, j + 1, 2):
+            c = Q(comb(j, (j - k) // 2), 2 ** (j - 1)) if j else Q(1)
+            out[k] += a * (c / 2 if (k == 0 and j) else c)
+    return out
+
+
+def _from_chebyshev(cheb: list[Q]) -> list[Q]:
+    """Chebyshev -> monomial coefficients (T_0 = 1, T_1 = y, T_{k+1} = 2 y T_k - T_{k-1})."""
+    n = len(cheb)
+    t_prev, t_cur = [Q(1)] + [Q(0)] * (n - 1), [Q(0), Q(1)] + [Q(0)] * (n - 2)
+    out = [cheb[0] * v for v in t_prev]
+    if n > 1:
+        out = [o + cheb[1] * v for o, v in zip(out, t_cur, strict=True)]
+    for k in range(2, n):
+        t_next = [2 * (t_cur[i - 1] if i else Q(0)) - t_prev[i] for i in range(n)]
+        out = [o + cheb[k] * v for o, v in zip(out, t_next, strict=True)]
+        t_prev, t_cur = t_cur, t_next
+    return out
+
+
+def economise(taylor: list[Q], lo: Q, hi: Q, degree: int, remainder: Q) -> tuple[list[float], float]:
+    """Degree-``degree`` polynomial close to ``sum taylor[j] x^j`` on ``[lo, hi]`` and its error bound."""
+    half, mid = (hi - lo) / 2, (hi + lo) / 2
+    cheb = _to_chebyshev(_shift(taylor, half, mid))                 # x = half * y + mid
+    bound = sum(abs(c) for c in cheb[degree + 1:]) + remainder
+    mono_y = _from_chebyshev(cheb[:degree + 1])
+    mono_x = _shift(mono_y, 1 / half, -mid / half)[:degree + 1]     # y = (x - mid) / half
+    return [float(c) for c in mono_x], float(bound)
+
+
+def kernels() -> dict[str, tuple[list[float], float]]:
+    """The kernels of :mod:`quadswarm._vmath`: name -> (monomial coefficients, error bound of the kernel)."""
+    n = 40
+    out = {}
+    # exp: e^r = 1 + r + r^2 T(r), T(r) = sum_j r^j / (j + 2)!, |r| <= 0.347 > ln2 / 2
+    h = Q(347, 1000)
+    out["EXP_T"] = economise([Q(1, factorial(j + 2)) for j in range(n)], -h, h, 9, 2 * h**n / factorial(n + 2))
+    # log m = 2 f + 2 f t S(t), t = f^2 <= 0.0295 (f = (m - 1)/(m + 1), m in [sqrt(1/2), sqrt(2)])
+    t = Q(295, 10000)
+    out["LOG_S"] = economise([Q(1, 2 * j + 3) for j in range(n)], Q(0), t, 6, 2 * t**n)
+    # sin r = r - r t S(t), cos r = 1 - t/2 + t^2 C(t), t = r^2 <= 0.62 > (pi/4)^2
+    t = Q(62, 100)
+    out["SIN_S"] = economise([Q((-1) ** j, factorial(2 * j + 3)) for j in range(n)], Q(0), t, 5,
+                             t**n / factorial(2 * n + 3))
+    out["COS_C"] = economise([Q((-1) ** j, factorial(2 * j + 4)) for j in range(n)], Q(0), t, 5,
+                             t**n / factorial(2 * n + 4))
+    # atan u = u P(u^2), P(t) = sum (-1)^j t^j / (2 j + 1), 0 <= t <= 0.1716 > tan(pi/8)^2
+    t = Q(1716, 10000)
+    out["ATAN_P"] = economise([Q((-1) ** j, 2 * j + 1) for j in range(n)], Q(0), t, 10, t**n)
+    return out
 
 
 def main() -> None:
-    # exp: e^r = 1 + r + r^2 T(r), T(r) = sum_j r^j / (j + 2)!, |r| <= ln2 / 2
-    h = 0.5 * math.log(2.0)
-    r = _cheb_points(-h, h)
-    t = _series(lambda j, x: x**j / math.factorial(j + 2), r)
-    fit("exp tail T(r)", r, t, 9, r * r * 0.5)
-    # log m = 2 f + 2 f t S(t), t = f^2, f = (m - 1)/(m + 1) for m in [sqrt(1/2), sqrt(2)]
-    tmax = ((math.sqrt(2.0) - 1.0) / (math.sqrt(2.0) + 1.0)) ** 2
-    tt = _cheb_points(0.0, tmax)
-    s = _series(lambda j, x: x**j / (2 * j + 3), tt)
-    fit("log series S(t)", tt, s, 6, tt)
-    # atan u = u P(u^2), |u| <= tan(pi / 8)
-    umax = math.tan(math.pi / 8.0) ** 2
-    uu = _cheb_points(1e-12, umax)
-    p = np.arctan(np.sqrt(uu)) / np.sqrt(uu)
-    fit("atan P(t)", uu, p, 11, np.ones_like(uu))
+    for name, (coef, bound) in kernels().items():
+        print(f"{name} = ({', '.join(repr(c) for c in coef)})  # degree {len(coef) - 1}, error <= {bound:.1e}")
 
 
 if __name__ == "__main__":

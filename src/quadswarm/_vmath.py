@@ -7,11 +7,13 @@ runs innermost and uses these instead.  They use only arithmetic, selects and bi
 reinterpretation.  Accuracy (tests/test_vmath.py, against numpy): exp, log, sin, cos within a
 few ulp; pow_pos within ~1e-15 relative for |b log a| < 50; atan2, asin within a few ulp.
 
-Algorithms (textbook; Muller, *Elementary Functions*, 2016): exp by ``x = k ln2 + r`` and a
-Taylor polynomial of degree 13; log by ``x = 2^e m``, ``log m = 2 atanh((m-1)/(m+1))``;
-sin/cos by a three-part reduction by pi/2 and Taylor polynomials on [-pi/4, pi/4];
-atan by the reductions ``t -> 1/t`` and ``t -> (t - 1)/(t + 1)`` and an odd series on
-``|t| <= tan(pi/8)``.
+Algorithms (textbook; Muller, *Elementary Functions*, 2016): exp by ``x = k ln2 + r``; log by
+``x = 2^e m``, ``log m = 2 atanh((m-1)/(m+1))``; sin/cos by a three-part reduction by pi/2;
+atan by the reductions ``t -> 1/t`` and ``t -> (t - 1)/(t + 1)`` to ``|t| <= tan(pi/8)``.  The
+reduced kernels are polynomials from Chebyshev economisation of their Taylor series
+(``tools/fit_vmath.py``, exact rational arithmetic, the error bounds are printed beside the
+coefficients below), evaluated by Horner's rule: a loop over these is bound by its count of
+floating-point operations, which these polynomials keep near the minimum.
 """
 
 from __future__ import annotations
@@ -55,35 +57,56 @@ LN2_LO = 1.90821492927058770002e-10
 INV_LN2 = 1.44269504088896338700e+00
 
 
+# polynomial kernels (monomial coefficients, lowest degree first), from tools/fit_vmath.py
+# degree 9, error <= 1.0e-16
+EXP_T = (
+    0.5000000000000001, 0.1666666666666667, 0.04166666666662374, 0.00833333333332607, 0.0013888888917408333,
+    0.00019841269875050602, 2.4801520994318236e-05, 2.7557255109098465e-06, 2.7620231608750013e-07,
+    2.5105337938760716e-08)
+# degree 6, error <= 1.6e-16
+LOG_S = (
+    0.3333333333333335, 0.19999999999948842, 0.14285714313385184, 0.11111105504417156, 0.09091449039920253,
+    0.07665715027870976, 0.0730999496070508)
+# degree 5, error <= 2.1e-17
+SIN_S = (
+    0.16666666666666666, -0.008333333333330887, 0.0001984126983666713, -2.7557316055157837e-06,
+    2.5051121979112955e-08, -1.591741954242571e-10)
+# degree 5, error <= 1.3e-18
+COS_C = (
+    0.041666666666666664, -0.0013888888888887359, 2.4801587298708396e-05, -2.755731724204128e-07,
+    2.0876140089178925e-09, -1.1382187942580314e-11)
+# degree 10, error <= 3.4e-17
+ATAN_P = (
+    1.0, -0.33333333333328574, 0.19999999998880624, -0.1428571418286124, 0.11111106251209447,
+    -0.09090774601216603, 0.0768997355213338, -0.06640397080889007, 0.0568915148219518, -0.04350236765267998,
+    0.021160659406873446)
+
+
+@_inl
+def _horner(x, c):
+    """``sum_j c[j] x^j`` for a constant tuple ``c`` (unrolled by LLVM)."""
+    p = c[len(c) - 1]
+    for j in range(len(c) - 2, -1, -1):
+        p = p * x + c[j]
+    return p
+
+
 @_inl
 def exp(x):
     """``e^x``; arguments are clamped to [-708, 708] (results 3e-308 .. 3e307).
 
-    The Taylor polynomial of ``(e^r - 1 - r) / r^2`` is evaluated by Estrin's scheme (independent
-    pairs combined by ``r^2, r^4, r^8``): a third of the dependent-FMA latency of Horner's rule,
-    which is what bounds a loop that feeds this into further work (``pow_pos``).
+    ``e^r = 1 + r + r^2 T(r)`` on ``|r| <= ln2 / 2`` with :data:`EXP_T`.
     """
     x = min(max(x, -708.0), 708.0)
     k = math.floor(x * INV_LN2 + 0.5)
     r = (x - k * LN2_HI) - k * LN2_LO
-    r2 = r * r
-    r4 = r2 * r2
-    r8 = r4 * r4
-    # 1/j! for j = 2..13 as pairs (c_j + c_{j+1} r)
-    p23 = 0.5 + r * (1.0 / 6.0)
-    p45 = 1.0 / 24.0 + r * (1.0 / 120.0)
-    p67 = 1.0 / 720.0 + r * (1.0 / 5040.0)
-    p89 = 1.0 / 40320.0 + r * (1.0 / 362880.0)
-    p1011 = 1.0 / 3628800.0 + r * (1.0 / 39916800.0)
-    p1213 = 1.0 / 479001600.0 + r * (1.0 / 6227020800.0)
-    tail = ((p23 + r2 * p45) + r4 * (p67 + r2 * p89)) + r8 * (p1011 + r2 * p1213)
-    p = 1.0 + (r + r2 * tail)
+    p = 1.0 + (r + r * r * _horner(r, EXP_T))
     return p * _i2f((numba.int64(k) + 1023) << 52)
 
 
 @_inl
 def _log_hi_lo(x):
-    """``log x = hi + lo`` for normal ``x > 0`` (the series in ``f^2`` by Estrin's scheme, see :func:`exp`)."""
+    """``log x = hi + lo`` for normal ``x > 0``; ``log m = 2 f + 2 f t S(t)``, ``t = f^2``, :data:`LOG_S`."""
     b = _f2i(x)
     e = ((b >> 52) & 0x7FF) - 1023
     m = _i2f((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # [1, 2)
@@ -92,17 +115,7 @@ def _log_hi_lo(x):
     ef = float(e + 1 if big else e)
     f = (m - 1.0) / (m + 1.0)
     t = f * f
-    t2 = t * t
-    t4 = t2 * t2
-    t8 = t4 * t4
-    # s = sum_j t^j / (2 j + 3), j = 0..9, as pairs
-    p01 = 1.0 / 3.0 + t * (1.0 / 5.0)
-    p23 = 1.0 / 7.0 + t * (1.0 / 9.0)
-    p45 = 1.0 / 11.0 + t * (1.0 / 13.0)
-    p67 = 1.0 / 15.0 + t * (1.0 / 17.0)
-    p89 = 1.0 / 19.0 + t * (1.0 / 21.0)
-    s = ((p01 + t2 * p23) + t4 * (p45 + t2 * p67)) + t8 * p89
-    return ef * LN2_HI + 2.0 * f, ef * LN2_LO + 2.0 * f * t * s
+    return ef * LN2_HI + 2.0 * f, ef * LN2_LO + 2.0 * f * t * _horner(t, LOG_S)
 
 
 @_inl
@@ -131,24 +144,8 @@ def sincos(x):
     k = math.floor(x * TWO_OVER_PI + 0.5)
     r = ((x - k * PIO2_1) - k * PIO2_2) - k * PIO2_3
     r2 = r * r
-    s = 1.0 / 355687428096000.0
-    s = -s * r2 + 1.0 / 1307674368000.0
-    s = s * r2 - 1.0 / 6227020800.0
-    s = s * r2 + 1.0 / 39916800.0
-    s = s * r2 - 1.0 / 362880.0
-    s = s * r2 + 1.0 / 5040.0
-    s = s * r2 - 1.0 / 120.0
-    s = s * r2 + 1.0 / 6.0
-    sn = r - r * r2 * s
-    c = -1.0 / 6402373705728000.0
-    c = c * r2 + 1.0 / 20922789888000.0
-    c = c * r2 - 1.0 / 87178291200.0
-    c = c * r2 + 1.0 / 479001600.0
-    c = c * r2 - 1.0 / 3628800.0
-    c = c * r2 + 1.0 / 40320.0
-    c = c * r2 - 1.0 / 720.0
-    c = c * r2 + 1.0 / 24.0
-    cs = 1.0 - 0.5 * r2 + r2 * r2 * c
+    sn = r - r * r2 * _horner(r2, SIN_S)
+    cs = (1.0 - 0.5 * r2) + r2 * r2 * _horner(r2, COS_C)
     q = numba.int64(k) & 3
     sa = cs if (q & 1) else sn      # sin(x) = sin r, cos r, -sin r, -cos r for q = 0..3
     ca = sn if (q & 1) else cs      # cos(x) = cos r, -sin r, -cos r, sin r
@@ -197,12 +194,8 @@ def _atan_unit(t):
 
 @_inl
 def _atan_poly(u, big):
-    """``atan(u) (+ pi/4 when big)`` for ``|u| <= tan(pi/8)``."""
-    u2 = u * u
-    p = 1.0 / 41.0
-    for n in range(39, 0, -2):
-        p = p * u2 + (1.0 / n if (n // 2) % 2 == 0 else -1.0 / n)
-    # p = 1 - u^2/3 + u^4/5 - ... (alternating)
+    """``atan(u) (+ pi/4 when big)`` for ``|u| <= tan(pi/8)``: ``u P(u^2)``, :data:`ATAN_P`."""
+    p = _horner(u * u, ATAN_P)
     return (PI_4 if big else 0.0) + u * p
 
 
