@@ -231,18 +231,34 @@ def coordinate_blocks(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, nf, n_
                 s2[r] = a2
                 s3[r] = b1
                 s4[r] = b2
-    for c in range(N_CW * n):
-        CW[c] = 0.0
-    for s in range(n_inc):
-        for i in range(nf):
-            w = cf[s * nf + i]
-            if w == 0.0:               # a padding slot or an absent direction
-                continue
-            e = inc[s * nf + i] * m
-            for c in range(N_CW):
-                acc, term = _seg(CW, c, n, i * m, m), _seg(EW, E_S + c, ne, e, m)
+    for i in range(nf):
+        # follower i's incidence slots (nonzero first, see lane_layout), two at a time: each sum is
+        # accumulated in registers and stored once (a slot-by-slot update would load and store it
+        # once per slot); the order of the additions is that of coordinate(), slot by slot
+        deg = 0
+        for sl in range(n_inc):
+            deg += 1 if cf[sl * nf + i] != 0.0 else 0
+        for c in range(N_CW):
+            acc = _seg(CW, c, n, i * m, m)
+            if deg == 0:
                 for r in range(m):
-                    acc[r] += w * term[r]
+                    acc[r] = 0.0
+                continue
+            t0 = _seg(EW, E_S + c, ne, inc[i] * m, m)
+            w0 = cf[i]
+            if deg == 1:
+                for r in range(m):
+                    acc[r] = 0.0 + w0 * t0[r]
+                continue
+            t1 = _seg(EW, E_S + c, ne, inc[nf + i] * m, m)
+            w1 = cf[nf + i]
+            for r in range(m):
+                acc[r] = (0.0 + w0 * t0[r]) + w1 * t1[r]
+            for sl in range(2, deg):
+                tk = _seg(EW, E_S + c, ne, inc[sl * nf + i] * m, m)
+                wk = cf[sl * nf + i]
+                for r in range(m):
+                    acc[r] += wk * tk[r]
     _protocol_formula(Z, CW, lead, pg, n)
 
 
@@ -625,6 +641,11 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
     for i, lst in enumerate(incidence):
         for m, (e, c) in enumerate(lst):
             inc_e[m, i], inc_c[m, i] = e, c
+    # the block layout's incidence: per follower its nonzero slots first (absent directions dropped)
+    inc_e_nz, inc_c_nz = np.zeros_like(inc_e), np.zeros_like(inc_c)
+    for i in range(nf):
+        nz = np.flatnonzero(inc_c[:, i] != 0.0)
+        inc_e_nz[:nz.size, i], inc_c_nz[:nz.size, i] = inc_e[nz, i], inc_c[nz, i]
     sizes = np.array([c.size for c in chunks])
     blocked = (sizes >= W) & blocks
     block = int(math.ceil(sizes.max() / W) * W) if blocked.any() else 0       # M
@@ -664,8 +685,8 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
             EB[g, :n_er] = np.where(e_b > 0, e_b - 1, e_a - 1)
             ECONST[g, E_LEAD, edges] = np.repeat((e_b == 0).astype(float), block)
             ECONST[g][E_OFF:E_OFF + 3, edges] = (off[:, e_a] - off[:, e_b]).transpose(2, 1, 0).reshape(3, -1)
-            INC[g].reshape(-1)[:n_inc * nf] = inc_e.ravel()
-            CF[g].reshape(-1)[:n_inc * nf] = inc_c.ravel()
+            INC[g].reshape(-1)[:n_inc * nf] = inc_e_nz.ravel()
+            CF[g].reshape(-1)[:n_inc * nf] = inc_c_nz.ravel()
             continue
         lanes = (np.arange(m)[:, None] * nf + np.arange(nf)).ravel()      # run-major
         lane0[chunk] = np.arange(m) * nf
