@@ -575,6 +575,45 @@ def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, grou
             _record(rec, n_total // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
 
 
+def identical_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Classes of identical rows of ``rows (R, C)``: ``(first, inverse)`` as ``np.unique(rows, axis=0,
+    return_index=True, return_inverse=True)`` gives them (class ``k``: first row ``first[k]``; row
+    ``r`` in class ``inverse[r]``), about 20x faster for 20 000 rows.
+
+    Rows are hashed exactly (their bit patterns times random odd 64-bit words, summed modulo 2^64:
+    order-independent integer arithmetic) and the classes of the hashes are verified row by row; a
+    hash collision falls back to :func:`numpy.unique`.
+    """
+    rows = np.ascontiguousarray(rows, dtype=np.float64)
+    mult = np.random.default_rng(0).integers(1, 2**63, rows.shape[1], dtype=np.uint64) * np.uint64(2) + np.uint64(1)
+    h = (rows.view(np.uint64) * mult).sum(axis=1, dtype=np.uint64)
+    _, first, inverse = np.unique(h, return_index=True, return_inverse=True)
+    if not np.array_equal(rows.view(np.uint64), rows.view(np.uint64)[first[inverse]]):
+        _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    return first, inverse.ravel()
+
+
+@njit
+def _pack(x, src, agent_of, Z, n):
+    """Vehicle and controller states ``x (R, N+1, S)`` into the lanes of ``Z (G, N_Z n)``."""
+    for g in range(src.shape[0]):
+        for q in range(n):
+            r, i = src[g, q], agent_of[g, q]
+            for c in range(N_STATE):
+                Z[g, c * n + q] = x[r, i, c]
+
+
+@njit
+def _unpack(Z, run_of, agent_of, x, n):
+    """The inverse of :func:`_pack` for the lanes of real runs."""
+    for g in range(run_of.shape[0]):
+        for q in range(n):
+            r, i = run_of[g, q], agent_of[g, q]
+            if r >= 0:
+                for c in range(N_STATE):
+                    x[r, i, c] = Z[g, c * n + q]
+
+
 def row_length(n: int) -> int:
     """Row length (float64 elements) for ``n`` lanes: from 64 lanes on, rounded up to an odd number of
     64-byte cache lines, so that the rows of ``Z``/``EW`` do not sit at multiples of 4 KiB from each
@@ -612,10 +651,10 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
     per_group = max(1, group_lanes // nf)
     # runs with identical parameter rows (np.unique on the concatenated rows; first-seen order kept)
     rows = np.concatenate([runs.coord, runs.track, runs.vehicle, runs.limits], axis=1)
-    _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    first, inverse = identical_rows(rows)
     chunks = []
     for key in np.argsort(first):
-        members = np.flatnonzero(inverse.ravel() == key)
+        members = np.flatnonzero(inverse == key)
         chunks += np.array_split(members, int(math.ceil(members.size / per_group)))   # even sizes: little padding
     n_groups = len(chunks)
     # the graph of one run as edges: {a, b} with a < b followers, or (a, leader); coefficients
@@ -722,11 +761,9 @@ def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: 
     lay = lane_layout(runs, blocks=blocks)
     ro, ao = lay["run_of"], lay["agent_of"]
     src = np.where(ro >= 0, ro, lay["run_ids"][lay["group_runs"][:-1]][:, None])   # padding: the group's first run
-    X = np.moveaxis(x[src, ao], 2, 1)                                              # (G, S, n)
-    n_groups, n = X.shape[0], X.shape[2]
-    Z = np.zeros((n_groups, N_Z, n))
-    Z[:, :N_STATE] = X                                                             # Z rows 0:24 = state columns
-    Z = Z.reshape(n_groups, -1)                                                    # flat rows: [c * n + q]
+    n_groups, n = ro.shape
+    Z = np.zeros((n_groups, N_Z * n))                 # flat rows [c * n + q]; rows 0:24 = the state columns
+    _pack(x, src, ao, Z, n)
     lead_rows = np.ascontiguousarray(x[:, 0, :N_STATE])
     for a, b in zip(bounds[:-1], bounds[1:], strict=True):
         integrate_sampled(runs.leader.breaks, runs.leader.coeffs, lay["EA"], lay["EB"], lay["ECONST"], lay["INC"],
@@ -736,8 +773,7 @@ def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: 
                           int(b), n_total, rec_every, chan_idx, rec, status, status_time, status_agent)
         if bar is not None:
             bar.update(int(b - a))
-    real = ro >= 0
-    x[ro[real], ao[real], :N_STATE] = np.moveaxis(Z.reshape(n_groups, N_Z, n)[:, :N_STATE], 1, 2)[real]
+    _unpack(Z, ro, ao, x, n)
     lead = np.zeros((3, 3))
     pp_eval(runs.leader.breaks, runs.leader.coeffs, n_total * dt, 2, lead)   # the leader row at the end
     for k0 in (X_POS, X_PHAT):
