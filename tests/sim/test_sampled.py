@@ -219,3 +219,22 @@ def test_edge_coordination_equals_the_per_agent_protocol(directed, protocol, run
                          rs.coord[r], out)
         np.testing.assert_allclose(Z[S.Z_VD:S.Z_VD + 3, lane], out[3:], rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(Z[S.Z_CORR:S.Z_CORR + 3, lane], out[:3] - vhat[r, i], rtol=1e-12, atol=1e-12)
+
+
+def test_identical_rows_partitions_like_numpy_unique():
+    """The hashed grouping of parameter rows gives numpy.unique's classes (rows differing in a single
+    entry, by one ulp, are different classes)."""
+    from quadswarm.sim.hierarchical_sampled import identical_rows
+    rng = np.random.default_rng(5)
+    base = rng.normal(size=(9, 40))
+    base[8] = base[7]
+    base[8, 13] = np.nextafter(base[7, 13], np.inf)
+    rows = base[rng.integers(0, 9, 3000)]
+    first, inverse = identical_rows(rows)
+    _, f_np, inv_np = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+    assert len(first) == len(f_np) == len(np.unique(rows, axis=0))
+    np.testing.assert_array_equal(rows[first[inverse]], rows)          # every row is its class's first row
+    # the same partition: two rows share a class here iff they do in numpy's
+    pairs = rng.integers(0, rows.shape[0], (5000, 2))
+    np.testing.assert_array_equal(inverse[pairs[:, 0]] == inverse[pairs[:, 1]],
+                                  inv_np.ravel()[pairs[:, 0]] == inv_np.ravel()[pairs[:, 1]])

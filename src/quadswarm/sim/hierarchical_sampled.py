@@ -375,12 +375,14 @@ def derive_integrate(Z, pg, dt, n):
     angle addition from stage 1's (:func:`quadswarm._vmath.sincos_shift`, exact to rounding for
     shifts up to 0.2 rad, i.e. attitude rates up to 100 rad/s at dt = 2 ms), which halves the cost
     of the step's twelve sine-cosine pairs.  Row ``Z_FLAG`` gets the vehicle check of the new
-    state (:func:`_check`).
+    state; returns 1 when some lane's check (or its controller memory, row ``Z_CSUM``) failed,
+    else 0 (:func:`_check`).
     """
     h2 = 0.5 * dt
     h6 = dt / 6.0
     vs = _vs(pg)
     lim = pg[P_LIM]
+    bad = 0
     for q in range(n):
         u = Z[(Z_OUT + D_THRUST) * n + q]
         t0, t1, t2 = Z[(Z_OUT + D_TAU) * n + q], Z[(Z_OUT + D_TAU + 1) * n + q], Z[(Z_OUT + D_TAU + 2) * n + q]
@@ -432,20 +434,19 @@ def derive_integrate(Z, pg, dt, n):
         Z[11 * n + q] = r2n
         tot = ((px + py) + (pz + vxn)) + ((vyn + vzn) + (e0n + e1n)) + ((e2n + r0n) + (r1n + r2n))
         att_ok = abs(e0n) <= lim and abs(e1n) <= lim
-        Z[Z_FLAG * n + q] = (0.0 if att_ok else 2.0) if abs(tot) <= FINITE_MAX else 1.0
+        flag = (0.0 if att_ok else 2.0) if abs(tot) <= FINITE_MAX else 1.0
+        Z[Z_FLAG * n + q] = flag
+        ok = (flag == 0.0) & (abs(Z[Z_CSUM * n + q]) <= FINITE_MAX)
+        bad = max(bad, 0 if ok else 1)                # an integer reduction: vectorised with the loop
+    return bad
 
 
 @njit_inline
 def _check(Z, run_of, agent_of, lane0_of_run, lane_step_of_run, flags, t, status, status_time, status_agent, n, nf):
-    """Divergence of the runs of a group's lanes after a step (a diverged run is set to NaN): a
-    non-finite state, or ``|phi|``/``|theta|`` beyond the limit -- from the rows ``Z_FLAG``
-    (written by :func:`derive_integrate`) and ``Z_CSUM`` (by :func:`update`)."""
-    any_bad = 0
-    for q in range(n):              # the common case: an integer reduction over two rows
-        ok = (Z[Z_FLAG * n + q] == 0.0) & (abs(Z[Z_CSUM * n + q]) <= FINITE_MAX)
-        any_bad = max(any_bad, 0 if ok else 1)
-    if any_bad == 0:
-        return
+    """Divergence of the runs of a group's lanes after a step in which :func:`derive_integrate` found
+    one (a diverged run is set to NaN): a non-finite state, or ``|phi|``/``|theta|`` beyond the
+    limit -- from the rows ``Z_FLAG`` (written by :func:`derive_integrate`) and ``Z_CSUM`` (by
+    :func:`update`)."""
     for q in range(n):
         f = Z[Z_FLAG * n + q]
         nonfinite = f == 1.0 or not abs(Z[Z_CSUM * n + q]) <= FINITE_MAX
@@ -565,8 +566,9 @@ def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, grou
                 _record(rec, s // rec_every, z, lead, off, ro, ao, run_ids, r0, r1, lead_rows, chan_idx, status, n)
             if tick:
                 update(z, h, n)
-            derive_integrate(z, par, dt, n)
-            _check(z, ro, ao, lane0_of_run, lane_step_of_run, flags, t + dt, status, status_time, status_agent, n, nf)
+            if derive_integrate(z, par, dt, n):
+                _check(z, ro, ao, lane0_of_run, lane_step_of_run, flags, t + dt, status, status_time, status_agent, n,
+                       nf)
         if s1 == n_total and n_total % rec_every == 0:
             t = t0 + n_total * dt
             pp_eval(breaks, coeffs, t, 2, lead)
