@@ -111,4 +111,4 @@ def test_polynomial_kernels_are_the_economised_series():
     spec.loader.exec_module(mod)
     for name, (coef, bound) in mod.kernels().items():
         assert getattr(vm, name) == tuple(coef), name
-        assert bound < 2e-16, name
+        assert bound < 5e-16 * abs(coef[0]), name      # below the rounding of the leading term

@@ -14,6 +14,8 @@ from __future__ import annotations
 from fractions import Fraction as Q
 from math import comb, factorial
 
+LN2 = Q("0.69314718055994530941723212145817656807550013436026")   # 50 digits
+
 
 def _shift(coef: list[Q], scale: Q, offset: Q) -> list[Q]:
     """Coefficients of ``p(scale * y + offset)`` in ``y`` for ``p`` given by monomial ``coef``."""
@@ -65,6 +67,13 @@ def kernels() -> dict[str, tuple[list[float], float]]:
     # exp: e^r = 1 + r + r^2 T(r), T(r) = sum_j r^j / (j + 2)!, |r| <= 0.347 > ln2 / 2
     h = Q(347, 1000)
     out["EXP_T"] = economise([Q(1, factorial(j + 2)) for j in range(n)], -h, h, 9, 2 * h**n / factorial(n + 2))
+    # 2^r = 1 + r ln2 + r^2 T2(r), T2(r) = sum_j ln2^(j+2) r^j / (j + 2)!, |r| <= 1/2 (pow_pos)
+    h = Q(1, 2)
+    out["EXP2_T"] = economise([LN2 ** (j + 2) / factorial(j + 2) for j in range(n)], -h, h, 9,
+                              2 * (LN2 * h) ** n / factorial(n + 2))
+    # log2 m = f (K + t S2(t)), K = 2 / ln2, S2 = K S (pow_pos)
+    t = Q(295, 10000)
+    out["LOG2_S"] = economise([2 / LN2 / (2 * j + 3) for j in range(n)], Q(0), t, 6, 2 * 2 / LN2 * t**n)
     # log m = 2 f + 2 f t S(t), t = f^2 <= 0.0295 (f = (m - 1)/(m + 1), m in [sqrt(1/2), sqrt(2)])
     t = Q(295, 10000)
     out["LOG_S"] = economise([Q(1, 2 * j + 3) for j in range(n)], Q(0), t, 6, 2 * t**n)

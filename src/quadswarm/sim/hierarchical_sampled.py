@@ -48,7 +48,7 @@ from .engine import DIVERGED_ATTITUDE, DIVERGED_NONFINITE, RUNNING
 from .hierarchical import D_ETA_D, D_REF_POS, D_REF_VEL, D_TAU, D_THRUST, D_U, D_VHAT_DOT, N_STATE, X_PHAT, X_POS
 
 W = 4               # lane padding (one 256-bit vector of float64)
-GROUP_LANES = 512   # target lanes per group (one thread; fits in L2)
+GROUP_LANES = 1024   # target lanes per group (one thread; fits in L2)
 N_PHYS = 12         # vehicle state rows of XP: p, v, eta, eta_dot (the per-run kernel's columns 0:12)
 N_CTRL = 12         # controller memory rows of XC: p_hat, v_hat, position / attitude integrators (columns 12:24)
 N_HELD = 13         # held outputs: diagnostics columns 0..12 (v_hat_dot, U, u, eta_d, tau)
