@@ -654,10 +654,12 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
     # runs with identical parameter rows (np.unique on the concatenated rows; first-seen order kept)
     rows = np.concatenate([runs.coord, runs.track, runs.vehicle, runs.limits], axis=1)
     first, inverse = identical_rows(rows)
-    chunks = []
+    chunks, chunk_key = [], []
     for key in np.argsort(first):
         members = np.flatnonzero(inverse == key)
-        chunks += np.array_split(members, int(math.ceil(members.size / per_group)))   # even sizes: little padding
+        parts = np.array_split(members, int(math.ceil(members.size / per_group)))   # even sizes: little padding
+        chunks += parts
+        chunk_key += [key] * len(parts)
     n_groups = len(chunks)
     # the graph of one run as edges: {a, b} with a < b followers, or (a, leader); coefficients
     # a_ab for the a end and -a_ba for the b end (sig is odd), 0 where a direction is absent
@@ -704,31 +706,37 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
     lane0 = np.zeros(n_runs, np.int64)
     lane_step = np.ones(n_runs, np.int64)
     group_block = np.where(blocked, block, 0).astype(np.int64)
-    par = np.zeros((n_groups, N_PAR))
-    for g, chunk in enumerate(chunks):
-        r_first = chunk[0]
-        par[g, :P_TS] = protocol_coefficients(runs.coord[r_first])[:, 0]
-        par[g, P_TS:P_VS] = T.scalar_params(np.ascontiguousarray(runs.track[r_first]))
-        par[g, P_VS:P_LIM] = V.scalar_params(np.ascontiguousarray(runs.vehicle[r_first]))
-        par[g, P_LIM] = runs.limits[r_first, 0]
+    par_of_key = {}
+    for key in set(chunk_key):                 # each parameter class once
+        r_first = first[key]
+        row = np.zeros(N_PAR)
+        row[:P_TS] = protocol_coefficients(runs.coord[r_first])[:, 0]
+        row[P_TS:P_VS] = T.scalar_params(np.ascontiguousarray(runs.track[r_first]))
+        row[P_VS:P_LIM] = V.scalar_params(np.ascontiguousarray(runs.vehicle[r_first]))
+        row[P_LIM] = runs.limits[r_first, 0]
+        par_of_key[key] = row
+    par = np.array([par_of_key[k] for k in chunk_key]).reshape(n_groups, N_PAR)
+    bidx = np.flatnonzero(blocked)
+    if bidx.size:                              # block layout, all such groups at once
+        nb, L, E = bidx.size, nf * block, n_er * block
+        padded = np.array([np.concatenate([chunks[g], np.full(block - chunks[g].size, chunks[g][0])])
+                           for g in bidx])                                       # (B, M); padding copies the first
+        real = np.arange(block)[None, :] < sizes[bidx][:, None]                  # (B, M)
+        run_of[bidx, :L] = np.where(real[:, None, :], padded[:, None, :], -1).repeat(nf, 1).reshape(nb, L)
+        agent_of[bidx, :L] = np.repeat(np.arange(1, n1), block)[None, :]          # lane (i - 1) M + j
+        off = runs.offsets[padded]                                               # (B, M, N+1, 3)
+        off_l[bidx, :, :L] = off[:, :, 1:].transpose(0, 3, 2, 1).reshape(nb, 3, L)
+        EA[bidx, :n_er] = e_a - 1
+        EB[bidx, :n_er] = np.where(e_b > 0, e_b - 1, e_a - 1)
+        ECONST[bidx, E_LEAD, :E] = np.repeat((e_b == 0).astype(float), block)[None, :]
+        ECONST[bidx, E_OFF:E_OFF + 3, :E] = (off[:, :, e_a] - off[:, :, e_b]).transpose(0, 3, 2, 1).reshape(nb, 3, E)
+        INC.reshape(n_groups, -1)[bidx, :n_inc * nf] = inc_e_nz.ravel()[None, :]
+        CF.reshape(n_groups, -1)[bidx, :n_inc * nf] = inc_c_nz.ravel()[None, :]
+        lane0[padded[real]] = np.broadcast_to(np.arange(block), padded.shape)[real]
+        lane_step[padded[real]] = block
+    for g in np.flatnonzero(~blocked):         # run-major layout
+        chunk = chunks[g]
         m = chunk.size
-        if blocked[g]:
-            padded = np.concatenate([chunk, np.full(block - m, r_first)])        # padding runs copy the first
-            lanes = (np.arange(nf)[:, None] * block + np.arange(block)).ravel()  # agent-major
-            real = np.tile(np.arange(block) < m, nf)
-            lane0[chunk], lane_step[chunk] = np.arange(m), block
-            run_of[g, lanes] = np.where(real, np.tile(padded, nf), -1)
-            agent_of[g, lanes] = np.repeat(np.arange(1, n1), block)
-            off = runs.offsets[padded]                                           # (M, N+1, 3)
-            off_l[g][:, lanes] = off[:, 1:].transpose(2, 1, 0).reshape(3, -1)         # (3, N, M)
-            edges = (np.arange(n_er)[:, None] * block + np.arange(block)).ravel()
-            EA[g, :n_er] = e_a - 1
-            EB[g, :n_er] = np.where(e_b > 0, e_b - 1, e_a - 1)
-            ECONST[g, E_LEAD, edges] = np.repeat((e_b == 0).astype(float), block)
-            ECONST[g][E_OFF:E_OFF + 3, edges] = (off[:, e_a] - off[:, e_b]).transpose(2, 1, 0).reshape(3, -1)
-            INC[g].reshape(-1)[:n_inc * nf] = inc_e_nz.ravel()
-            CF[g].reshape(-1)[:n_inc * nf] = inc_c_nz.ravel()
-            continue
         lanes = (np.arange(m)[:, None] * nf + np.arange(nf)).ravel()      # run-major
         lane0[chunk] = np.arange(m) * nf
         run_of[g, lanes] = np.repeat(chunk, nf)
