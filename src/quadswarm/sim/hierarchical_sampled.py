@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 from numba import prange
 
@@ -527,7 +528,7 @@ def _tick(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, nf, n_er, m, diagn
 @njit_parallel
 def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, group_runs, group_block, run_ids, run_of,
                       agent_of, lane0_of_run, lane_step_of_run, nf, n_er, lead_rows, t0, dt, ctrl_every, s0, s1,
-                      n_total, rec_every, chan_idx, rec, status, status_time, status_agent):
+                      n_total, rec_every, chan_idx, rec, status, status_time, status_agent, work):
     """Advance every lane from global step ``s0`` to ``s1``; one thread per group of runs.
 
     Arrays are group-major and flat per group: ``Z (G, N_Z n)`` (rows ``Z_*``; the state and held
@@ -537,21 +538,23 @@ def integrate_sampled(breaks, coeffs, EA, EB, ECONST, INC, CF, PAR, OFF, Z, grou
     the block layout (:func:`coordinate_blocks`), 0 for the run-major layout (:func:`coordinate`).
     A controller tick happens at every step ``s`` with
     ``s % ctrl_every == 0`` (period ``h = ctrl_every dt``).  Other arguments as
-    :func:`quadswarm.sim.engine._integrate`; the layout comes from :func:`lane_layout`.
+    :func:`quadswarm.sim.engine._integrate`; the layout comes from :func:`lane_layout`.  ``work`` holds
+    the per-tick arrays (edge values ``(T, N_EW ne)``, sums ``(T, N_CW n)``, flags ``(T, n)``) of each
+    of the ``T`` threads (:func:`work_arrays`).
     """
     h = ctrl_every * dt
     n = OFF.shape[1] // 3
     ne = EA.shape[1]
     n_inc = INC.shape[1] // n
+    EW_T, CW_T, FLAGS_T = work
     for g in prange(Z.shape[0]):
         r0, r1 = group_runs[g], group_runs[g + 1]
         z, par, off, ro, ao = Z[g], PAR[g], OFF[g], run_of[g], agent_of[g]
         ea, eb, inc, cf, m = EA[g], EB[g], INC[g], CF[g], group_block[g]
-        ew = np.zeros(N_EW * ne)
+        tid = numba.get_thread_id()
+        ew, cw, flags = EW_T[tid], CW_T[tid], FLAGS_T[tid]
         for i in range(N_ECONST * ne):
             ew[i] = ECONST[g, i]
-        cw = np.zeros(N_CW * n)
-        flags = np.zeros(n, dtype=np.int64)
         lead = np.zeros((3, 3))
         for s in range(s0, s1):
             t = t0 + s * dt
@@ -761,6 +764,14 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
             "lane0_of_run": lane0, "lane_step_of_run": lane_step}
 
 
+def work_arrays(lay: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The per-tick work arrays of :func:`integrate_sampled`, one set per thread: fresh arrays per
+    group would be page-faulted in on every call (~30 MB and ~10 ms for 20 000 runs); every entry
+    a group reads is rewritten for that group."""
+    n_thr, n, ne = numba.get_num_threads(), lay["n"], lay["EA"].shape[1]
+    return np.zeros((n_thr, N_EW * ne)), np.zeros((n_thr, N_CW * n)), np.zeros((n_thr, n), np.int64)
+
+
 def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: float, n_total: int,
                 rec_every: int, ctrl_every: int, bounds: np.ndarray, status: np.ndarray, status_time: np.ndarray,
                 status_agent: np.ndarray, bar=None, blocks: bool = True) -> None:
@@ -775,12 +786,13 @@ def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: 
     Z = np.zeros((n_groups, N_Z * n))                 # flat rows [c * n + q]; rows 0:24 = the state columns
     _pack(x, src, ao, Z, n)
     lead_rows = np.ascontiguousarray(x[:, 0, :N_STATE])
+    work = work_arrays(lay)
     for a, b in zip(bounds[:-1], bounds[1:], strict=True):
         integrate_sampled(runs.leader.breaks, runs.leader.coeffs, lay["EA"], lay["EB"], lay["ECONST"], lay["INC"],
                           lay["CF"], lay["PAR"], lay["OFF"], Z,
                           lay["group_runs"], lay["group_block"], lay["run_ids"], ro, ao, lay["lane0_of_run"],
                           lay["lane_step_of_run"], lay["nf"], lay["n_er"], lead_rows, 0.0, dt, ctrl_every, int(a),
-                          int(b), n_total, rec_every, chan_idx, rec, status, status_time, status_agent)
+                          int(b), n_total, rec_every, chan_idx, rec, status, status_time, status_agent, work)
         if bar is not None:
             bar.update(int(b - a))
     _unpack(Z, ro, ao, x, n)
