@@ -41,3 +41,34 @@ def test_odd_odd_exponent_equals_real_power():
     x = -0.37
     mu = 1 - 4 / 5
     assert abs(sig(x, mu) - (-(abs(x) ** (1 / 5)))) < 1e-15
+
+
+def test_branch_free_sig_of_the_vectorised_kernels():
+    """sig_pair_select / sig_select (x |x|^(mu-1) and x / |x|^(mu-1), used by the lane kernels)
+    equal sig: odd, exact zeros at +-0, within the power's few-ulp error elsewhere."""
+    from numba import njit
+
+    from quadswarm.coordination.protocols import sig_pair_select, sig_select
+
+    @njit
+    def pairs(x, mu, out):
+        for i in range(x.size):
+            out[0, i], out[1, i] = sig_pair_select(x[i], mu)
+            out[2, i] = sig_select(x[i], mu)
+
+    rng = np.random.default_rng(3)
+    x = rng.choice([-1.0, 1.0], 4000) * 10.0 ** rng.uniform(-12, 6, 4000)
+    x = np.concatenate([x, -x[:50], [0.0, -0.0, 1.0, -1.0]])
+    for mu in (0.2, 43 / 49, 0.5, 1.0, 1.8):
+        out = np.empty((3, x.size))
+        pairs(x, mu, out)
+        want1 = np.array([sig(v, mu) for v in x])
+        want2 = np.array([sig(v, 2.0 - mu) for v in x])
+        # 256 ulp: the power's rounding of b log2 a (|b log2 a| <= 40 here, see test_vmath) and a product
+        np.testing.assert_allclose(out[0], want1, rtol=256 * 2.2e-16, atol=0)
+        np.testing.assert_allclose(out[1], want2, rtol=256 * 2.2e-16, atol=0)
+        np.testing.assert_allclose(out[2], want1, rtol=256 * 2.2e-16, atol=0)
+        assert np.all(out[:, x == 0.0] == 0.0)
+        np.testing.assert_array_equal(out[:, 4000:4050], -out[:, :50])          # odd, exactly
+        if mu == 1.0:
+            np.testing.assert_array_equal(out[0], x)                            # the linear protocol: exact

@@ -70,19 +70,18 @@ def sig_pair(x: float, mu: float) -> tuple[float, float]:
 
 @njit_inline
 def sig_pair_select(x: float, mu: float) -> tuple[float, float]:
-    """:func:`sig_pair` branch-free (selects and :mod:`quadswarm._vmath`), for vectorised loops."""
-    a = abs(x)
-    am = vm.pow_pos(max(a, 1e-300), mu)
-    sg = vm.sign(x) if a > 1e-300 else 0.0
-    return sg * am, sg * (a * (a / am))
+    """:func:`sig_pair` branch-free, for vectorised loops: with ``w = |x|^(mu - 1)`` (one power),
+    ``sig^mu(x) = x w`` and ``sig^(2-mu)(x) = x / w`` -- no sign selects, and ``x = 0`` gives exact
+    zeros (``|x|`` is floored at 1e-300 inside the power, where ``w`` stays finite for ``0 <= mu <= 2``)."""
+    w = vm.pow_pos(max(abs(x), 1e-300), mu - 1.0)
+    return x * w, x / w
 
 
 @njit_inline
 def sig_select(x: float, gamma: float) -> float:
-    """:func:`sig` branch-free, for vectorised loops."""
-    a = abs(x)
-    sg = vm.sign(x) if a > 1e-300 else 0.0
-    return sg * vm.pow_pos(max(a, 1e-300), gamma)
+    """:func:`sig` branch-free, for vectorised loops: ``x |x|^(gamma - 1)`` (exact zero at 0, see
+    :func:`sig_pair_select`)."""
+    return x * vm.pow_pos(max(abs(x), 1e-300), gamma - 1.0)
 
 
 @njit
