@@ -20,7 +20,10 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
   followers), N = 1, 10, 100, 1000, 10000, against the numpy reference in the same run.
 
 Agents are counted including the virtual leader.  Numbers are for one thread unless
-``--threads`` says otherwise.  Never used as a test: absolute times depend on the machine.
+``--threads`` says otherwise.  A timed call is a whole ``simulate`` (set-up, kernel, result
+assembly) of at least 200 steps, so that the set-up -- reported separately as ``setup_s``, the
+time of a 2-step call, about 35 ms at 20 000 runs -- stays near a tenth of it or less.  Never
+used as a test: absolute times depend on the machine.
 """
 
 from __future__ import annotations
@@ -114,6 +117,9 @@ def _ring_runs(n_followers: int):
     return s, build_runs(s)
 
 
+MIN_STEPS = 200   # steps of a timed paper-000 call (see the module docstring)
+
+
 def _first_and_best(fn, repeat: int = 3) -> tuple[float, float]:
     """Seconds of the first call (compile or cache load) and the best of ``repeat`` further calls."""
     t0 = time.perf_counter()
@@ -146,16 +152,19 @@ def main() -> None:
     numba.set_num_threads(args.threads)
     rows = []
     budget = 5e5 if args.quick else 3e6  # agent-steps per timed call (best of 3)
+    min_steps = 50 if args.quick else MIN_STEPS
     for total in (5, 100, 1000, 10000, 100000):
         s, rs = _runs_for(total)
         agents, runs = rs.n_agents, rs.n_runs
-        steps = int(max(50, min(10000, budget / (agents * runs))))
+        steps = int(max(min_steps, min(10000, budget / (agents * runs))))
         sec, first = _time_kernel(rs, steps)
         row = {"scenario": "paper-000-batch", "controller": "continuous", "agents": agents, "runs": runs,
                "steps": steps, "agent_steps_per_s": agents * runs * steps / sec,
                "closed_loop_steps_per_s": steps / sec, "seconds": sec, "first_call_s": first, "threads": args.threads}
         s_sampled = with_overrides(rs.scenario, {"simulation.controller": "sampled"})
-        sec_s, first_s = _time_kernel(type(rs)(**{**rs.__dict__, "scenario": s_sampled}), steps)
+        rs_s = type(rs)(**{**rs.__dict__, "scenario": s_sampled})
+        sec_s, first_s = _time_kernel(rs_s, steps)
+        setup_s = _time_kernel(rs_s, 2)[0]
         if agents * runs <= 10000:
             ref_steps = max(20, min(400, int(2e5 / (agents * runs))))
             t0 = time.perf_counter()
@@ -166,10 +175,11 @@ def main() -> None:
         rows.append(row)
         rows.append({**{k: v for k, v in row.items() if "numpy" not in k}, "controller": "sampled",
                      "agent_steps_per_s": agents * runs * steps / sec_s, "closed_loop_steps_per_s": steps / sec_s,
-                     "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s})
+                     "seconds": sec_s, "first_call_s": first_s, "setup_s": setup_s,
+                     "speedup_vs_continuous": sec / sec_s})
     for n in (100, 1000, 10000):
         s, rs = _ring_runs(n)
-        steps = int(max(50, min(10000, budget / rs.n_agents)))
+        steps = int(max(min_steps, min(10000, budget / rs.n_agents)))
         sec, first = _time_kernel(rs, steps)
         row = {"scenario": "paper-000-ring", "controller": "continuous", "agents": rs.n_agents, "runs": 1,
                "steps": steps, "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
