@@ -24,11 +24,12 @@ identical parameters form groups (one thread each, about :data:`GROUP_LANES` lan
 multiple of :data:`W`); a group's state is one flat array ``Z``, row ``c`` of lane ``q`` at
 ``[c * n + q]``, and its parameters are scalars of the loops.  Every stage loop runs over the
 lanes innermost and reads and writes one array at row offsets that differ by constant multiples
-of the row length, the form LLVM proves free of dependences and vectorises; a second output
-array, per-lane parameter rows or more than four stores to unread rows make it give up.  The
-coordination works on edges (:func:`coordinate`): each undirected edge's sig terms once, then
-signed incidence sums.  Every protocol is one branch-free formula with coefficients from
-:func:`protocol_coefficients`.
+of the row length, the form LLVM proves free of dependences and vectorises (with the raised
+memory-check limits of :mod:`quadswarm._jit`); per-lane parameter rows make it give up.  The
+coordination works on edges: each undirected edge's sig terms once, then signed incidence sums,
+in the block layout (:func:`coordinate_blocks`, groups of at least :data:`W` runs: unit-stride
+loops over runs) or the run-major one (:func:`coordinate`, indirect gathers).  Every protocol is
+one branch-free formula with coefficients from :func:`protocol_coefficients`.
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ from .engine import DIVERGED_ATTITUDE, DIVERGED_NONFINITE, RUNNING
 from .hierarchical import D_ETA_D, D_REF_POS, D_REF_VEL, D_TAU, D_THRUST, D_U, D_VHAT_DOT, N_STATE, X_PHAT, X_POS
 
 W = 4               # lane padding (one 256-bit vector of float64)
-GROUP_LANES = 1024   # target lanes per group (one thread; fits in L2)
+GROUP_LANES = 1024  # target lanes per group (one thread; ~1 MB of state and work arrays, within L2)
 N_PHYS = 12         # vehicle state rows of XP: p, v, eta, eta_dot (the per-run kernel's columns 0:12)
 N_CTRL = 12         # controller memory rows of XC: p_hat, v_hat, position / attitude integrators (columns 12:24)
 N_HELD = 13         # held outputs: diagnostics columns 0..12 (v_hat_dot, U, u, eta_d, tau)
@@ -286,10 +287,9 @@ def track(Z, pg, n):
     """Tracking layer (9)-(14) at a tick for a group's lanes, in place on ``Z``: thrust, desired
     attitude, torques and integrator rates (the other recorded outputs: :func:`track_diagnostics`).
 
-    The law is :func:`quadswarm.control.pid.track_scalar` in its pieces, one loop each: LLVM
-    vectorises a loop with up to four stores into ``Z`` and gives up on more ("unsafe dependent
-    memory operations"), so the costly piece (9)-(12) is evaluated once and the rest read its
-    outputs back.
+    The law is :func:`quadswarm.control.pid.track_scalar` in its pieces, one loop each: the costly
+    piece (9)-(12) is evaluated once and the rest read its outputs back (measured: one fused loop
+    with twelve stores was slower, 14.8 against 12.6 ns per lane).
     """
     ts, vs = _ts(pg), _vs(pg)
     o = Z_OUT
