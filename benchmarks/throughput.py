@@ -117,6 +117,7 @@ def _ring_runs(n_followers: int):
     return s, build_runs(s)
 
 
+CASES = ("paper-000-batch", "paper-000-ring", "paper-002-formation")
 MIN_STEPS = 200   # steps of a timed paper-000 call (see the module docstring)
 
 
@@ -148,12 +149,14 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--threads", type=int, default=1)
     ap.add_argument("--quick", action="store_true", help="fewer steps (smoke test)")
+    ap.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES),
+                    help="which cases to time (default: all)")
     args = ap.parse_args()
     numba.set_num_threads(args.threads)
     rows = []
     budget = 5e5 if args.quick else 3e6  # agent-steps per timed call (best of 3)
     min_steps = 50 if args.quick else MIN_STEPS
-    for total in (5, 100, 1000, 10000, 100000):
+    for total in (5, 100, 1000, 10000, 100000) if "paper-000-batch" in args.cases else ():
         s, rs = _runs_for(total)
         agents, runs = rs.n_agents, rs.n_runs
         steps = int(max(min_steps, min(10000, budget / (agents * runs))))
@@ -177,7 +180,7 @@ def main() -> None:
                      "agent_steps_per_s": agents * runs * steps / sec_s, "closed_loop_steps_per_s": steps / sec_s,
                      "seconds": sec_s, "first_call_s": first_s, "setup_s": setup_s,
                      "speedup_vs_continuous": sec / sec_s})
-    for n in (100, 1000, 10000):
+    for n in (100, 1000, 10000) if "paper-000-ring" in args.cases else ():
         s, rs = _ring_runs(n)
         steps = int(max(min_steps, min(10000, budget / rs.n_agents)))
         sec, first = _time_kernel(rs, steps)
@@ -189,7 +192,7 @@ def main() -> None:
         sec_s, first_s = _time_kernel(type(rs)(**{**rs.__dict__, "scenario": s_sampled}), steps)
         rows.append({**row, "controller": "sampled", "agent_steps_per_s": rs.n_agents * steps / sec_s,
                      "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s})
-    for n in (1, 10, 100, 1000, 10000):
+    for n in (1, 10, 100, 1000, 10000) if "paper-002-formation" in args.cases else ():
         n_eff = max(n, 2)  # N = 1: the leader alone needs one follower in a formation; reported as 2 agents
         steps = int(max(50, min(20000, budget / n_eff)))
         row = _time_002(n_eff, steps, with_ref=True)
