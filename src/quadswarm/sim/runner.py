@@ -121,7 +121,9 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50, lanes_min_r
     bar = None
     if progress:
         from tqdm import tqdm
-        bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False)
+        # the batch kernel advances the bar by fractions of steps (groups of runs in turn): show whole steps
+        bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False,
+                   bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
     n_work = spec.n_work(n_agents)
     if getattr(sim, "controller", "continuous") == "sampled":
         if spec.sampled is None:
