@@ -121,8 +121,9 @@ CASES = ("paper-000-batch", "paper-000-ring", "paper-002-formation")
 MIN_STEPS = 200   # steps of a timed paper-000 call (see the module docstring)
 
 
-def _first_and_best(fn, repeat: int = 3) -> tuple[float, float]:
-    """Seconds of the first call (compile or cache load) and the best of ``repeat`` further calls."""
+def _first_and_best(fn, repeat: int = 5) -> tuple[float, float]:
+    """Seconds of the first call (compile or cache load) and the best of ``repeat`` further calls (the
+    minimum: this shared virtual machine shows 5-10 % run-to-run noise)."""
     t0 = time.perf_counter()
     fn()
     first = time.perf_counter() - t0
@@ -135,7 +136,7 @@ def _first_and_best(fn, repeat: int = 3) -> tuple[float, float]:
 
 
 def _time_kernel(rs, steps: int, dt: float = 0.002) -> tuple[float, float]:
-    """Seconds for ``steps`` steps (best of 3) and the first call's time (compile or cache load)."""
+    """Seconds for ``steps`` steps (best of 5) and the first call's time (compile or cache load)."""
     s = rs.scenario
     s2 = with_overrides(s, {"simulation.duration": steps * dt, "simulation.dt": dt,
                             "simulation.record_rate_hz": 1.0 / (steps * dt)})
@@ -154,7 +155,7 @@ def main() -> None:
     args = ap.parse_args()
     numba.set_num_threads(args.threads)
     rows = []
-    budget = 5e5 if args.quick else 3e6  # agent-steps per timed call (best of 3)
+    budget = 5e5 if args.quick else 3e6  # agent-steps per timed call (best of 5)
     min_steps = 50 if args.quick else MIN_STEPS
     for total in (5, 100, 1000, 10000, 100000) if "paper-000-batch" in args.cases else ():
         s, rs = _runs_for(total)
