@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import warnings
 from pathlib import Path
 
 import llvmlite.binding as llvm
@@ -28,11 +29,44 @@ FASTMATH = {"nsz", "contract"}
 # LLVM's loop vectoriser gives up on a loop whose memory accesses need more run-time overlap
 # checks or dependence pairs than a few (defaults 8 / 100): the kernels' lane loops update a dozen
 # rows of one array in place, which it would then leave scalar ("too many memory checks needed").
-# Raised once, process-wide, before anything is compiled; they only let more loops vectorise.
+# Raised once, process-wide, before anything is compiled; they only let more loops vectorise.  The
+# last one vectorises the remainder of a 512-bit loop with 256-bit vectors (a 4-lane group).
 LLVM_OPTIONS = ("-runtime-memory-check-threshold=256", "-vectorize-memory-check-threshold=1024",
-                "-memory-check-merge-threshold=1024", "-max-dependences=10000")
+                "-memory-check-merge-threshold=1024", "-max-dependences=10000",
+                "-epilogue-vectorization-minimum-VF=8")
 for _opt in LLVM_OPTIONS:
     llvm.set_option("", _opt)
+
+
+def simd_features(mode: str | None = None) -> str | None:
+    """The CPU feature string numba should compile for, or ``None`` for numba's default.
+
+    LLVM's tuning for recent Intel cores prefers 256-bit vectors even where AVX-512 exists
+    (``prefer-256-bit``, against the frequency drop of older parts).  The vectorised kernels are
+    bound by their floating-point work, and 512-bit vectors make them ~8-10 % faster on this
+    machine's Xeon (sampled kernel, 1000-10 000 agents x runs; the 5-agent case is ~9 % slower,
+    its 4 lanes fill half a vector).  ``mode`` (default ``$QUADSWARM_SIMD``): ``"auto"`` (the
+    default) -> 512-bit where the host has AVX-512F, ``"256"`` -> numba's default.  An explicit
+    ``$NUMBA_CPU_FEATURES`` always wins.
+    """
+    mode = (mode or os.environ.get("QUADSWARM_SIMD", "auto")).strip().lower()
+    if mode not in ("auto", "256"):
+        raise ValueError(f"QUADSWARM_SIMD: must be 'auto' or '256', got {mode!r}")
+    if mode == "256" or os.environ.get("NUMBA_CPU_FEATURES"):
+        return None
+    feats = llvm.get_host_cpu_features()
+    if not feats.get("avx512f", False):
+        return None
+    return feats.flatten() + ",-prefer-256-bit"
+
+
+# numba reads CPU_FEATURES when it first compiles in this process (its target context is lazy):
+# set here, before any quadswarm function is compiled; without effect if other code compiled first
+if _nb_config.CPU_FEATURES is None:
+    try:
+        _nb_config.CPU_FEATURES = simd_features()
+    except ValueError as _err:          # a bad $QUADSWARM_SIMD must not stop the import: say so, use the default
+        warnings.warn(f"{_err}; using numba's default vector width", stacklevel=1)
 
 
 def _source_hash() -> str:

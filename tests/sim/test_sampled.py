@@ -67,12 +67,16 @@ def test_a_split_simulation_equals_one_call_and_batches_do_not_mix():
     split = simulate(rs, chunks=7)
     np.testing.assert_array_equal(one.position.values, split.position.values)
     np.testing.assert_array_equal(one.virtual_acceleration.values, split.virtual_acceleration.values)
-    # a run alone (its own parameter group) equals the same run inside the mixed batch
+    # a run alone (its own group, run-major layout) equals the same run inside the mixed batch (block
+    # layout): the same operations in the same order; bit for bit with 256-bit vectors, to a few ulp
+    # with 512-bit ones (a lone run's 4 lanes go through the loops' 256-bit remainder code, whose
+    # instruction selection differs; observed max 2.2e-16 m)
     for r in (0, rs.n_runs // 2, rs.n_runs - 1):
         alone = type(rs)(**{**rs.__dict__, **{k: getattr(rs, k)[r:r + 1] for k in
                                                ("x0", "offsets", "coord", "track", "vehicle", "limits", "protocol",
                                                 "preset", "range", "draw")}})
-        np.testing.assert_array_equal(simulate(alone).position.values[:, 0], one.position.values[:, r])
+        np.testing.assert_allclose(simulate(alone).position.values[:, 0], one.position.values[:, r],
+                                   rtol=0, atol=1e-13)
 
 
 def test_sampled_settling_times_match_the_continuous_loop():

@@ -49,7 +49,7 @@ from ..vehicles import euler_drag as V
 from .engine import DIVERGED_ATTITUDE, DIVERGED_NONFINITE, RUNNING
 from .hierarchical import D_ETA_D, D_REF_POS, D_REF_VEL, D_TAU, D_THRUST, D_U, D_VHAT_DOT, N_STATE, X_PHAT, X_POS
 
-W = 4               # lane padding (one 256-bit vector of float64)
+W = 4               # lane padding (one 256-bit vector of float64; 512-bit loops vectorise their remainder)
 GROUP_LANES = 1024  # target lanes per group (one thread; ~1 MB of state and work arrays, within L2)
 N_PHYS = 12         # vehicle state rows of XP: p, v, eta, eta_dot (the per-run kernel's columns 0:12)
 N_CTRL = 12         # controller memory rows of XC: p_hat, v_hat, position / attitude integrators (columns 12:24)
