@@ -22,7 +22,7 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
 Agents are counted including the virtual leader.  Numbers are for one thread unless
 ``--threads`` says otherwise.  A timed call is a whole ``simulate`` (set-up, kernel, result
 assembly) of at least 200 steps, so that the set-up -- reported separately as ``setup_s``, the
-time of a 2-step call, about 35 ms at 20 000 runs -- stays near a tenth of it or less.  Never
+time of a 2-step call, about 50 ms at 20 000 runs -- stays near a tenth of it or less.  Never
 used as a test: absolute times depend on the machine.
 """
 
@@ -121,6 +121,11 @@ CASES = ("paper-000-batch", "paper-000-ring", "paper-002-formation")
 MIN_STEPS = 200   # steps of a timed paper-000 call (see the module docstring)
 
 
+def _sampled(rs):
+    """The same run set with the sampled digital controller."""
+    return type(rs)(**{**rs.__dict__, "scenario": with_overrides(rs.scenario, {"simulation.controller": "sampled"})})
+
+
 def _first_and_best(fn, repeat: int = 5) -> tuple[float, float]:
     """Seconds of the first call (compile or cache load) and the best of ``repeat`` further calls (the
     minimum: this shared virtual machine shows 5-10 % run-to-run noise)."""
@@ -165,8 +170,7 @@ def main() -> None:
         row = {"scenario": "paper-000-batch", "controller": "continuous", "agents": agents, "runs": runs,
                "steps": steps, "agent_steps_per_s": agents * runs * steps / sec,
                "closed_loop_steps_per_s": steps / sec, "seconds": sec, "first_call_s": first, "threads": args.threads}
-        s_sampled = with_overrides(rs.scenario, {"simulation.controller": "sampled"})
-        rs_s = type(rs)(**{**rs.__dict__, "scenario": s_sampled})
+        rs_s = _sampled(rs)
         sec_s, first_s = _time_kernel(rs_s, steps)
         setup_s = _time_kernel(rs_s, 2)[0]
         if agents * runs <= 10000:
@@ -189,8 +193,7 @@ def main() -> None:
                "steps": steps, "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
                "threads": args.threads}
         rows.append(row)
-        s_sampled = with_overrides(rs.scenario, {"simulation.controller": "sampled"})
-        sec_s, first_s = _time_kernel(type(rs)(**{**rs.__dict__, "scenario": s_sampled}), steps)
+        sec_s, first_s = _time_kernel(_sampled(rs), steps)
         rows.append({**row, "controller": "sampled", "agent_steps_per_s": rs.n_agents * steps / sec_s,
                      "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s})
     for n in (1, 10, 100, 1000, 10000) if "paper-002-formation" in args.cases else ():

@@ -114,15 +114,21 @@ def exp(x):
 
 
 @_inl
-def _log_hi_lo(x):
-    """``log x = hi + lo`` for normal ``x > 0``; ``log m = 2 f + 2 f t S(t)``, ``t = f^2``, :data:`LOG_S`."""
+def _log_reduce(x):
+    """``x = 2^e m`` with ``m`` in [sqrt(1/2), sqrt(2)) for normal ``x > 0``: returns ``(e, f)``,
+    ``f = (m - 1)/(m + 1)``, so that ``log m = 2 atanh f``."""
     b = _f2i(x)
     e = ((b >> 52) & 0x7FF) - 1023
     m = _i2f((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # [1, 2)
     big = m > 1.4142135623730951
     m = m * 0.5 if big else m
-    ef = float(e + 1 if big else e)
-    f = (m - 1.0) / (m + 1.0)
+    return float(e + 1 if big else e), (m - 1.0) / (m + 1.0)
+
+
+@_inl
+def _log_hi_lo(x):
+    """``log x = hi + lo`` for normal ``x > 0``; ``log m = 2 f + 2 f t S(t)``, ``t = f^2``, :data:`LOG_S`."""
+    ef, f = _log_reduce(x)
     t = f * f
     return ef * LN2_HI + 2.0 * f, ef * LN2_LO + 2.0 * f * t * _horner(t, LOG_S)
 
@@ -141,13 +147,7 @@ LOG2_K = 2.0 / LN2
 @_inl
 def _log2_pos(x):
     """``log2 x`` for normal ``x > 0``: ``e + f (K + t S2(t))``, ``K = 2/ln2``, :data:`LOG2_S`."""
-    b = _f2i(x)
-    e = ((b >> 52) & 0x7FF) - 1023
-    m = _i2f((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # [1, 2)
-    big = m > 1.4142135623730951
-    m = m * 0.5 if big else m
-    ef = float(e + 1 if big else e)
-    f = (m - 1.0) / (m + 1.0)
+    ef, f = _log_reduce(x)
     t = f * f
     return ef + f * (LOG2_K + t * _horner(t, LOG2_S))
 

@@ -205,10 +205,10 @@ def coordinate_blocks(Z, EW, ea, eb, inc, cf, CW, lead, pg, n, ne, n_inc, nf, n_
 
     Every edge of the graph (``n_er``, agent indices ``ea``/``eb``, 0-based followers) is a block of
     ``m`` edges, one per run, at ``e * m + r``; follower ``i``'s incidence slot ``s`` is
-    ``inc[s * nf + i]`` with coefficient ``cf[s * nf + i]``.  Gathers and incidence sums are then
-    contiguous copies and multiply-adds over the runs (vectorised, no indirect loads); the sig
-    terms and the formula are those of :func:`coordinate`, in the same order, so a run gives the
-    same numbers in either layout.
+    ``inc[s * nf + i]`` with coefficient ``cf[s * nf + i]`` (nonzero slots first).  The sig terms
+    (read straight from both ends' rows of ``Z``) and the incidence sums are then unit-stride loops
+    over the runs (vectorised, no indirect loads); the arithmetic is that of :func:`coordinate`, in
+    the same order, so a run gives the same numbers in either layout.
     """
     # loops over views indexed from 0: LLVM then drops the per-access index arithmetic and
     # wraparound selects (measured: incidence sums 27.7 -> 8.5 ns per lane at 100 runs); the sig
@@ -630,7 +630,7 @@ def row_length(n: int) -> int:
     return 8 * (lines + 1 - lines % 2)
 
 
-def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> dict[str, np.ndarray]:
+def lane_layout(runs, group_lanes: int = GROUP_LANES) -> dict[str, np.ndarray]:
     """Lanes, groups, edges and parameters of a paper-000 run set.
 
     Every follower ``i >= 1`` of run ``r`` is a lane.  A group holds whole runs with identical
@@ -638,9 +638,8 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
     most about ``group_lanes`` lanes.  A group of at least :data:`W` runs uses the *block* layout,
     lane ``(i - 1) * M + j`` for its ``j``-th run, ``M`` the runs per group rounded up to a
     multiple of :data:`W` (padding runs copy the group's first run and are not recorded); a
-    smaller group (a single large formation, say), or every group when ``blocks`` is false, the
-    *run-major* layout ``j * N + i - 1``, padded to ``n`` lanes with inert lanes (no incident edge).
-    ``run_of = -1`` marks padding.
+    smaller group (a single large formation, say) the *run-major* layout ``j * N + i - 1``, padded
+    to ``n`` lanes with inert lanes (no incident edge).  ``run_of = -1`` marks padding.
 
     Arrays are group-major and flat per group: edges ``EA, EB`` (run-major: lane indices of both
     ends, local to the group, ``EB = EA`` for a leader link; block layout: the graph's ``n_er``
@@ -693,7 +692,7 @@ def lane_layout(runs, group_lanes: int = GROUP_LANES, blocks: bool = True) -> di
         nz = np.flatnonzero(inc_c[:, i] != 0.0)
         inc_e_nz[:nz.size, i], inc_c_nz[:nz.size, i] = inc_e[nz, i], inc_c[nz, i]
     sizes = np.array([c.size for c in chunks])
-    blocked = (sizes >= W) & blocks
+    blocked = sizes >= W
     block = int(math.ceil(sizes.max() / W) * W) if blocked.any() else 0       # M
     small = int(sizes[~blocked].max()) if (~blocked).any() else 0
     n = row_length(max(nf * block, int(math.ceil(small * nf / W) * W)))
@@ -774,12 +773,12 @@ def work_arrays(lay: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def run_sampled(runs, x: np.ndarray, rec: np.ndarray, chan_idx: np.ndarray, dt: float, n_total: int,
                 rec_every: int, ctrl_every: int, bounds: np.ndarray, status: np.ndarray, status_time: np.ndarray,
-                status_agent: np.ndarray, bar=None, blocks: bool = True) -> None:
+                status_agent: np.ndarray, bar=None) -> None:
     """Simulate a paper-000 run set with the sampled controller: all runs in one call sequence.
 
     ``x (R, N+1, S)`` and ``rec (n_rec, R, N+1, C)`` are filled in place like the per-run engine.
     """
-    lay = lane_layout(runs, blocks=blocks)
+    lay = lane_layout(runs)
     ro, ao = lay["run_of"], lay["agent_of"]
     src = np.where(ro >= 0, ro, lay["run_ids"][lay["group_runs"][:-1]][:, None])   # padding: the group's first run
     n_groups, n = ro.shape
