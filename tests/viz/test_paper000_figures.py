@@ -149,7 +149,8 @@ def test_adjacent_by_range_plots_the_deterministic_run_of_each_range():
     fig = P.fig_adjacent_by_range(ds, "finite-time")
     axs = [ax for ax in fig.axes if ax.get_visible()]
     assert len(axs) == 4
-    assert "finite-time" in fig.get_suptitle() and "Fig. 5" in fig.get_suptitle()
+    # the paper's Fig. 4 is the finite-time law (34)
+    assert "finite-time" in fig.get_suptitle() and fig.get_suptitle().startswith("Fig. 4:")
     for ax, rng in zip(axs, P.RANGES, strict=True):
         assert rng in ax.get_title()
         (r,) = P.select_runs(ds, protocol="finite-time", preset="repro", range=rng, draw=-1)
@@ -166,6 +167,27 @@ def test_adjacent_by_range_marks_the_settling_time():
     assert sum("T_c" in s for s in texts(fig)) == 4
     fig = P.fig_adjacent_by_range(ds, "linear")
     assert sum("not converged" in s for s in texts(fig)) == 4
+
+
+def test_paper_figure_numbers_fixed_time_is_fig5_finite_time_is_fig4():
+    """Paper 000: Fig. 4 is the finite-time law (34), Fig. 5 the proposed fixed-time law (8)."""
+    ds = synthetic()
+    assert P.fig_adjacent_by_range(ds, "fixed-time").get_suptitle().startswith("Fig. 5:")
+    assert P.fig_adjacent_by_range(ds, "finite-time").get_suptitle().startswith("Fig. 4:")
+    assert not P.fig_adjacent_by_range(ds, "linear").get_suptitle().startswith("Fig.")
+
+
+def test_fig6_panel_a_is_finite_time_and_panel_b_the_proposed_law():
+    """Paper 000 Fig. 6: (a) the finite-time law (34), (b) the proposed fixed-time law."""
+    fig = P.fig6(synthetic())
+    a, b = fig.axes
+    assert a.get_title().startswith("(a) ") and "(34)" in a.get_title()
+    assert b.get_title().startswith("(b) ") and "proposed" in b.get_title()
+    # the panels show those runs: panel (a)'s first line is follower 1 of the finite-time run
+    for ax, proto in ((a, "finite-time"), (b, "fixed-time")):
+        (r,) = P.select_runs(synthetic(), protocol=proto, preset="repro", range="(10,20)", draw=-1)
+        x = synthetic().position.values[:, int(r), 1, 0]
+        assert any(np.array_equal(np.asarray(ln.get_data_3d()[0]), x) for ln in ax.get_lines())
 
 
 def test_fig6_two_3d_panels_with_shared_limits():
@@ -252,8 +274,8 @@ def test_save_synthetic_file_names(tmp_path, monkeypatch):
     paths = P.save_paper000_figures(feasibility_like(), cmp_, tmp_path)
     names = {p.name for p in paths}
     assert {f"fig3{c}.png" for c in "abcdef"} <= names
-    assert {"fig4_fixed-time.png", "fig5_finite-time.png", "fig_adjacent_linear.png", "fig6.png",
-            "fig4_fixed-time_paper-literal.png", "fig5_finite-time_paper-literal.png",
+    assert {"fig5_fixed-time.png", "fig4_finite-time.png", "fig_adjacent_linear.png", "fig6.png",
+            "fig5_fixed-time_paper-literal.png", "fig4_finite-time_paper-literal.png",
             "fig_adjacent_linear_paper-literal.png", "fig6_paper-literal.png", "convergence_times.png",
             "monte_carlo_convergence.png"} == names - {f"fig3{c}.png" for c in "abcdef"}
     assert len(paths) == len(names)
@@ -284,7 +306,7 @@ def test_save_from_a_simulated_result(simulated, tmp_path):
     paths = P.save_paper000_figures(feas, cmp_, tmp_path, dpi=40)
     names = {p.name for p in paths}
     assert {f"fig3{c}.png" for c in "abcdef"} | {
-        "fig4_fixed-time.png", "fig5_finite-time.png", "fig_adjacent_linear.png", "fig6.png",
+        "fig5_fixed-time.png", "fig4_finite-time.png", "fig_adjacent_linear.png", "fig6.png",
         "convergence_times.png", "monte_carlo_convergence.png"} == names
     assert all(is_png(p) for p in paths)
     assert all(p.parent == tmp_path for p in paths)
@@ -302,3 +324,18 @@ def test_simulated_adjacent_lines_match_numpy(simulated):
     ref = numpy_distances(cmp_, int(r))
     for k in range(len(PAIRS)):
         np.testing.assert_allclose(ax.get_lines()[k].get_ydata(), ref[:, k], rtol=1e-6)
+
+
+def test_readme_figure_caption_and_file_name_agree_with_the_paper_numbering():
+    """README's image: the caption's figure number, the file name and the protocol agree."""
+    import re
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    imgs = re.findall(r"!\[Fig\. (\d+): ([^\]]*)\]\((docs/img/fig(\d+)_([a-z-]+)\.png)\)",
+                      (root / "README.md").read_text())
+    assert imgs, "README has no paper-figure image"
+    for no, caption, path, file_no, proto in imgs:
+        assert (root / path).is_file(), path
+        assert no == file_no and P._ADJ_FIGNO[proto] == int(no)
+        assert proto in caption

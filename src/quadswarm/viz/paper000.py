@@ -9,11 +9,12 @@ Figures and the files :func:`save_paper000_figures` writes:
 
 * :func:`fig3_panel` (``"a"`` ... ``"f"``): Fig. 3 (a)-(f), the Sec. 5.1 feasibility run ->
   ``fig3a.png`` ... ``fig3f.png``; :func:`fig3`: the same six panels on one page (not saved);
-* :func:`fig_adjacent_by_range`: Figs. 4 and 5, adjacent distances per initial range ->
-  ``fig4_fixed-time.png``, ``fig5_finite-time.png``, ``fig_adjacent_linear.png``, and the
+* :func:`fig_adjacent_by_range`: Figs. 4 and 5, adjacent distances per initial range (the
+  paper's Fig. 4 is the finite-time law (34), Fig. 5 the proposed fixed-time law (8)) ->
+  ``fig4_finite-time.png``, ``fig5_fixed-time.png``, ``fig_adjacent_linear.png``, and the
   same names with ``_paper-literal`` for that preset;
-* :func:`fig6`: Fig. 6, 3-D paths from (10,20) for both protocols -> ``fig6.png``
-  (``fig6_paper-literal.png``);
+* :func:`fig6`: Fig. 6, 3-D paths from (10,20): (a) finite-time (34), (b) the proposed
+  fixed-time law -> ``fig6.png`` (``fig6_paper-literal.png``);
 * :func:`fig_convergence_summary`: Table 2 as bars, the paper's values beside ->
   ``convergence_times.png``;
 * :func:`fig_monte_carlo`: Monte-Carlo convergence times as box plots ->
@@ -77,8 +78,11 @@ PROTOCOLS = ("fixed-time", "finite-time", "linear")
 _PRESETS = ("repro", "paper-literal")
 _AXES = ("x", "y", "z")
 _FIG3_PANELS = ("a", "b", "c", "d", "e", "f")
-#: paper figure number of the adjacent-distance figure of each protocol
-_ADJ_FIGNO = {"fixed-time": 4, "finite-time": 5}
+#: paper figure number of the adjacent-distance figure of each protocol (paper 000: Fig. 4 is the
+#: finite-time law (34), Fig. 5 the proposed fixed-time law (8))
+_ADJ_FIGNO = {"finite-time": 4, "fixed-time": 5}
+#: protocols of Fig. 6 in panel order: (a) finite-time (34), (b) the proposed fixed-time law
+FIG6_PROTOCOLS = ("finite-time", "fixed-time")
 
 
 # --------------------------------------------------------------------------------------
@@ -397,8 +401,8 @@ def fig_adjacent_by_range(ds: xr.Dataset, protocol: str, preset: str = "repro", 
     of ``protocol`` and ``preset``. In each panel the pair lines come first
     (``ax.get_lines()[k]`` is pair ``k`` of ``formation.adjacent_pairs``), then ``d*``
     (dashed), a band ``d* +- eps`` and the settling time ``T_c`` (dotted, or a note when not
-    converged within the horizon). The paper's Fig. 4 is ``protocol="fixed-time"``, Fig. 5
-    ``"finite-time"``.
+    converged within the horizon). The paper's Fig. 4 is ``protocol="finite-time"`` (34),
+    Fig. 5 ``"fixed-time"`` (the proposed law).
     """
     pairs, d_star = formation_spec(ds)
     if ranges is None:
@@ -431,11 +435,13 @@ def fig_adjacent_by_range(ds: xr.Dataset, protocol: str, preset: str = "repro", 
 
 
 def fig6(ds: xr.Dataset, preset: str = "repro", *, range: str = "(10,20)",  # noqa: A002
-         protocols: Sequence[str] = ("fixed-time", "finite-time"), draw: int = -1) -> Figure:
+         protocols: Sequence[str] = FIG6_PROTOCOLS, draw: int = -1) -> Figure:
     """Fig. 6: 3-D paths from the initial range ``range`` for each protocol, side by side.
 
-    Deterministic run (``draw == -1``) of ``preset``; leader red (dashed), start ``o``, end
-    ``s``, dotted: the final formation. Both panels share their axis limits.
+    Panels are labelled (a), (b), ... in ``protocols`` order; the paper's order (the default) is
+    (a) the finite-time law (34), (b) the proposed fixed-time law (8).  Deterministic run
+    (``draw == -1``) of ``preset``; leader red (dashed), start ``o``, end ``s``, dotted: the final
+    formation. Both panels share their axis limits.
     """
     fig = new_figure(6.2 * len(protocols), 5.6)
     axs, pts = [], []
@@ -444,11 +450,11 @@ def fig6(ds: xr.Dataset, preset: str = "repro", *, range: str = "(10,20)",  # no
         axs.append(ax)
         idx = select_runs(ds, protocol=proto, preset=preset, range=range, draw=draw)
         if idx.size == 0:
-            ax.set_title(f"{protocol_label(proto)}: no such run", fontsize=10)
+            ax.set_title(f"({chr(97 + k)}) {protocol_label(proto)}: no such run", fontsize=10)
             continue
         r = int(idx[0])
         pts.append(_draw_paths3d(ax, ds, r, legend=(k == 0)))
-        ax.set_title(f"{protocol_label(proto)}{_status_note(ds, r)}", fontsize=10,
+        ax.set_title(f"({chr(97 + k)}) {protocol_label(proto)}{_status_note(ds, r)}", fontsize=10,
                      color=protocol_color(proto))
     if pts:
         allp = np.concatenate(pts)
@@ -719,7 +725,7 @@ def save_paper000_figures(ds_feasibility: xr.Dataset | None, ds_comparison: xr.D
     panels of Fig. 3 for run ``run``.
 
     From ``ds_comparison`` (skipped if ``None``), per preset present (``repro`` without
-    suffix, others with ``_<preset>``): ``fig4_fixed-time.png``, ``fig5_finite-time.png``,
+    suffix, others with ``_<preset>``): ``fig4_finite-time.png``, ``fig5_fixed-time.png``,
     ``fig_adjacent_<protocol>.png`` for any other protocol (``linear``), ``fig6.png``;
     then ``convergence_times.png`` (from ``table``, default :func:`convergence_table` with the
     paper's Table 2 values) and ``monte_carlo_convergence.png`` if there are draws ``>= 0``.
@@ -744,7 +750,7 @@ def save_paper000_figures(ds_feasibility: xr.Dataset | None, ds_comparison: xr.D
                 if select_runs(ds, protocol=proto, preset=preset, draw=-1).size:
                     fig = fig_adjacent_by_range(ds, proto, preset, eps=eps)
                     paths.append(save_figure(fig, out / f"{_adjacent_name(proto, preset)}.png", dpi))
-            six = [p for p in ("fixed-time", "finite-time") if p in protos]
+            six = [p for p in FIG6_PROTOCOLS if p in protos]
             rng6 = "(10,20)" if select_runs(ds, range="(10,20)").size else None
             if six and rng6:
                 fig = fig6(ds, preset, range=rng6, protocols=six)
