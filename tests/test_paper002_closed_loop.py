@@ -4,13 +4,14 @@ Thresholds are the spec's (recommended tolerances, set from two independent sani
 none of them is an output of this code.
 """
 
-import json
+import math
 
 import numpy as np
 import pytest
 
 from quadswarm.analysis.metrics002 import formation_error_002, preset_metrics
 from quadswarm.cli import main
+from quadswarm.io.jsonfmt import read_json
 from quadswarm.scenarios.builder002 import build_runs_002
 from quadswarm.scenarios.loader import load_scenario
 from quadswarm.sim.runner import simulate
@@ -64,13 +65,13 @@ def test_run_writes_metrics_json_per_preset(tmp_path):
     out = tmp_path / "o"
     assert main(["run", "paper-002-open", "--out", str(out), "--quiet", "--no-figures",
                  "--set", "simulation.duration=6.0"]) == 0
-    m = json.loads((out / "metrics.json").read_text())
+    m = read_json(out / "metrics.json")
     assert set(m["presets"]) == {"paper", "hummingbird"}
     keys = {"final_formation_error_m", "max_formation_error_m", "min_pairwise_distance_m",
             "formation_settle_time_s", "motor_saturation_fraction"}
     for p in m["presets"].values():
         assert keys <= set(p)
-    assert m["presets"]["paper"]["formation_settle_time_s"] is None            # not within 6 s
+    assert m["presets"]["paper"]["formation_settle_time_s"] == math.inf        # not within 6 s
     assert m["presets"]["hummingbird"]["formation_settle_time_s"] < 6.0
 
 

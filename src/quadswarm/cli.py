@@ -7,6 +7,7 @@ names the field and the constraint).
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -68,8 +69,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if s.paper == "002":
         for name, m in metrics["presets"].items():
             st = m["formation_settle_time_s"]
+            settle = "never" if st is None or math.isinf(st) else f"{st:.2f} s"
             print(f"  {name}: final formation error {m['final_formation_error_m']:.3g} m, settles (0.05 m) at "
-                  f"{'never' if st is None else f'{st:.2f} s'}, min distance {m['min_pairwise_distance_m']:.3f} m, "
+                  f"{settle}, min distance {m['min_pairwise_distance_m']:.3f} m, "
                   f"motor saturation {100 * m['motor_saturation_fraction']:.2f} %")
     elif ds.sizes["run"] == 1:
         m = metrics[0]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
 from typing import Any
@@ -122,7 +123,12 @@ def run_scenario_002(s: Scenario002, out: Path, *, progress: bool = False, figur
 
 
 def _f(v) -> str:
-    return "-" if v is None else (f"{v:.3g}" if abs(v) < 1e-2 else f"{v:.3f}")
+    """A report cell: ``-`` for a missing or NaN value, ``never`` for inf (not within the run)."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if math.isinf(v):
+        return "never" if v > 0 else "-inf"
+    return f"{v:.3g}" if abs(v) < 1e-2 else f"{v:.3f}"
 
 
 def reproduce_paper002(out: Path, *, progress: bool = True, quiet: bool = False) -> str:

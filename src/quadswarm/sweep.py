@@ -2,7 +2,8 @@
 
 A sweep splits the runs of a scenario's run set into chunks of ``chunk_runs`` runs.  Each
 chunk is one batched compiled simulation; its per-run metrics are written atomically to
-``OUT/chunks/chunk_XXXXX.json`` together with a fingerprint of the scenario.  A sweep that is
+``OUT/chunks/chunk_XXXXX.json`` together with a fingerprint of the scenario (standard JSON, the
+encoding of ``metrics.json``: ``"inf"`` = not converged, ``null`` = NaN; :mod:`quadswarm.io.jsonfmt`).  A sweep that is
 interrupted (Ctrl-C, a killed worker, a lost node) resumes where it stopped: chunks whose
 file exists with the same fingerprint are not run again.  When every chunk is done the
 per-run metrics are merged into ``OUT/metrics.json`` (and, for a paper-000 comparison,
@@ -27,6 +28,7 @@ import numpy as np
 
 from . import __version__
 from .errors import ConfigError
+from .io.jsonfmt import decode, encode, read_json
 from .io.results import atomic_write, write_json
 from .scenarios import build_run_set
 
@@ -77,8 +79,10 @@ def _chunk_path(out: Path, k: int) -> Path:
 
 def _load_chunk(path: Path, fp: str) -> list[dict] | None:
     try:
-        data = json.loads(path.read_text())
+        data = read_json(path)
     except (OSError, ValueError):
+        return None
+    if not isinstance(data, dict):
         return None
     if data.get("fingerprint") != fp:
         return None
@@ -132,8 +136,9 @@ def run_sweep(s, out: str | Path, *, chunk_runs: int = 200, executor: str = "loc
     reused = sorted(done)
 
     def finish(k: int, rows: list[dict]) -> None:
-        write_json({"fingerprint": fp, "chunk": k, "runs": rows}, _chunk_path(out, k), keep_nonfinite=True)
-        done[k] = rows
+        write_json({"fingerprint": fp, "chunk": k, "runs": rows}, _chunk_path(out, k))
+        # keep what the file holds (NaN -> None): computed and reused chunks merge identically
+        done[k] = decode(encode(rows))
         if on_chunk is not None:
             on_chunk(k, len(rows))
 

@@ -46,8 +46,9 @@ def preset_metrics(ds: xr.Dataset, *, rpm_min: float, rpm_max: float, eps: float
     """The ``metrics.json`` block: ``{"presets": {name: {...}}}`` content, one entry per run.
 
     Keys per preset: ``final_formation_error_m``, ``max_formation_error_m``,
-    ``min_pairwise_distance_m``, ``formation_settle_time_s`` (after which the formation error
-    stays below ``eps``; ``None`` if never), ``motor_saturation_fraction`` (whole run) and
+    ``min_pairwise_distance_m``, ``formation_settle_time_s`` (s, after which the formation error
+    stays below ``eps``; ``inf`` if it does not settle within the run, written ``"inf"`` in
+    ``metrics.json``), ``motor_saturation_fraction`` (whole run) and
     ``motor_saturation_fraction_after_3s``, plus ``status``, ``mean_formation_error_30_35_m``,
     ``max_attitude_error_psi``, and ``leader_goal_error_m`` when ``goal`` is given.
     """
@@ -67,7 +68,7 @@ def preset_metrics(ds: xr.Dataset, *, rpm_min: float, rpm_max: float, eps: float
             "max_formation_error_m": float(np.nanmax(fe[:, r])),
             "mean_formation_error_30_35_m": float(np.nanmean(fe[late, r])) if late.any() else None,
             "min_pairwise_distance_m": float(mpd[r]),
-            "formation_settle_time_s": float(ts[r]) if np.isfinite(ts[r]) else None,
+            "formation_settle_time_s": float(ts[r]),          # inf: not settled within the run
             "motor_saturation_fraction": float(sat[r]),
             "motor_saturation_fraction_after_3s": float(sat3[r]),
         }

@@ -1,7 +1,9 @@
 """Table 2 of paper 000 and the acceptance criteria of spec 000 Sec. 11 / 13.1.
 
 Pure functions of per-run metrics (:func:`quadswarm.analysis.metrics.run_metrics`), so the
-criteria can be tested on synthetic tables as well as on real results.
+criteria can be tested on synthetic tables as well as on real results.  Metric values may be
+floats or in the encoding of ``metrics.json`` (``"inf"`` = not converged, ``null`` = NaN,
+:mod:`quadswarm.io.jsonfmt`), e.g. rows read back with a plain :func:`json.loads`.
 """
 
 from __future__ import annotations
@@ -12,6 +14,8 @@ import math
 from collections.abc import Iterable, Sequence
 
 import numpy as np
+
+from ..io.jsonfmt import as_float
 
 __all__ = ["PAPER_TABLE2", "RANGES", "table2_rows", "table2_csv", "monte_carlo_stats",
            "criteria_comparison", "criterion_feasibility"]
@@ -41,7 +45,7 @@ def table2_rows(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
         if m["draw"] != -1:
             continue
         rows.append({"range": m["range"], "protocol": m["protocol"], "preset": m["preset"],
-                     "convergence_time_s": m[key] if m["status"] == 0 else math.inf,
+                     "convergence_time_s": as_float(m[key]) if m["status"] == 0 else math.inf,
                      "paper_s": PAPER_TABLE2.get((m["range"], m["protocol"])),
                      "status": m["status"]})
     order = {r: k for k, r in enumerate(RANGES)}
@@ -49,11 +53,14 @@ def table2_rows(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
     return rows
 
 
-def _fmt(v: float | None) -> str:
+def _fmt(v: float | str | None) -> str:
     if v is None:
         return ""
+    v = as_float(v)
     if math.isinf(v):
-        return "inf"
+        return "inf" if v > 0 else "-inf"
+    if math.isnan(v):
+        return "nan"
     return f"{v:.2f}"
 
 
@@ -74,7 +81,7 @@ def monte_carlo_stats(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
     for m in metrics:
         if m["draw"] < 0:
             continue
-        v = m[key] if m["status"] == 0 else math.inf
+        v = as_float(m[key]) if m["status"] == 0 else math.inf
         groups.setdefault((m["preset"], m["protocol"], m["range"]), []).append(v)
     order = {r: k for k, r in enumerate(RANGES)}
     out = []
@@ -97,7 +104,7 @@ def monte_carlo_stats(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
 def _get(rows: Sequence[dict], protocol: str, preset: str, rng: str, field: str = "convergence_time_s") -> float:
     for r in rows:
         if r["protocol"] == protocol and r["preset"] == preset and r["range"] == rng:
-            return float(r[field])
+            return as_float(r[field])
     return math.nan
 
 
@@ -144,7 +151,7 @@ def criteria_comparison(rows: Sequence[dict], mc: Sequence[dict], per_draw: Sequ
         by = {}
         for m in per_draw:
             if m["draw"] >= 0 and m["preset"] == preset:
-                v = m[key] if m["status"] == 0 else math.inf
+                v = as_float(m[key]) if m["status"] == 0 else math.inf
                 by.setdefault((m["range"], m["draw"]), {})[m["protocol"]] = v
         n = len(by)
         n1 = sum(1 for d in by.values() if d.get("fixed-time", math.inf) < 4.0)
@@ -162,9 +169,9 @@ def criterion_feasibility(m: dict) -> dict:
     The formation time is the settling time of ``max_i ||p_i - p_0 - r_i||`` at 0.05 m
     (spec 13.1 item 11); the adjacent-distance settling time is reported beside it.
     """
-    tv = m.get("velocity_consensus_time_s", math.inf)
-    tf = m.get("formation_time_s@0.05", math.inf)
-    ta = m.get("convergence_time_s@0.05", math.inf)
+    tv = as_float(m.get("velocity_consensus_time_s", math.inf))
+    tf = as_float(m.get("formation_time_s@0.05", math.inf))
+    ta = as_float(m.get("convergence_time_s@0.05", math.inf))
     ok = m["status"] == 0 and tv <= 2.0 and tf <= 3.0
     return {"criterion": "4: virtual-velocity consensus <= 2 s and formation <= 3 s (Sec. 5.1)",
             "passed": bool(ok),

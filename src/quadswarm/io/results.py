@@ -2,12 +2,12 @@
 
 A result is written to a temporary file in the target directory and renamed over the
 final name only when complete, so a crash or Ctrl-C never leaves a partial ``result.nc``.
-``metrics.json`` is written the same way.
+``metrics.json`` is written the same way, as standard JSON in which ``"inf"`` (not converged)
+and ``null`` (NaN, undefined) differ (:mod:`quadswarm.io.jsonfmt`).
 """
 
 from __future__ import annotations
 
-import json
 import os
 import tempfile
 from collections.abc import Callable
@@ -17,7 +17,9 @@ from typing import Any
 import numpy as np
 import xarray as xr
 
-__all__ = ["write_result", "read_result", "write_json", "atomic_write"]
+from .jsonfmt import dumps, read_json
+
+__all__ = ["write_result", "read_result", "write_json", "read_json", "atomic_write"]
 
 
 def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:
@@ -56,22 +58,12 @@ def read_result(path: str | Path) -> xr.Dataset:
         return ds.load()
 
 
-def write_json(obj: Any, path: str | Path, *, keep_nonfinite: bool = False) -> Path:
-    """Write ``obj`` as pretty JSON, atomically.
+def write_json(obj: Any, path: str | Path) -> Path:
+    """Write ``obj`` as pretty standard JSON, atomically.
 
-    Non-finite floats become ``null`` (standard JSON), or with ``keep_nonfinite`` stay
-    ``Infinity``/``NaN`` (Python's JSON extension; for internal files that are read back).
+    ``+inf`` (e.g. not converged) is written as the string ``"inf"``, ``-inf`` as ``"-inf"``,
+    NaN (undefined) as ``null`` (:mod:`quadswarm.io.jsonfmt`); read it back with
+    :func:`quadswarm.io.jsonfmt.read_json`.
     """
-    def clean(o: Any) -> Any:
-        if isinstance(o, dict):
-            return {str(k): clean(v) for k, v in o.items()}
-        if isinstance(o, list | tuple):
-            return [clean(v) for v in o]
-        if isinstance(o, np.generic):
-            o = o.item()
-        if isinstance(o, float) and not np.isfinite(o) and not keep_nonfinite:
-            return None
-        return o
-
-    text = json.dumps(clean(obj), indent=2)
-    return atomic_write(path, lambda tmp: tmp.write_text(text + "\n"))
+    text = dumps(obj, indent=2)
+    return atomic_write(path, lambda tmp: tmp.write_text(text + "\n", encoding="utf-8"))
