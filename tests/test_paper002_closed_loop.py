@@ -80,7 +80,7 @@ def test_gains_command_reports_failed_conditions(capsys):
     out = capsys.readouterr().out
     assert "do NOT satisfy Theorem 2" in out and "(38)" in out and "(33)" in out
     assert main(["gains", "paper-002-open", "--select"]) == 0
-    assert "certified gains" in capsys.readouterr().out
+    assert "selected gains (Algorithm 1):" in capsys.readouterr().out
     assert main(["gains", "paper-000-feasibility"]) == 2
 
 

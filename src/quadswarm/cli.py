@@ -111,9 +111,13 @@ def _cmd_gains(args: argparse.Namespace) -> int:
     print(f"Theorem 1-2 certificates (paper 002, Algorithm 1) for {s.name}:")
     print(certificate_text(cert))
     if args.select:
-        sel = cert["selected"]["gains"]
-        print(f"\ncertified gains: kp={sel['kp']:.4g} kv={sel['kv']:.4g} kR={sel['kR']:.4g} kw={sel['kw']:.4g} "
-              f"(a={sel['a']:.4g}, Omega1={sel['Omega1']:.3g})")
+        res = cert["selected"]
+        sel = res["gains"]
+        failed = ", ".join(c["condition"] for c in res["check"]["failed"])
+        verdict = "PASS" if res["ok"] else f"FAIL ({failed})"
+        print(f"\nselected gains (Algorithm 1): kp={sel['kp']:.4g} kv={sel['kv']:.4g} kR={sel['kR']:.4g} "
+              f"kw={sel['kw']:.4g} (a={sel['a']:.4g}, Omega1={sel['Omega1']:.3g}); Theorem 2 for this scenario's "
+              f"start: {verdict}")
     return EXIT_OK
 
 

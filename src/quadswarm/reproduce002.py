@@ -48,13 +48,20 @@ def certify(s: Scenario002, rs: RunSet002 | None = None, *, select: bool = False
                             Psi0=_initial_psi(rs, r))
         out["presets"][name] = {"theorem1": t1, "theorem2": t2}
     if select:
-        out["selected"] = select_gains(rs.topology, jl, d, Omega1=om, kp=s.controller.presets[
-            s.controller.run_presets[0]].kp, kv=s.controller.presets[s.controller.run_presets[0]].kv)
+        # Algorithm 1 keeps kp, kv of the first preset; R_i*(0) depends on kp, kv only, so the
+        # initial attitude errors of the selected gains are those of run 0: (28) is checked with them
+        g0 = s.controller.presets[s.controller.run_presets[0]]
+        out["selected"] = select_gains(rs.topology, jl, d, Omega1=om, kp=g0.kp, kv=g0.kv,
+                                       v_sign=s.certificates.v_sign, Psi0=_initial_psi(rs, 0))
     return out
 
 
-def _initial_psi(rs: RunSet002, run: int = 0) -> np.ndarray:
-    """``Psi(R_i(0), R_i*(0))`` of the followers from the controller (gains of ``run``) at t = 0."""
+def _initial_psi(rs: RunSet002, run: int = 0, gains: np.ndarray | None = None) -> np.ndarray:
+    """``Psi(R_i(0), R_i*(0))`` of the followers (dimensionless, (N,)) from the controller at t = 0.
+
+    With the gains of run ``run``, or ``gains = (kp, kv, kR, kw)`` when given (``R_i*(0)`` depends on
+    kp and kv only).
+    """
     from .control.flatness import N_FLAT
     from .control.formation import C_PSI, N_CTRL, formation_control_agent
     from .planning.polynomial import PiecewisePolynomial
@@ -67,7 +74,8 @@ def _initial_psi(rs: RunSet002, run: int = 0) -> np.ndarray:
     psi = []
     for i in range(1, rs.n_agents):
         formation_control_agent(i, rs.x0[0], 0, 3, 6, 15, href, lead, rs.psi_ref[i], indptr, indices, weights,
-                                rs.gains[run], rs.params.g, jm, 0, work, out)
+                                rs.gains[run] if gains is None else np.asarray(gains, float), rs.params.g, jm, 0,
+                                work, out)
         psi.append(out[C_PSI])
     return np.asarray(psi)
 
@@ -81,7 +89,7 @@ def certificate_text(cert: dict[str, Any]) -> str:
         parts.append(f"Theorem 1 (attitude subsystem) for preset {name}: {'holds' if t1['ok'] else 'FAILS'}; "
                      f"b-window (27) = (0, {t1['b_upper']:.4g})")
     if "selected" in cert:
-        parts.append(format_certificate(cert["selected"]["check"], label="selected gains (Algorithm 1)"))
+        parts.append(format_certificate(cert["selected"], label="selected"))
     return "\n\n".join(parts)
 
 

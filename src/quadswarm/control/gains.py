@@ -776,7 +776,8 @@ def _optimal_a(q: dict) -> tuple[float, float]:
 
 def select_gains(L1: np.ndarray | Topology, J_list: ArrayLike, D: ArrayLike, Omega1: float | None = None,
                  kp: float = 2.0, kv: float = 1.8, ev0_norm: float = 0.0, margin: float = 1.05, *,
-                 v_sign: int = +1, Omega1_min: float = 1e-8, n_omega: int = 41) -> dict:
+                 v_sign: int = +1, Omega1_min: float = 1e-8, n_omega: int = 41,
+                 Psi0: ArrayLike | None = None) -> dict:
     """Algorithm 1: gains that satisfy Theorem 2 (eqs. 30-38).
 
     Step 1 keeps the given ``kp, kv``; step 2 chooses ``a`` in (0, a_max) by bounded 1-D
@@ -796,6 +797,11 @@ def select_gains(L1: np.ndarray | Topology, J_list: ArrayLike, D: ArrayLike, Ome
         Factor > 1 applied to the strict lower bounds (33) and (38).
     Omega1_min, n_omega
         Search grid when ``Omega1`` is None.
+    Psi0
+        Optional initial attitude errors ``Psi(R_i(0), R_i*(0))`` (dimensionless, scalar or (N,)) of
+        the start the gains are for: the certificate then includes (28) ``Psi_i(0) <= Omega1``, as
+        :func:`check_theorem2` does for given gains.  No choice of kR, kw changes (28), so with
+        ``Psi_i(0) > Omega1`` the selection is returned with ``ok = False`` and a note.
 
     Returns
     -------
@@ -835,7 +841,7 @@ def select_gains(L1: np.ndarray | Topology, J_list: ArrayLike, D: ArrayLike, Ome
             kws.append(2.0 * pi + 2.0 * qq["lmin_J"])
         kws = np.asarray(kws)
         k = int(np.argmin(kws))
-        res = select_gains(m, j, D, float(grid[k]), kp, kv, ev0_norm, mg, v_sign=v_sign)
+        res = select_gains(m, j, D, float(grid[k]), kp, kv, ev0_norm, mg, v_sign=v_sign, Psi0=Psi0)
         monotone = bool(np.all(np.diff(kws) > 0))
         res["Omega1_search"] = {
             "grid": grid,
@@ -863,8 +869,11 @@ def select_gains(L1: np.ndarray | Topology, J_list: ArrayLike, D: ArrayLike, Ome
     kw = mg * q["kw_min"]
     kR = mg * kR_lower_bound(kw, j, q["Omega1"])
     chk = check_theorem2(m, j, D, q["Omega1"], q["kp"], q["kv"], kR, kw, a=a_opt, ev0_norm=ev0_norm,
-                         v_sign=v_sign)
+                         v_sign=v_sign, Psi0=Psi0)
     chk["quantities"]["a_source"] = "argmin Pi(a)"
+    for c in chk["conditions"]:
+        if c["condition"].startswith("(30)"):
+            c["note"] = c["note"].replace("a = given", "a = argmin Pi(a)")
     om = q["Omega1"]
     _, _, lmin_i, _ = _inertia_extremes(j)
     ew_max = np.sqrt(2.0 * kR * (1.0 - om) / lmin_i)
@@ -878,6 +887,12 @@ def select_gains(L1: np.ndarray | Topology, J_list: ArrayLike, D: ArrayLike, Ome
         "Theorem 2 is sufficient only and very conservative: these gains are many orders of magnitude "
         "above any practical attitude gain.",
     ]
+    if Psi0 is not None:
+        psi = _as_psi0(Psi0, n)
+        if float(psi.max()) > om:
+            k = int(np.argmax(psi))
+            notes.append(f"The initial attitude error Psi_{k + 1}(0) = {psi[k]:.4g} exceeds Omega1 = {om:.3g}: this "
+                         "start is outside the certified domain (28), whatever kR and kw are.")
     return {
         "selection": True,
         "ok": chk["ok"],
