@@ -86,3 +86,52 @@ def test_selected_gains_are_the_certified_ones(select_output):
     assert failed == ["(28) Psi0<=Omega1"]
     g = cert["selected"]["gains"]
     assert np.isfinite([g["kR"], g["kw"]]).all()
+
+
+# ----------------------------------------------------------------------------- item: flying the gains
+def _own_flight(s, gains: dict, duration: float = 5.0):
+    """The scenario with ``gains`` as its only preset, simulated here (not through fly_gains)."""
+    from quadswarm.scenarios.loader import with_overrides
+    from quadswarm.sim.runner import simulate
+
+    s2 = with_overrides(s, {"controller.presets.mine": {k: gains[k] for k in ("kp", "kv", "kR", "kw")},
+                            "controller.run_presets": ["mine"], "simulation.duration": duration,
+                            "simulation.record_rate_hz": 1.0 / s.simulation.dt,
+                            "simulation.record": ["rotor_command_raw", "attitude_error_psi"]})
+    ds = simulate(build_runs_002(s2))
+    w = ds.rotor_command_raw.values[:, 0]                                   # (T, N+1, 4) rpm
+    controlled = [i for i in range(w.shape[1]) if np.any(w[:, i] != 0.0)]
+    w = w[:, controlled]
+    sat = float(np.mean((w < s.vehicle.rpm_min) | (w > s.vehicle.rpm_max)))
+    psi = ds.attitude_error_psi.values[:, 0]
+    k = np.flatnonzero((psi > 1.0).any(axis=1))
+    return sat, (float(ds.time.values[k[0]]) if k.size else None), float(np.nanmax(psi))
+
+
+def test_select_states_saturation_and_the_flip_of_the_certified_gains(select_output):
+    _, out = select_output
+    s = load_scenario("paper-002-open")
+    gains = certify(s, select=True)["selected"]["gains"]
+    sat, flip_t, psi_max = _own_flight(s, gains)
+    (line,) = [ln for ln in out.splitlines() if ln.startswith("the certified gains were simulated on the rotor model")]
+    got_sat = float(re.search(r"saturated in ([\d.]+) % of the samples", line).group(1))
+    got_flip = float(re.search(r"first flip \(Psi > 1[^)]*\) at t = ([\d.]+) s", line).group(1))
+    got_psi = float(re.search(r"max attitude error Psi = ([\d.]+)", line).group(1))
+    assert flip_t is not None and sat > 0.99            # the premise of the item: saturated, flips
+    # tolerances: half a unit of the printed last digit
+    assert got_sat == pytest.approx(100 * sat, abs=0.5e-4 if got_sat > 99.99 else 0.5e-2)
+    assert got_flip == pytest.approx(flip_t, abs=0.5e-3)
+    assert got_psi == pytest.approx(psi_max, abs=0.5e-3)
+    assert "status ok" in line or "status diverged" in line
+
+
+def test_report_subsection_lists_the_flight():
+    from quadswarm.reproduce002 import _flight_section, fly_gains
+
+    s = load_scenario("paper-002-open")
+    sel = certify(s, select=True)["selected"]
+    f = fly_gains(s, sel["gains"], duration=2.0)
+    text = "\n".join(_flight_section([f], sel))
+    assert text.startswith("### Certified gains simulated on the rotor model")
+    row = [ln for ln in text.splitlines() if ln.startswith(f"| {s.simulation.dt:g} |")]
+    assert len(row) == 1 and f"{f['first_flip_time_s']:.3f} s" in row[0]

@@ -118,6 +118,8 @@ def _cmd_gains(args: argparse.Namespace) -> int:
         print(f"\nselected gains (Algorithm 1): kp={sel['kp']:.4g} kv={sel['kv']:.4g} kR={sel['kR']:.4g} "
               f"kw={sel['kw']:.4g} (a={sel['a']:.4g}, Omega1={sel['Omega1']:.3g}); Theorem 2 for this scenario's "
               f"start: {verdict}")
+        from .reproduce002 import flight_text, fly_gains
+        print(flight_text(fly_gains(s, sel)))
     return EXIT_OK
 
 

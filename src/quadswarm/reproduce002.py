@@ -20,7 +20,7 @@ from .scenarios.loader import load_scenario
 from .scenarios.models002 import Scenario002
 from .sim.runner import simulate
 
-__all__ = ["run_scenario_002", "certify", "reproduce_paper002"]
+__all__ = ["run_scenario_002", "certify", "fly_gains", "flight_text", "reproduce_paper002"]
 
 
 def _inertia(s: Scenario002) -> np.ndarray:
@@ -54,6 +54,101 @@ def certify(s: Scenario002, rs: RunSet002 | None = None, *, select: bool = False
         out["selected"] = select_gains(rs.topology, jl, d, Omega1=om, kp=g0.kp, kv=g0.kv,
                                        v_sign=s.certificates.v_sign, Psi0=_initial_psi(rs, 0))
     return out
+
+
+#: preset name under which :func:`fly_gains` adds the gains to the scenario
+CERTIFIED_PRESET = "certified"
+
+
+def fly_gains(s: Scenario002, gains: dict[str, float], *, duration: float = 5.0, dt: float | None = None,
+              preset: str = CERTIFIED_PRESET) -> dict[str, Any]:
+    """Simulate a scenario with given gains on its own vehicle and rotor model (a short run).
+
+    Theorem 2 ignores the rotor limits; this measures what the gains do on the scenario's
+    vehicle: the gains are added as preset ``preset`` (``with_overrides``), the only run, for
+    ``min(duration, simulation.duration)`` seconds (no extension to a plan), recorded at every
+    step up to 1 kHz.
+
+    Parameters
+    ----------
+    s
+        A paper-002 scenario.
+    gains
+        ``kp`` (1/s^2), ``kv`` (1/s), ``kR`` (N m), ``kw`` (N m s); other keys are ignored.
+    duration
+        Simulated time, s.
+    dt
+        Integration step, s (default: the scenario's ``simulation.dt``).
+    preset
+        Name of the added preset.
+
+    Returns
+    -------
+    dict
+        ``preset``, ``gains``, ``duration_s``, ``dt_s``, ``motors`` (rotor model on),
+        ``motor_saturation_fraction`` (raw rotor commands outside ``[rpm_min, rpm_max]``, fraction of
+        the samples of every controlled agent), ``max_attitude_error_psi`` and its ``..._agent``
+        (dimensionless, ``Psi = 1/2 tr(I - R*^T R)``, 0..2), ``first_flip_time_s`` (s, the first
+        sample with ``Psi > 1``, i.e. an attitude error beyond 90 deg; ``inf`` if none) and
+        ``first_flip_agent`` (-1 if none), ``max_position_error_m`` (m, ``|p_i - p_i^ref|``),
+        ``status`` (code), ``status_name`` and ``status_time_s``.
+    """
+    from .analysis.metrics002 import motor_saturation_fraction
+    from .scenarios.loader import with_overrides
+    from .sim.engine import STATUS_NAMES
+    dt = s.simulation.dt if dt is None else float(dt)
+    t_end = min(float(duration), s.simulation.duration)
+    rate = min(1000.0, 1.0 / dt)
+    g = {k: float(gains[k]) for k in ("kp", "kv", "kR", "kw")}
+    s2 = with_overrides(s, {"simulation.dt": dt, f"controller.presets.{preset}": g,
+                            "controller.run_presets": [preset], "simulation.duration": t_end,
+                            "simulation.extend_to_plan_s": None, "simulation.record_rate_hz": rate,
+                            "simulation.record": ["position", "reference_position", "attitude_error_psi",
+                                                  "rotor_command_raw"]})
+    ds = simulate(build_runs_002(s2))
+    t = ds.time.values
+    psi = ds.attitude_error_psi.values[:, 0]                       # (T, N+1)
+    with np.errstate(invalid="ignore"):
+        flips = np.argwhere(psi > 1.0)                             # NaN (after a divergence) is not a flip
+    if flips.size:
+        k = int(flips[:, 0].min())
+        flip_t, flip_agent = float(t[k]), int(flips[flips[:, 0] == k][0, 1])
+    else:
+        flip_t, flip_agent = math.inf, -1
+    finite = np.where(np.isfinite(psi), psi, -1.0)
+    agent = int(np.argmax(finite.max(axis=0)))
+    perr = np.linalg.norm(ds.position.values[:, 0] - ds.reference_position.values[:, 0], axis=-1)
+    code = int(ds.status.values[0])
+    return {"preset": preset, "gains": g,
+            "duration_s": t_end, "dt_s": dt, "motors": bool(s.vehicle.motors),
+            "motor_saturation_fraction": float(motor_saturation_fraction(ds, s.vehicle.rpm_min, s.vehicle.rpm_max)[0]),
+            "max_attitude_error_psi": float(finite.max()), "max_attitude_error_agent": agent,
+            "first_flip_time_s": flip_t, "first_flip_agent": flip_agent,
+            "max_position_error_m": float(np.nanmax(perr)) if np.isfinite(perr).any() else math.nan,
+            "status": code, "status_name": STATUS_NAMES.get(code, str(code)),
+            "status_time_s": float(ds.status_time.values[0])}
+
+
+def _percent(x: float) -> str:
+    """``100 x`` with 2 decimals, more where that would round a fraction below 1 up to 100.00."""
+    p = f"{100.0 * x:.2f}"
+    return f"{100.0 * x:.4f}" if p == "100.00" and x < 1.0 else p
+
+
+def flight_text(f: dict[str, Any]) -> str:
+    """One paragraph on :func:`fly_gains`' result: saturation, attitude error, first flip, status."""
+    def who(a: int) -> str:
+        return "the leader" if a == 0 else f"follower {a}"
+    model = "the rotor model" if f["motors"] else "the vehicle model (rotor model off)"
+    flip = (f"the first flip (Psi > 1, attitude error beyond 90 deg) at t = {f['first_flip_time_s']:.3f} s "
+            f"({who(f['first_flip_agent'])})" if math.isfinite(f["first_flip_time_s"])
+            else f"no flip (Psi > 1) within {f['duration_s']:g} s")
+    status = f["status_name"] + ("" if f["status"] == 0 else f" at t = {f['status_time_s']:.3f} s")
+    return (f"the certified gains were simulated on {model}: {f['duration_s']:g} s at dt = {f['dt_s']:g} s "
+            f"(kR = {f['gains']['kR']:.4g}, kw = {f['gains']['kw']:.4g}): rotor commands saturated in "
+            f"{_percent(f['motor_saturation_fraction'])} % of the samples, max attitude error Psi = "
+            f"{f['max_attitude_error_psi']:.3f} ({who(f['max_attitude_error_agent'])}), {flip}, max distance from "
+            f"the reference {f['max_position_error_m']:.3g} m, status {status}.")
 
 
 def _initial_psi(rs: RunSet002, run: int = 0, gains: np.ndarray | None = None) -> np.ndarray:
@@ -158,7 +253,13 @@ def reproduce_paper002(out: Path, *, progress: bool = True, quiet: bool = False)
         parts.append((name, ds, summary, cert, figs))
     ctext = certificate_text(parts[0][3])
     atomic_write(root / "certificates.txt", lambda p: p.write_text(ctext + "\n"))
-    return _section002(parts, ctext, out, time.perf_counter() - t0)
+    # what the Algorithm 1 gains do on the vehicle of paper-002-open (Theorem 2 ignores rotor limits)
+    s_open = load_scenario("paper-002-open")
+    if not quiet:
+        print("[paper-002] Algorithm 1 gains simulated on the rotor model (5 s)", flush=True)
+    sel = certify(s_open, select=True)["selected"]
+    flights = [fly_gains(s_open, sel["gains"]), fly_gains(s_open, sel["gains"], dt=1e-4)]
+    return _section002(parts, ctext, out, time.perf_counter() - t0, flights=flights, selected=sel)
 
 
 def _metric_table(pm: dict, rows: list[tuple[str, str]]) -> list[str]:
@@ -201,7 +302,34 @@ def _checks_forest(pm: dict) -> list[str]:
     return out
 
 
-def _section002(parts, ctext, out: Path, elapsed: float) -> str:
+def _flight_section(flights: list[dict], selected: dict | None) -> list[str]:
+    """Report subsection "Certified gains simulated on the rotor model" (:func:`fly_gains` results)."""
+    lines = ["### Certified gains simulated on the rotor model", ""]
+    if selected is not None:
+        g = selected["gains"]
+        lines += [f"Algorithm 1 (Theorem 2) selects kp = {g['kp']:.4g}, kv = {g['kv']:.4g}, kR = {g['kR']:.4g} N m, "
+                  f"kw = {g['kw']:.4g} N m s for `paper-002-open` (Omega1 = {g['Omega1']:.3g}; Theorem 2 "
+                  f"{'holds' if selected['ok'] else 'fails'} for this start"
+                  + ("" if selected["ok"] else ": " + ", ".join(c["condition"] for c in selected["check"]["failed"]))
+                  + "). Theorem 2 ignores the rotor limits; the scenario simulated with these gains "
+                  "(preset `certified`, the only run):", ""]
+    lines += ["| dt (s) | run (s) | rotor saturation | max Psi | first flip (Psi > 1) | max distance from the "
+              "reference (m) | status |", "|---|---|---|---|---|---|---|"]
+    for f in flights:
+        flip = (f"{f['first_flip_time_s']:.3f} s (agent {f['first_flip_agent']})"
+                if math.isfinite(f["first_flip_time_s"]) else "none")
+        lines.append(f"| {f['dt_s']:g} | {f['duration_s']:g} | {_percent(f['motor_saturation_fraction'])} % | "
+                     f"{f['max_attitude_error_psi']:.3f} (agent {f['max_attitude_error_agent']}) | {flip} | "
+                     f"{f['max_position_error_m']:.3g} | {f['status_name']} |")
+    lines += ["", "Agent 0 is the (tracked) leader. Psi = 1/2 tr(I - R*^T R) between the commanded and the actual "
+              "attitude: Psi > 1 is an error beyond 90 deg. With the rotor commands saturated the vehicles cannot "
+              "follow their references (the distance column); the certified gains are not flyable on this vehicle.",
+              ""]
+    return lines
+
+
+def _section002(parts, ctext, out: Path, elapsed: float, *, flights: list[dict] | None = None,
+                selected: dict | None = None) -> str:
     lines = ["## Paper 002: differential-flatness distributed formation control", "",
              f"Leader + 3 followers, triangle formation (circumradius 1 m), RK4 at 1 kHz, rotor model on, both gain "
              f"presets in one batch per scenario ({elapsed:.1f} s for the section).", ""]
@@ -237,6 +365,8 @@ def _section002(parts, ctext, out: Path, elapsed: float) -> str:
     lines += ["", "The paper states its gains were selected by Algorithm 1; with the reconstructed inertia they "
               "are not: Theorem 2 is a sufficient condition that is extremely conservative here (it asks for "
               "k_omega of order 1e8). The simulations converge anyway.", "", "```", ctext, "```", ""]
+    if flights:
+        lines += _flight_section(flights, selected)
     lines += ["### Deviations and reconstructions (paper 002)", "",
               "- Equations (1), (2), (9), (12), (26), (35), (39), (40) and (53) are lost in the extraction; the "
               "reconstructions of `docs/paper-002.md` (spec 002) are used: Z-X-Y attitude, x_C construction, exact "
