@@ -213,7 +213,8 @@ def run_scenario_002(s: Scenario002, out: Path, *, progress: bool = False, figur
                               s.obstacles.height if s.obstacles is not None else 3.0)
         for name in pm:
             pm[name].update({"plan_duration_s": rs.plan.total_duration, "planning_time_s": rs.plan.planning_time_s,
-                             "plan_converged": rs.plan.converged, "plan_iterations": rs.plan.iterations,
+                             "planning_compile_time_s": rs.plan.compile_time_s, "plan_converged": rs.plan.converged,
+                             "plan_iterations": rs.plan.iterations,
                              **om[name]})
     summary = {"scenario": s.name, "quadswarm_version": __version__, "presets": pm, "certificates": cert_summary}
     out.mkdir(parents=True, exist_ok=True)
@@ -281,7 +282,8 @@ _ROWS = [("final formation error (m)", "final_formation_error_m"),
          ("max attitude error Psi", "max_attitude_error_psi"),
          ("leader goal error at the end (m)", "leader_goal_error_m"),
          ("plan duration (s)", "plan_duration_s"),
-         ("planning time (s)", "planning_time_s"),
+         ("planning time (s, corridor + optimisation)", "planning_time_s"),
+         ("compilation / cache loading before planning (s)", "planning_compile_time_s"),
          ("min leader clearance to the inflated obstacles (m)", "min_leader_clearance_inflated_m"),
          ("min follower clearance to the obstacles (m)", "min_follower_clearance_m")]
 
@@ -346,7 +348,9 @@ def _section002(parts, ctext, out: Path, elapsed: float, *, flights: list[dict] 
                       f"100 seeded cylinders, corridor inflated by r_inf = 1.75 m; the MINCO plan has "
                       f"{plan.get('pieces')} pieces, lasts {plan.get('duration_s', float('nan')):.2f} s, took "
                       f"{plan.get('iterations')} L-BFGS iterations ({conv}: "
-                      f"{plan.get('message')}).", ""]
+                      f"{plan.get('message')}); planning {plan.get('planning_time_s', float('nan')):.2f} s "
+                      f"(corridor + optimisation) after {plan.get('compile_time_s', float('nan')):.2f} s of "
+                      "compiling / loading the planner's compiled code.", ""]
         lines += _metric_table(pm, _ROWS)
         if name != "paper-002-open":
             lines += ["", *_checks_forest(pm)]

@@ -24,7 +24,8 @@ import numpy as np
 from scipy.optimize import minimize
 
 from .._jit import njit
-from .corridor import Corridor
+from .corridor import Corridor, CorridorSpec
+from .corridor import build_corridor as _build_corridor
 from .minco import Minco, backward_T, forward_T, grad_T
 from .polynomial import PiecewisePolynomial
 
@@ -193,8 +194,9 @@ class PlanResult:
     evaluations: int
     message: str
     cost: float
-    planning_time_s: float
+    planning_time_s: float         # s, the optimisation (builder002.plan_of: corridor + optimisation)
     cost_terms: dict[str, float] = field(default_factory=dict)
+    compile_time_s: float = 0.0    # s, compiling / loading the compiled functions before the timer (warm_up)
 
     @property
     def total_duration(self) -> float:
@@ -301,17 +303,23 @@ class LeaderPlanner:
 
 
 def warm_up() -> float:
-    """Compile (or load from cache) the penalty kernel; returns the seconds it took.
+    """Compile (or load from cache) everything a plan compiles; returns the seconds it took.
 
-    Called before timing a plan, so that ``planning_time_s`` measures the planner, not numba.
+    Runs the whole pipeline once on a tiny problem -- a corridor on an empty 4 m x 4 m map and a
+    three-piece MINCO plan with two L-BFGS iterations -- so every compiled function the corridor
+    and the planner call (the penalty kernel, MINCO's basis kernel, ...) is compiled or loaded
+    from the cache, with the argument types of a real plan.  Called before timing a plan, so that
+    ``planning_time_s`` measures the planner, not numba; the seconds returned are reported as
+    ``compile_time_s`` (a few ms once everything is loaded).
     """
     t0 = time.perf_counter()
-    c = np.zeros((1, 6, 3))
-    c[0, 0, 2] = 1.0
-    rows = np.zeros((1, 1, 4))
-    rows[0, 0, 3] = -1.0
-    _penalty_kernel(c, np.ones(1), rows, 2, np.array([1.5, 2.1, 1.05, 2.0, 20.0, 1.0, 9.81, 0.01, 1, 1, 1, 1, 1.0]),
-                    np.zeros_like(c), np.zeros(1), np.zeros(5))
+    start, goal = np.array([-1.0, 0.0, 1.0]), np.array([1.0, 0.0, 1.0])
+    cor = _build_corridor(np.zeros((0, 3)), start, goal,
+                          CorridorSpec(inflation=0.5, resolution=0.5, bounds=(-2.0, 2.0, -2.0, 2.0),
+                                       z_range=(0.5, 1.5), box_range=1.0))
+    head, tail = np.zeros((3, 3)), np.zeros((3, 3))
+    head[0], tail[0] = start, goal
+    LeaderPlanner(cor, head, tail, PlannerSpec(max_iter=2, piece_length=0.8)).plan()
     return time.perf_counter() - t0
 
 

@@ -62,10 +62,17 @@ def obstacles_of(s: Scenario002) -> np.ndarray:
 
 
 def plan_of(s: Scenario002):
-    """Plan the leader through the scenario's obstacles: ``(PlanResult, Corridor, cylinders)``."""
-    from ..planning.corridor import CorridorSpec, build_corridor
-    from ..planning.leader import PlannerSpec, plan_leader, warm_up
-    warm_up()
+    """Plan the leader through the scenario's obstacles: ``(PlanResult, Corridor, cylinders)``.
+
+    The result's ``planning_time_s`` (s) is the wall time of the corridor construction and the
+    optimisation; everything they compile is compiled (or loaded from the cache) before, by
+    :func:`quadswarm.planning.leader.warm_up`, whose time is ``compile_time_s`` (s).
+    """
+    from ..planning import corridor as _corridor
+    from ..planning import leader as _leader
+    compile_s = _leader.warm_up()
+    CorridorSpec, build_corridor = _corridor.CorridorSpec, _corridor.build_corridor
+    PlannerSpec, plan_leader = _leader.PlannerSpec, _leader.plan_leader
     ld = s.leader
     cyl = obstacles_of(s)
     c = ld.corridor
@@ -81,7 +88,7 @@ def plan_of(s: Scenario002):
     res = plan_leader(corridor, np.asarray(ld.start, float), np.asarray(ld.goal, float), pspec)
     total = time.perf_counter() - t0
     from dataclasses import replace as _replace
-    return _replace(res, planning_time_s=total), corridor, cyl
+    return _replace(res, planning_time_s=total, compile_time_s=compile_s), corridor, cyl
 
 
 def leader_plan(s: Scenario002) -> PiecewisePolynomial:
@@ -182,7 +189,8 @@ class RunSet002(RunSetBase):
             out["plan"] = json.dumps({"duration_s": p.total_duration, "pieces": int(len(p.durations)),
                                       "converged": p.converged, "iterations": p.iterations,
                                       "evaluations": p.evaluations, "message": p.message, "cost": p.cost,
-                                      "planning_time_s": p.planning_time_s, "cost_terms": p.cost_terms})
+                                      "planning_time_s": p.planning_time_s, "compile_time_s": p.compile_time_s,
+                                      "cost_terms": p.cost_terms})
         return out
 
     def thrust_bound(self, n_samples: int = 2001) -> np.ndarray:
