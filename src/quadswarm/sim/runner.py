@@ -22,6 +22,7 @@ import xarray as xr
 
 from .. import __version__
 from . import engine
+from .compile_notice import compile_notice
 
 __all__ = ["ModelSpec", "simulate", "channel_layout"]
 
@@ -82,7 +83,8 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50, lanes_min_r
     runs
         A run set (see module docstring).
     progress
-        Show a progress bar (tqdm) over the time horizon.
+        Show a progress bar (tqdm) over the time horizon, and say ``compiling (first run only)...``
+        on stderr while numba compiles (:mod:`quadswarm.sim.compile_notice`).
     chunks
         Number of kernel calls the horizon is split into (only affects the progress bar).
     lanes_min_runs
@@ -125,22 +127,24 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50, lanes_min_r
         bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
     n_work = spec.n_work(n_agents)
-    if getattr(sim, "controller", "continuous") == "sampled":
-        if spec.sampled is None:
-            from ..errors import ConfigError
-            raise ConfigError("simulation.controller", f"'sampled' is not available for the {spec.name} model")
-        spec.sampled(runs, x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
-                     status_agent, bar)
-    elif spec.lanes is not None and ctrl_every == 1 and n_runs >= lanes_min_runs:
-        # batched paper-000 runs: the kernel vectorised over runs
-        spec.lanes(runs, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent, bar)
-    else:
-        held = np.zeros((n_runs, n_agents, max(spec.n_held, 1)))  # zero-order hold, persists across chunks
-        for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-            spec.integrate(model, x, held, spec.n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
-                           ctrl_every, chan_idx, rec, status, status_time, status_agent)
-            if bar is not None:
-                bar.update(int(s1 - s0))
+    with compile_notice(progress, bar):
+        if getattr(sim, "controller", "continuous") == "sampled":
+            if spec.sampled is None:
+                from ..errors import ConfigError
+                raise ConfigError("simulation.controller", f"'sampled' is not available for the {spec.name} model")
+            spec.sampled(runs, x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
+                         status_agent, bar)
+        elif spec.lanes is not None and ctrl_every == 1 and n_runs >= lanes_min_runs:
+            # batched paper-000 runs: the kernel vectorised over runs
+            spec.lanes(runs, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent,
+                       bar)
+        else:
+            held = np.zeros((n_runs, n_agents, max(spec.n_held, 1)))  # zero-order hold, persists across chunks
+            for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
+                spec.integrate(model, x, held, spec.n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
+                               ctrl_every, chan_idx, rec, status, status_time, status_agent)
+                if bar is not None:
+                    bar.update(int(s1 - s0))
     if bar is not None:
         bar.close()
     return _to_dataset(runs, spec, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent)
