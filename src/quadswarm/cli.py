@@ -32,12 +32,15 @@ def _cmd_show(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def _load(args: argparse.Namespace):
+def _load(args: argparse.Namespace, runs_in_memory: int | None = None):
+    """The scenario of ``args.scenario`` with its ``--set`` overrides, checked against the size limits."""
     from .scenarios.loader import load_scenario, parse_override, with_overrides
-    s = load_scenario(args.scenario)
     sets = getattr(args, "set", None) or []
+    big = bool(getattr(args, "allow_large", False))
+    # the file alone may be large where its overrides make it small: its size is checked with them
+    s = load_scenario(args.scenario, allow_large=big or bool(sets), runs_in_memory=runs_in_memory)
     if sets:
-        s = with_overrides(s, dict(parse_override(t) for t in sets))
+        s = with_overrides(s, dict(parse_override(t) for t in sets), allow_large=big, runs_in_memory=runs_in_memory)
     return s
 
 
@@ -125,7 +128,9 @@ def _cmd_gains(args: argparse.Namespace) -> int:
 
 def _cmd_sweep(args: argparse.Namespace) -> int:
     from .sweep import run_sweep
-    s = _load(args)
+    if args.chunk_runs < 1:
+        raise ConfigError("--chunk-runs", "must be >= 1")
+    s = _load(args, runs_in_memory=args.chunk_runs)
     res = run_sweep(s, Path(args.out), chunk_runs=args.chunk_runs, executor=args.executor, workers=args.workers,
                     scheduler=args.scheduler, progress=not args.quiet)
     print(f"sweep {s.name}: {len(res['runs'])} runs in {res['chunks']} chunks "
@@ -175,6 +180,10 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+_ALLOW_LARGE = ("run a scenario beyond the size limits (memory: half the available memory; work: 1e11 "
+                "agent-steps; 1e6 runs): see quadswarm.limits")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="quadswarm", description="Multi-quadrotor formation control: "
                                 "simulate, compare and certify formation controllers.")
@@ -190,6 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario")
     sp.add_argument("--out", required=True, help="output directory")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. simulation.duration=5")
+    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
     sp.add_argument("--no-figures", action="store_true")
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.set_defaults(fn=_cmd_run)
@@ -207,16 +217,19 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--workers", type=int, default=1)
     sp.add_argument("--scheduler", default=None, help="Dask scheduler address (default: a local cluster)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
+    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_sweep)
     sp = sub.add_parser("bounds", help="settling-time bounds of Theorems 1-2 for a scenario")
     sp.add_argument("scenario")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
+    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
     sp.set_defaults(fn=_cmd_bounds)
     sp = sub.add_parser("gains", help="Theorem 1-2 certificates of a paper-002 scenario's gains (Algorithm 1)")
     sp.add_argument("scenario")
     sp.add_argument("--select", action="store_true", help="also print gains that pass Theorem 2")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
+    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
     sp.set_defaults(fn=_cmd_gains)
     sp = sub.add_parser("plot", help="figures from a result file, without re-simulating")
     sp.add_argument("result", metavar="RESULT")

@@ -8,6 +8,13 @@ when a caller asks for a simulation result that diverged.
 from __future__ import annotations
 
 
+def _one_line(text: str, limit: int) -> str:
+    """``text`` on one line (every kind of line break becomes a space), clipped to ``limit`` characters."""
+    lines = text.splitlines()
+    t = " ".join(lines) if len(lines) > 1 or text.endswith(("\n", "\r")) else text
+    return t if len(t) <= limit else t[:limit - 5] + "[...]"
+
+
 class QuadswarmError(Exception):
     """Base class of every error quadswarm raises on purpose."""
 
@@ -23,10 +30,13 @@ class ConfigError(QuadswarmError, ValueError):
         The constraint that was violated, e.g. ``"must be an even positive integer"``.
     """
 
+    #: longest field path and message kept (a huge value quoted in a message stays one short line)
+    MAX_FIELD, MAX_MESSAGE = 200, 600
+
     def __init__(self, field: str, message: str) -> None:
-        self.field = field
-        self.message = message
-        super().__init__(f"{field}: {message}" if field else message)
+        self.field = _one_line(str(field), self.MAX_FIELD)
+        self.message = _one_line(str(message), self.MAX_MESSAGE)
+        super().__init__(f"{self.field}: {self.message}" if self.field else self.message)
 
 
 class DivergenceError(QuadswarmError, RuntimeError):

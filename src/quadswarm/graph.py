@@ -14,6 +14,8 @@ Matrices (spec 000 Sec. 3, spec 002 Sec. 1):
 
 from __future__ import annotations
 
+import math
+import numbers
 from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -21,8 +23,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from .errors import ConfigError
+from .limits import check_dense_graph
 
 __all__ = ["Topology"]
+
+
+def _is_whole(v: object) -> bool:
+    """A finite real number with an integer value (``3``, ``3.0``; not ``inf``, ``nan``, ``2.5``, ``"3"``)."""
+    if isinstance(v, bool) or not isinstance(v, numbers.Real):
+        return False
+    return math.isfinite(v) and float(v).is_integer() if isinstance(v, float | np.floating) else True
 
 
 @dataclass(frozen=True)
@@ -77,41 +87,51 @@ class Topology:
         directed
             Interpret follower edges as directed.
         """
-        if int(n_followers) != n_followers or n_followers < 1:
-            raise ConfigError("topology.followers", "must be an integer >= 1")
+        if not _is_whole(n_followers) or n_followers < 1:
+            raise ConfigError("topology.followers", f"must be an integer >= 1, got {n_followers!r}")
         n = int(n_followers)
-        a = np.zeros((n + 1, n + 1))
+
+        def node(v: object, name: str, k: int) -> int:
+            if not _is_whole(v) or not 0 <= v <= n:
+                raise ConfigError(f"topology.{name}[{k}]", f"node {v!r} is not an integer in 0..{n}")
+            return int(v)
+
+        def weight(v: object, name: str, k: int) -> float:
+            try:
+                w = float(v)
+            except (TypeError, ValueError):
+                raise ConfigError(f"topology.{name}[{k}]", f"weight must be a number, got {v!r}") from None
+            if not math.isfinite(w) or w <= 0:
+                raise ConfigError(f"topology.{name}[{k}]", f"weight must be finite and > 0, got {w}")
+            return w
 
         def parse(e: Sequence[float], name: str, k: int) -> tuple[int, int, float]:
             e = list(e)
             if len(e) not in (2, 3):
                 raise ConfigError(f"topology.{name}[{k}]", "must be [i, j] or [i, j, weight]")
-            i, j = e[0], e[1]
-            w = float(e[2]) if len(e) == 3 else 1.0
-            for v in (i, j):
-                if int(v) != v or not 0 <= v <= n:
-                    raise ConfigError(f"topology.{name}[{k}]", f"node {v} is not in 0..{n}")
-            if not np.isfinite(w) or w <= 0:
-                raise ConfigError(f"topology.{name}[{k}]", f"weight must be finite and > 0, got {w}")
+            i, j = node(e[0], name, k), node(e[1], name, k)
+            w = weight(e[2], name, k) if len(e) == 3 else 1.0
             if i == j:
                 raise ConfigError(f"topology.{name}[{k}]", "self-loops are not allowed")
-            return int(i), int(j), w
+            return i, j, w
 
-        for k, e in enumerate(edges):
-            i, j, w = parse(e, "edges", k)
-            if i == 0 or j == 0:
-                f = j if i == 0 else i
-                a[f, 0] = w
-                continue
-            a[i, j] = w
-            if not directed:
-                a[j, i] = w
+        # every entry is checked before the (N+1) x (N+1) matrix is allocated
+        links = [parse(e, "edges", k) for k, e in enumerate(edges)]
         for k, e in enumerate(leader_links):
             e = list(e)
             if len(e) not in (1, 2):
                 raise ConfigError(f"topology.leader_links[{k}]", "must be [i] or [i, weight]")
             i, _, w = parse([e[0], 0, *e[1:]], "leader_links", k)
-            a[i, 0] = w
+            links.append((i, 0, w))
+        check_dense_graph(n + 1)
+        a = np.zeros((n + 1, n + 1))
+        for i, j, w in links:
+            if i == 0 or j == 0:
+                a[j if i == 0 else i, 0] = w
+                continue
+            a[i, j] = w
+            if not directed:
+                a[j, i] = w
         return cls(a)
 
     # ------------------------------------------------------------------ basic views

@@ -63,7 +63,8 @@ def run_chunk(scenario_json: str, idx: list[int]) -> list[dict]:
     """Simulate the runs ``idx`` of a scenario and return their metrics (picklable: for workers)."""
     from .scenarios.loader import parse_scenario
     from .sim.runner import simulate
-    s = parse_scenario(json.loads(scenario_json))
+    # the sweep checked the scenario's size (with its chunk size) before sending it here
+    s = parse_scenario(json.loads(scenario_json), allow_large=True)
     rs = build_run_set(s)
     sub = slice_runs(rs, np.asarray(idx, dtype=int))
     ds = simulate(sub)

@@ -3,6 +3,11 @@
 ``load_scenario`` accepts a built-in name (``quadswarm list``) or a path to a YAML file and
 returns a validated :class:`~quadswarm.scenarios.models.Scenario`.  Every failure is a
 :class:`~quadswarm.errors.ConfigError` whose field is the dotted path of the bad entry.
+
+Files are read defensively: at most ``MAX_FILE_BYTES``, UTF-8 only, YAML nested at most
+``MAX_DEPTH`` levels (checked on the parser's events, before anything recursive runs), at most
+``MAX_VALUES`` values once aliases are expanded, no duplicate keys.  The run set's size is
+checked against :mod:`quadswarm.limits` before the topology (or anything else) is built.
 """
 
 from __future__ import annotations
@@ -14,13 +19,21 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from .. import limits
 from ..errors import ConfigError
 from ..graph import Topology
 from .models import Scenario
 
 __all__ = ["builtin_names", "builtin_text", "load_scenario", "parse_scenario", "scenario_to_yaml",
            "with_overrides", "parse_override",
-           "range_label", "topology_of"]
+           "range_label", "topology_of", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_VALUES"]
+
+#: largest scenario file read, bytes
+MAX_FILE_BYTES = 16 * 2**20
+#: deepest nesting of mappings and lists in a scenario file
+MAX_DEPTH = 64
+#: most values (scalars, lists, mappings) a scenario file may expand to, aliases counted each time
+MAX_VALUES = 10**6
 
 
 def _builtin_dir():
@@ -133,13 +146,29 @@ def _cross_check_002(s) -> None:
                           f"step dt = {s.simulation.dt:g} s (explicit RK4 on the motor lag needs dt < 2.78 tau)")
 
 
-def parse_scenario(data: Any, *, source: str = "scenario"):
-    """Validate a mapping (parsed YAML) into a scenario model (chosen by its ``paper`` field)."""
+def parse_scenario(data: Any, *, source: str = "scenario", allow_large: bool = False,
+                   runs_in_memory: int | None = None):
+    """Validate a mapping (parsed YAML) into a scenario model (chosen by its ``paper`` field).
+
+    Parameters
+    ----------
+    data
+        The parsed YAML.
+    source
+        Name of the input in messages.
+    allow_large, runs_in_memory
+        Passed to :func:`quadswarm.limits.check`, which runs after the field validation and before
+        the cross-checks build the topology.
+    """
     from .models002 import Scenario002
 
+    if data is None:
+        raise ConfigError("scenario", f"{source} is empty (expected a YAML mapping of the scenario's fields)")
     if not isinstance(data, dict):
-        raise ConfigError("scenario", f"{source} must contain a YAML mapping at the top level")
-    paper = str(data.get("paper", "000"))
+        raise ConfigError("scenario", f"{source} must contain a YAML mapping at the top level, "
+                          f"not a {type(data).__name__}")
+    paper = data.get("paper", "000")
+    paper = paper if isinstance(paper, str) else str(paper) if isinstance(paper, int | float) else repr(paper)
     if paper not in ("000", "002"):
         raise ConfigError("paper", f"must be one of '000', '002', got {paper!r}")
     model = Scenario002 if paper == "002" else Scenario
@@ -147,6 +176,9 @@ def parse_scenario(data: Any, *, source: str = "scenario"):
         s = model.model_validate(data)
     except ValidationError as e:
         raise _from_validation_error(e) from None
+    except RecursionError:
+        raise ConfigError("scenario", f"{source} is nested too deeply") from None
+    limits.check(s, allow_large=allow_large, runs_in_memory=runs_in_memory)
     if paper == "002":
         _cross_check_002(s)
     else:
@@ -154,30 +186,127 @@ def parse_scenario(data: Any, *, source: str = "scenario"):
     return s
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def _read_text(p: Path) -> str:
+    """The file's text: refused when too large, unreadable or not UTF-8."""
+    try:
+        size = p.stat().st_size
+    except OSError as e:
+        raise ConfigError("scenario", f"cannot read {p}: {e.strerror or type(e).__name__}") from None
+    if size > MAX_FILE_BYTES:
+        raise ConfigError("scenario", f"{p} is {size / 2**20:.1f} MiB; scenario files are limited to "
+                          f"{MAX_FILE_BYTES // 2**20} MiB")
+    try:
+        raw = p.read_bytes()
+    except OSError as e:
+        raise ConfigError("scenario", f"cannot read {p}: {e.strerror or type(e).__name__}") from None
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise ConfigError("scenario", f"{p} is not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start}); "
+                          "scenario files are YAML in UTF-8") from None
+
+
+def _yaml_error(e: Exception, source: str) -> ConfigError:
+    mark = getattr(e, "problem_mark", None)
+    where = f" at line {mark.line + 1}" if mark is not None else ""
+    problem = getattr(e, "problem", None)
+    return ConfigError("scenario", f"{source} is not valid YAML{where}" + (f" ({problem})" if problem else ""))
+
+
+def _check_nodes(root: yaml.Node, source: str) -> None:
+    """Duplicate keys, recursive aliases and the expanded size of a composed YAML document."""
+    sizes: dict[int, int] = {}
+    active: set[int] = set()
+
+    def walk(node: yaml.Node, path: str) -> int:
+        if id(node) in sizes:
+            return sizes[id(node)]
+        if id(node) in active:
+            raise ConfigError(path or "scenario", f"{source}: a YAML alias refers to itself (line "
+                              f"{node.start_mark.line + 1})")
+        active.add(id(node))
+        n = 1
+        if isinstance(node, yaml.MappingNode):
+            seen: dict[str, int] = {}
+            for k, v in node.value:
+                key = str(k.value) if isinstance(k, yaml.ScalarNode) else f"<{k.tag}>"
+                sub = f"{path}.{key}" if path else key
+                if isinstance(k, yaml.ScalarNode) and key in seen and key != "<<":
+                    raise ConfigError(sub, f"duplicate key (lines {seen[key]} and {k.start_mark.line + 1})")
+                seen[key] = k.start_mark.line + 1
+                n += walk(v, sub)
+        elif isinstance(node, yaml.SequenceNode):
+            for i, v in enumerate(node.value):
+                n += walk(v, f"{path}[{i}]")
+        active.discard(id(node))
+        sizes[id(node)] = n
+        if n > MAX_VALUES:
+            raise ConfigError(path or "scenario", f"{source} expands to more than {MAX_VALUES:g} values "
+                              "(YAML aliases?)")
+        return n
+
+    walk(root, "")
+
+
+#: libyaml's safe loader when PyYAML has it (100x faster on long scalars), else the Python one
+_SafeLoader = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+
+
+def load_yaml(text: str, source: str = "scenario") -> Any:
+    """Parse scenario YAML defensively (module docstring); every failure is a ConfigError."""
+    try:
+        depth = 0
+        for ev in yaml.parse(text, Loader=_SafeLoader):
+            if isinstance(ev, yaml.MappingStartEvent | yaml.SequenceStartEvent):
+                depth += 1
+                if depth > MAX_DEPTH:
+                    raise ConfigError("scenario", f"{source} is nested more than {MAX_DEPTH} levels deep "
+                                      f"(line {ev.start_mark.line + 1})")
+            elif isinstance(ev, yaml.MappingEndEvent | yaml.SequenceEndEvent):
+                depth -= 1
+        loader = _SafeLoader(text)
+        try:
+            node = loader.get_single_node()
+            if node is None:
+                return None
+            _check_nodes(node, source)
+            return loader.construct_document(node)
+        finally:
+            loader.dispose()
+    except yaml.YAMLError as e:
+        raise _yaml_error(e, source) from None
+    except (ValueError, OverflowError) as e:        # e.g. an integer of more than 4300 digits
+        if isinstance(e, ConfigError):
+            raise
+        raise ConfigError("scenario", f"{source}: a value cannot be read ({type(e).__name__}: "
+                          f"{str(e)[:120]})") from None
+    except RecursionError:
+        raise ConfigError("scenario", f"{source} is nested too deeply") from None
+
+
+def load_scenario(name_or_path: str | Path, *, allow_large: bool = False,
+                  runs_in_memory: int | None = None) -> Scenario:
     """Load a built-in scenario by name or a user YAML file by path.
+
+    ``allow_large`` and ``runs_in_memory`` are passed to :func:`quadswarm.limits.check`.
 
     Raises
     ------
     ConfigError
-        Unknown name, unreadable file, malformed YAML or any invalid field.
+        Unknown name, unreadable, oversized or non-UTF-8 file, malformed or too deeply nested YAML,
+        duplicate keys, any invalid field, a run set beyond the limits.
     """
     p = Path(name_or_path)
     if p.suffix in (".yaml", ".yml") or p.exists():
         if not p.is_file():
             raise ConfigError("scenario", f"file not found: {p}")
-        text = p.read_text()
+        text = _read_text(p)
         source = str(p)
     else:
         text = builtin_text(str(name_or_path))
         source = str(name_or_path)
-    try:
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as e:
-        mark = getattr(e, "problem_mark", None)
-        where = f" at line {mark.line + 1}" if mark is not None else ""
-        raise ConfigError("scenario", f"{source} is not valid YAML{where}") from None
-    return parse_scenario(data, source=source)
+    data = load_yaml(text, source)
+    return parse_scenario(data, source=source, allow_large=allow_large, runs_in_memory=runs_in_memory)
 
 
 def scenario_to_yaml(s: Scenario) -> str:
@@ -185,10 +314,12 @@ def scenario_to_yaml(s: Scenario) -> str:
     return yaml.safe_dump(s.model_dump(mode="json"), sort_keys=False, default_flow_style=None)
 
 
-def with_overrides(s: Scenario, overrides: dict[str, Any]) -> Scenario:
+def with_overrides(s: Scenario, overrides: dict[str, Any], *, allow_large: bool = False,
+                   runs_in_memory: int | None = None) -> Scenario:
     """A copy of ``s`` with dotted-path overrides applied and re-validated.
 
-    ``with_overrides(s, {"tracking.preset": "paper-literal", "simulation.duration": 5})``
+    ``with_overrides(s, {"tracking.preset": "paper-literal", "simulation.duration": 5})``;
+    ``allow_large`` and ``runs_in_memory`` as in :func:`parse_scenario`.
     """
     data = s.model_dump(mode="json")
     for path, value in overrides.items():
@@ -203,7 +334,7 @@ def with_overrides(s: Scenario, overrides: dict[str, Any]) -> Scenario:
         if not isinstance(node, dict):
             raise ConfigError(path, "is not a field of a mapping")
         node[parts[-1]] = value
-    return parse_scenario(data, source="overrides")
+    return parse_scenario(data, source="overrides", allow_large=allow_large, runs_in_memory=runs_in_memory)
 
 
 def parse_override(text: str) -> tuple[str, Any]:
@@ -211,8 +342,9 @@ def parse_override(text: str) -> tuple[str, Any]:
     if "=" not in text:
         raise ConfigError("--set", f"expected key=value, got {text!r}")
     key, raw = text.split("=", 1)
+    key = key.strip()
     try:
-        value = yaml.safe_load(raw)
-    except yaml.YAMLError:
-        raise ConfigError(key, f"value {raw!r} is not valid YAML") from None
-    return key.strip(), value
+        value = load_yaml(raw, source=f"--set {key}")
+    except ConfigError as e:
+        raise ConfigError(key, f"value is not valid: {e.message}") from None
+    return key, value

@@ -1,0 +1,281 @@
+"""Size limits of a run set: memory and work, checked before anything is allocated.
+
+A scenario is a few lines of YAML, but ``topology.followers: 1e9`` or ``simulation.dt: 1e-12``
+asks for more memory or time than any machine has.  :func:`estimate` computes, from the
+validated scenario alone (no array is built), what its run set needs:
+
+* **state**: ``runs x agents x state columns x 8 B``, three copies (initial state, the state
+  advanced in place, the batch kernel's layout);
+* **records**: ``samples x runs x agents x channels x dtype size``, twice (the recording and the
+  result/metrics arrays derived from it); with ``runs_in_memory`` (a sweep's chunk) only that
+  many runs are recorded at once;
+* **graph**: the dense ``(N+1) x (N+1)`` adjacency of :class:`quadswarm.graph.Topology`, 8 B per
+  entry, three copies while it is built and validated;
+
+and the **work**, ``runs x agents x steps`` agent-steps.  :func:`check` compares these with the
+limits (:func:`current_limits`):
+
+* memory: ``MEMORY_FRACTION`` (one half) of the available memory (``psutil`` if installed, else
+  ``os.sysconf('SC_AVPHYS_PAGES')``), or ``$QUADSWARM_MEMORY_LIMIT`` bytes (suffixes K, M, G);
+* work: ``MAX_AGENT_STEPS`` = 1e11 agent-steps (about a day at the per-run kernel's speed);
+* runs: ``MAX_RUNS`` = 1e6 runs per run set (the run set is built run by run in Python);
+
+and raises :class:`~quadswarm.errors.ConfigError` naming the field that makes it large
+(``topology.followers``, ``simulation.dt``, ``simulation.duration``, ``simulation.record_rate_hz``,
+``comparison.ranges``, ``comparison.monte_carlo.draws``, ``controller.run_presets``), unless
+``allow_large`` (CLI ``--allow-large``).  Whatever ``allow_large`` says, a step count that cannot be
+represented exactly (``> 2**53``) and arrays larger than the available memory are refused:
+those cannot run at all.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, replace
+from typing import Any
+
+from .errors import ConfigError
+
+__all__ = ["Estimate", "Limits", "available_memory", "current_limits", "override", "estimate", "check",
+           "check_dense_graph", "CHANNEL_WIDTHS", "STATE_COLUMNS"]
+
+MEMORY_FRACTION = 0.5
+MAX_AGENT_STEPS = 1e11
+MAX_RUNS = 10**6
+#: the largest step count whose integer value a float represents exactly
+MAX_STEPS_REPRESENTABLE = 2**53
+
+#: recorded channel widths per paper (must equal the models' channel tables: tests/test_limits.py)
+CHANNEL_WIDTHS: dict[str, dict[str, int]] = {
+    "000": {"position": 3, "velocity": 3, "attitude": 3, "attitude_rate": 3, "virtual_position": 3,
+            "virtual_velocity": 3, "position_integral": 3, "attitude_integral": 3, "virtual_acceleration": 3,
+            "virtual_input": 3, "thrust": 1, "attitude_desired": 3, "torque": 3, "reference_position": 3,
+            "leader_velocity": 3},
+    "002": {"position": 3, "velocity": 3, "rotation": 9, "angular_velocity": 3, "rotor_speed": 4,
+            "position_error_local": 3, "velocity_error_local": 3, "attitude_error": 3, "rate_error": 3,
+            "attitude_error_psi": 1, "thrust_vector": 3, "thrust_acceleration": 1, "torque": 3,
+            "rotor_command_raw": 4, "reference_position": 3, "reference_velocity": 3, "thrust": 1,
+            "formation_reference": 3},
+}
+#: state columns per agent (``sim.hierarchical.N_STATE``, ``vehicles.rigid_body.N_STATE``)
+STATE_COLUMNS = {"000": 24, "002": 22}
+
+_STATE_COPIES = 3
+_RECORD_COPIES = 2
+_GRAPH_COPIES = 3
+
+
+@dataclass(frozen=True)
+class Limits:
+    """The limits :func:`check` applies (``None``: no memory limit known)."""
+
+    memory_bytes: float | None
+    agent_steps: float = MAX_AGENT_STEPS
+    runs: float = MAX_RUNS
+
+
+_OVERRIDE: Limits | None = None
+
+
+def _parse_bytes(text: str) -> float:
+    t = text.strip().upper().removesuffix("B")
+    mult = {"K": 2**10, "M": 2**20, "G": 2**30, "T": 2**40}.get(t[-1:], 1)
+    v = float(t[:-1] if t[-1:] in "KMGT" and t[-1:] else t) * mult
+    if not math.isfinite(v) or v <= 0:
+        raise ValueError(text)
+    return v
+
+
+def available_memory() -> float | None:
+    """Memory available to this process now, bytes (``None`` if it cannot be determined)."""
+    try:
+        import psutil
+        return float(psutil.virtual_memory().available)
+    except Exception:  # noqa: BLE001 - psutil is optional
+        pass
+    try:
+        return float(os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE"))
+    except (ValueError, OSError, AttributeError):
+        return None
+
+
+def current_limits() -> Limits:
+    """The limits in force: an :func:`override`, else ``$QUADSWARM_MEMORY_LIMIT`` / the defaults."""
+    if _OVERRIDE is not None:
+        return _OVERRIDE
+    env = os.environ.get("QUADSWARM_MEMORY_LIMIT")
+    if env:
+        try:
+            return Limits(memory_bytes=_parse_bytes(env))
+        except ValueError:
+            raise ConfigError("QUADSWARM_MEMORY_LIMIT", f"must be a positive size in bytes (e.g. 8G), got {env!r}") \
+                from None
+    avail = available_memory()
+    return Limits(memory_bytes=None if avail is None else MEMORY_FRACTION * avail)
+
+
+@contextmanager
+def override(**kw: Any) -> Iterator[Limits]:
+    """Within the block, use other limits: ``with override(memory_bytes=1e8, agent_steps=1e6): ...``."""
+    global _OVERRIDE
+    old = _OVERRIDE
+    _OVERRIDE = replace(old or current_limits(), **kw)
+    try:
+        yield _OVERRIDE
+    finally:
+        _OVERRIDE = old
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What a run set needs (floats: the counts of a huge scenario exceed any integer type)."""
+
+    runs: float
+    runs_in_memory: float
+    agents: float
+    steps: float
+    samples: float
+    channels: int
+    dtype_bytes: int
+    state_bytes: float
+    record_bytes: float
+    graph_bytes: float
+    run_field: str                 # the field that sets the number of runs
+
+    @property
+    def total_bytes(self) -> float:
+        """Bytes of state + records + graph."""
+        return self.state_bytes + self.record_bytes + self.graph_bytes
+
+    @property
+    def agent_steps(self) -> float:
+        """``runs x agents x steps``."""
+        return self.runs * self.agents * self.steps
+
+
+def _runs(s: Any) -> tuple[float, str]:
+    if s.paper == "002":
+        return float(len(s.controller.run_presets)), "controller.run_presets"
+    c = s.comparison
+    if c is None:
+        return 1.0, "comparison"
+    det = float(len(c.presets)) * len(c.protocols) * len(c.ranges)
+    mc = float(len(c.monte_carlo.presets)) * len(c.protocols) * len(c.ranges) * float(c.monte_carlo.draws)
+    # the factor furthest above its value in the paper's comparison (4 ranges, 100 draws, 2 x 3 lists)
+    factors = {"comparison.ranges": len(c.ranges) / 4, "comparison.presets": len(c.presets) / 2,
+               "comparison.protocols": len(c.protocols) / 3,
+               "comparison.monte_carlo.draws": float(c.monte_carlo.draws) / 100 if c.monte_carlo.presets else 0.0,
+               "comparison.monte_carlo.presets": len(c.monte_carlo.presets) / 2 if c.monte_carlo.draws else 0.0}
+    return det + mc, max(factors, key=lambda k: factors[k])
+
+
+def _gb(b: float) -> str:
+    return f"{b / 1e9:.3g} GB" if b >= 1e8 else f"{b / 1e6:.3g} MB"
+
+
+def estimate(s: Any, *, runs_in_memory: int | None = None) -> Estimate:
+    """Memory and work of the run set of a validated scenario (either paper), nothing allocated.
+
+    Parameters
+    ----------
+    s
+        A validated scenario (:class:`~quadswarm.scenarios.models.Scenario` or ``Scenario002``).
+    runs_in_memory
+        Runs recorded at once (a sweep's chunk size); default: all runs.
+    """
+    paper = "002" if s.paper == "002" else "000"
+    sim = s.simulation
+    runs, run_field = _runs(s)
+    mem_runs = runs if runs_in_memory is None else min(runs, float(max(1, runs_in_memory)))
+    agents = float(s.topology.followers) + 1.0
+    steps = float(sim.duration) / float(sim.dt)                     # finite: pydantic bounds both
+    every = max(1.0, round(1.0 / (float(sim.record_rate_hz) * float(sim.dt))))
+    samples = math.floor(steps / every) + 1.0 if math.isfinite(steps) else math.inf
+    widths = CHANNEL_WIDTHS[paper]
+    names = list(widths) if sim.record == "all" else list(sim.record)
+    channels = sum(widths.get(n, 3) for n in names)
+    dtype_bytes = 4 if sim.record_dtype == "float32" else 8
+    return Estimate(
+        runs=runs, runs_in_memory=mem_runs, agents=agents, steps=steps, samples=samples, channels=channels,
+        dtype_bytes=dtype_bytes,
+        state_bytes=_STATE_COPIES * runs * agents * STATE_COLUMNS[paper] * 8.0,
+        record_bytes=_RECORD_COPIES * samples * mem_runs * agents * channels * dtype_bytes,
+        graph_bytes=_GRAPH_COPIES * agents * agents * 8.0,
+        run_field=run_field)
+
+
+def _steps_field(s: Any) -> str:
+    """``simulation.dt`` when the step is what makes the count large, else ``simulation.duration``."""
+    return "simulation.dt" if float(s.simulation.dt) < 1e-4 else "simulation.duration"
+
+
+def _culprit(s: Any, e: Estimate, *, memory: bool) -> str:
+    """The field to change: the largest part's factor furthest above a typical value."""
+    ratios = {"topology.followers": e.agents / 1e2, e.run_field: e.runs / 1e3}
+    if memory:
+        parts = {"graph": e.graph_bytes, "state": e.state_bytes, "records": e.record_bytes}
+        largest = max(parts, key=lambda k: parts[k])
+        if largest == "graph":
+            return "topology.followers"
+        if largest == "records":
+            rate_field = "simulation.record_rate_hz" if float(s.simulation.record_rate_hz) > 100.0 \
+                else "simulation.duration"
+            ratios[rate_field] = e.samples / 1e4
+    else:
+        ratios[_steps_field(s)] = e.steps / 1e5
+    return max(ratios, key=lambda k: ratios[k])
+
+
+def check(s: Any, *, allow_large: bool = False, runs_in_memory: int | None = None) -> Estimate:
+    """Refuse a scenario whose run set exceeds the limits (module docstring); return its estimate.
+
+    Raises
+    ------
+    ConfigError
+        Naming the field that makes the run set large and the limit, unless ``allow_large``;
+        always for step counts beyond ``2**53`` and for memory beyond what is available.
+    """
+    e = estimate(s, runs_in_memory=runs_in_memory)
+    lim = current_limits()
+    hint = "; reduce it or pass --allow-large (allow_large=True) to run it anyway"
+    if not e.steps <= MAX_STEPS_REPRESENTABLE:
+        raise ConfigError("simulation.dt", f"duration / dt = {e.steps:.3g} steps cannot be counted exactly "
+                          f"(limit 2^53)")
+    avail = available_memory()
+    if avail is not None and e.total_bytes > avail:
+        raise ConfigError(_culprit(s, e, memory=True),
+                          f"the run set needs ~{_gb(e.total_bytes)} (state {_gb(e.state_bytes)}, records "
+                          f"{_gb(e.record_bytes)}, graph {_gb(e.graph_bytes)}), more than the available memory "
+                          f"{_gb(avail)}")
+    if allow_large:
+        return e
+    if e.runs > lim.runs:
+        raise ConfigError(e.run_field, f"{e.runs:.4g} runs exceed the limit of {lim.runs:.4g} runs per run set "
+                          f"(use a sweep in chunks){hint}")
+    if lim.memory_bytes is not None and e.total_bytes > lim.memory_bytes:
+        raise ConfigError(_culprit(s, e, memory=True),
+                          f"the run set needs ~{_gb(e.total_bytes)} (state {_gb(e.state_bytes)}, records "
+                          f"{_gb(e.record_bytes)} for {e.runs_in_memory:.4g} runs x {e.agents:.4g} agents x "
+                          f"{e.samples:.4g} samples x {e.channels} channels, graph {_gb(e.graph_bytes)}), more than "
+                          f"the limit {_gb(lim.memory_bytes)}{hint}")
+    if e.agent_steps > lim.agent_steps:
+        raise ConfigError(_culprit(s, e, memory=False),
+                          f"{e.agent_steps:.3g} agent-steps ({e.runs:.4g} runs x {e.agents:.4g} agents x "
+                          f"{e.steps:.4g} steps) exceed the work limit of {lim.agent_steps:.3g}{hint}")
+    return e
+
+
+def check_dense_graph(n_nodes: float, *, field: str = "topology.followers") -> None:
+    """Refuse a dense ``n_nodes x n_nodes`` float64 matrix that cannot fit in the available memory.
+
+    Used by :class:`quadswarm.graph.Topology` before it allocates its adjacency (a hard limit:
+    :func:`check` applies the softer one at load time).
+    """
+    need = _GRAPH_COPIES * float(n_nodes) ** 2 * 8.0
+    avail = available_memory()
+    if avail is not None and need > avail:
+        raise ConfigError(field, f"{float(n_nodes) - 1:.4g} followers need a dense {float(n_nodes):.4g}^2 adjacency "
+                          f"of ~{_gb(need)}, more than the available memory {_gb(avail)}")

@@ -1,0 +1,248 @@
+"""Hostile scenario files: every one is a one-line ``error: field: message`` and exit 2.
+
+Found by a fuzzer: non-finite numbers in integer fields, deep nesting, sizes that cannot fit in
+memory, files that are not UTF-8 or not text, empty files, lists and scalars at the top level,
+duplicate keys, huge integers and strings, YAML alias bombs.  Sizes are refused before anything
+is allocated (quadswarm.limits).
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+import yaml
+
+from quadswarm.cli import main
+from quadswarm.scenarios.loader import builtin_text
+
+
+def base(name: str = "paper-000-feasibility") -> dict:
+    return yaml.safe_load(builtin_text(name))
+
+
+def write_yaml(tmp_path: Path, data) -> Path:
+    p = tmp_path / "s.yaml"
+    p.write_text(yaml.dump(data, Dumper=getattr(yaml, "CSafeDumper", yaml.SafeDumper)))  # libyaml: long strings
+    return p
+
+
+def expect_exit_2(capsys, argv: list[str], field: str) -> str:
+    code = main(argv)
+    err = capsys.readouterr().err
+    lines = [ln for ln in err.splitlines() if ln.strip()]
+    assert code == 2, err
+    assert len(lines) == 1, err
+    assert lines[0].startswith(f"error: {field}"), err
+    assert "Traceback" not in err and len(lines[0]) < 1000
+    return lines[0]
+
+
+def run_argv(p: Path, tmp_path: Path) -> list[str]:
+    return ["run", str(p), "--out", str(tmp_path / "out"), "--quiet", "--no-figures"]
+
+
+def mutated(name: str, path: tuple, value):
+    d = base(name)
+    node = d
+    for k in path[:-1]:
+        node = node[k]
+    node[path[-1]] = value
+    return d
+
+
+INTEGER_FIELD_CASES = [
+    (("topology", "edges"), [[1, math.inf], [2, 3], [3, 4], [4, 1]], "topology.edges[0]"),
+    (("topology", "edges"), [[1, 2], [math.nan, 3], [3, 4], [4, 1]], "topology.edges[1]"),
+    (("topology", "edges"), [[1, 2], [2, 3], [3, 4], [4, -math.inf]], "topology.edges[3]"),
+    (("topology", "leader_links"), [[math.inf, 1.0]], "topology.leader_links[0]"),
+    (("topology", "leader_links"), [[1, math.nan]], "topology.leader_links[0]"),
+]
+
+
+@pytest.mark.parametrize("path,value,field", INTEGER_FIELD_CASES)
+def test_non_finite_numbers_in_integer_fields(tmp_path, capsys, path, value, field):
+    p = write_yaml(tmp_path, mutated("paper-000-feasibility", path, value))
+    expect_exit_2(capsys, run_argv(p, tmp_path), field)
+    assert not (tmp_path / "out" / "result.nc").exists()
+
+
+def test_deeply_nested_yaml(tmp_path, capsys):
+    p = tmp_path / "deep.yaml"
+    p.write_text("name: deep\nvehicle: " + "[" * 100_000 + "]" * 100_000 + "\n")
+    expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+    p.write_text("name: deep\nvehicle:\n" + "".join("  " * k + f"k{k}:\n" for k in range(1, 3000)))
+    expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+
+
+@pytest.mark.parametrize("followers", [10**12, 10**7, 2**62])
+def test_huge_follower_counts_are_refused_before_allocation(tmp_path, capsys, followers):
+    d = mutated("paper-000-feasibility", ("topology", "followers"), followers)
+    p = write_yaml(tmp_path, d)
+    for cmd in (run_argv(p, tmp_path), ["bounds", str(p)]):
+        expect_exit_2(capsys, cmd, "topology.followers")
+
+
+def test_huge_paper002_follower_count(tmp_path, capsys):
+    p = write_yaml(tmp_path, mutated("paper-002-open", ("topology", "followers"), 10**9))
+    expect_exit_2(capsys, ["gains", str(p)], "topology.followers")
+
+
+@pytest.mark.parametrize("path,value,field", [
+    (("simulation", "dt"), 1e-300, "simulation.dt"),                         # 3.6e303 steps
+    (("simulation", "dt"), 1e-10, "simulation.dt"),                          # 2e11 steps x 5 agents
+    (("comparison", "monte_carlo", "draws"), 10**9, "comparison.monte_carlo.draws"),
+    (("comparison", "ranges"), [[0, k + 1] for k in range(2000)], "comparison.ranges"),
+])
+def test_work_and_run_counts_beyond_the_limits(tmp_path, capsys, path, value, field):
+    name = "paper-000-comparison" if path[0] == "comparison" else "paper-000-feasibility"
+    d = mutated(name, path, value)
+    if path[-1] == "ranges":
+        d["comparison"]["special_sets"] = {}
+    expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), field)
+
+
+def test_records_beyond_memory_name_the_record_rate(tmp_path, capsys):
+    d = base("paper-000-comparison")
+    d["simulation"].update({"duration": 3600.0, "dt": 0.001, "record_rate_hz": 1000.0, "record": "all"})
+    line = expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), "simulation.record_rate_hz")
+    # ~7.6 TB: beyond the available memory of any test machine, so refused even with --allow-large
+    assert "GB" in line and "available memory" in line
+
+
+def test_not_utf8_binary_and_empty_files(tmp_path, capsys):
+    p = tmp_path / "s.yaml"
+    p.write_bytes(builtin_text("paper-000-feasibility").encode("utf-16"))
+    assert "not UTF-8" in expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+    p.write_bytes("name: caf\u00e9\n".encode("latin-1"))
+    expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+    p.write_bytes(bytes(range(256)) * 8)
+    expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+    p.write_bytes(b"\x00\x01\x02name: x\n")
+    expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+    p.write_bytes(b"")
+    assert "empty" in expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+    p.write_text("# only a comment\n")
+    expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+
+
+@pytest.mark.parametrize("text", ["- 1\n- 2\n", "42\n", "just a string\n", "null\n", "[]\n", "!!binary aGVsbG8=\n"])
+def test_top_level_that_is_not_a_mapping(tmp_path, capsys, text):
+    p = tmp_path / "s.yaml"
+    p.write_text(text)
+    expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+
+
+def test_duplicate_keys(tmp_path, capsys):
+    text = builtin_text("paper-000-feasibility").replace("  mass: 2.0", "  mass: 2.0\n  mass: 3.0", 1)
+    assert text.count("mass:") == 2
+    p = tmp_path / "s.yaml"
+    p.write_text(text)
+    line = expect_exit_2(capsys, run_argv(p, tmp_path), "vehicle.mass")
+    assert "duplicate" in line
+
+
+def test_very_long_strings_and_huge_integers(tmp_path, capsys):
+    d = base()
+    d["coordination"]["protocol"] = "x" * 2_000_000
+    expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), "coordination.protocol")
+    d = base()
+    d["vehicle"]["m" * 1_000_000] = 1.0
+    expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), "vehicle.mmmm")
+    p = tmp_path / "s.yaml"
+    p.write_text(builtin_text("paper-000-feasibility").replace("p: 4,", "p: " + "4" * 6000 + ",", 1))
+    expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+    p.write_text(builtin_text("paper-000-feasibility").replace("p: 4,", "p: " + "3" * 3000 + ",", 1))  # odd
+    expect_exit_2(capsys, run_argv(p, tmp_path), "coordination.fixed_time.p")
+
+
+def test_alias_bomb_and_recursive_alias(tmp_path, capsys):
+    lines = ["a0: &a0 [1, 2, 3, 4, 5, 6, 7, 8, 9]"]
+    for k in range(1, 9):
+        prev = f"*a{k - 1}"
+        lines.append(f"a{k}: &a{k} [{', '.join([prev] * 9)}]")
+    p = tmp_path / "bomb.yaml"
+    p.write_text("\n".join(lines) + "\nname: bomb\n")
+    assert "values" in expect_exit_2(capsys, run_argv(p, tmp_path), "a")
+    p.write_text("name: x\nloop: &l [*l]\n")
+    assert "refers to itself" in expect_exit_2(capsys, run_argv(p, tmp_path), "loop")
+
+
+def test_oversized_file(tmp_path, capsys):
+    p = tmp_path / "big.yaml"
+    p.write_text(builtin_text("paper-000-feasibility") + "#" * (17 * 2**20) + "\n")
+    assert "MiB" in expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
+
+
+def test_bad_override_values(tmp_path, capsys):
+    expect_exit_2(capsys, ["run", "paper-000-feasibility", "--out", str(tmp_path / "o"), "--quiet",
+                           "--set", "topology.edges=[[1, .inf], [2, 3]]"], "topology.edges[0]")
+    expect_exit_2(capsys, ["run", "paper-000-feasibility", "--out", str(tmp_path / "o"), "--quiet",
+                           "--set", "topology.followers=" + "[" * 1000], "topology.followers")
+
+
+# ----------------------------------------------------------------------------- the limits themselves
+def test_allow_large_lets_a_large_but_possible_run_set_through():
+    from quadswarm import limits
+    from quadswarm.errors import ConfigError
+    from quadswarm.scenarios.loader import load_scenario
+
+    need = limits.estimate(load_scenario("paper-000-comparison")).total_bytes
+    with limits.override(memory_bytes=need / 2):
+        with pytest.raises(ConfigError) as e:
+            load_scenario("paper-000-comparison")
+        # the paper's own sizes: any of the fields that set them may be named
+        assert e.value.field in ("comparison.ranges", "comparison.monte_carlo.draws", "simulation.record_rate_hz",
+                                 "simulation.duration")
+        load_scenario("paper-000-comparison", allow_large=True)
+    with limits.override(agent_steps=1e3):
+        with pytest.raises(ConfigError):
+            load_scenario("paper-000-feasibility")
+
+
+def test_allow_large_flag_on_the_cli(capsys):
+    from quadswarm import limits
+
+    with limits.override(agent_steps=10.0):                  # feasibility: 5 agents x 10 000 steps
+        expect_exit_2(capsys, ["bounds", "paper-000-feasibility"], "simulation.duration")
+        assert main(["bounds", "paper-000-feasibility", "--allow-large"]) == 0
+
+
+def test_the_estimate_matches_a_simulated_recording():
+    """Records: samples x runs x agents x channels x dtype size, counted from a real result."""
+    from quadswarm import limits
+    from quadswarm.scenarios import build_run_set
+    from quadswarm.scenarios.loader import load_scenario, with_overrides
+    from quadswarm.sim.runner import simulate
+
+    s = with_overrides(load_scenario("paper-000-feasibility"), {"simulation.duration": 0.1,
+                                                               "simulation.record": ["position", "thrust"]})
+    ds = simulate(build_run_set(s))
+    e = limits.estimate(s)
+    channels = sum(int(ds[v].size // (ds.sizes["time"] * ds.sizes["run"] * ds.sizes["agent"]))
+                   for v in ("position", "thrust"))
+    assert e.samples == ds.sizes["time"] and e.channels == channels
+    assert e.record_bytes == 2 * ds.sizes["time"] * ds.sizes["run"] * ds.sizes["agent"] * channels * 8
+    assert e.graph_bytes == 3 * ds.sizes["agent"] ** 2 * 8
+    assert e.agent_steps == ds.sizes["agent"] * round(0.1 / s.simulation.dt)
+
+
+def test_channel_widths_are_the_models():
+    from quadswarm import limits
+    from quadswarm.sim import flatness_formation, hierarchical
+    from quadswarm.vehicles import rigid_body
+
+    for paper, mod in (("000", hierarchical), ("002", flatness_formation)):
+        widths = {k: w for k, (_, w) in {**mod.STATE_CHANNELS, **mod.DIAG_CHANNELS}.items()}
+        assert limits.CHANNEL_WIDTHS[paper] == widths
+    assert limits.STATE_COLUMNS == {"000": hierarchical.N_STATE, "002": rigid_body.N_STATE}
+
+
+def test_graph_refuses_a_dense_matrix_that_cannot_fit_before_allocating():
+    from quadswarm.errors import ConfigError
+    from quadswarm.graph import Topology
+
+    with pytest.raises(ConfigError) as e:
+        Topology.from_edges(10**8, [[1, 2]], [[1]])
+    assert e.value.field == "topology.followers"
