@@ -70,12 +70,16 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"wrote {out / 'result.nc'} and {out / 'metrics.json'} ({ds.sizes['run']} run(s), "
           f"{ds.sizes['time']} samples)")
     if s.paper == "002":
+        def num(m: dict, key: str, fmt: str, scale: float = 1.0, unit: str = "") -> str:
+            v = m.get(key)
+            return "n/a (not recorded)" if v is None else f"{scale * v:{fmt}}{unit}"
+
         for name, m in metrics["presets"].items():
-            st = m["formation_settle_time_s"]
-            settle = "never" if st is None or math.isinf(st) else f"{st:.2f} s"
-            print(f"  {name}: final formation error {m['final_formation_error_m']:.3g} m, settles (0.05 m) at "
-                  f"{settle}, min distance {m['min_pairwise_distance_m']:.3f} m, "
-                  f"motor saturation {100 * m['motor_saturation_fraction']:.2f} %")
+            st = m.get("formation_settle_time_s")
+            settle = "n/a" if st is None else "never" if math.isinf(st) else f"{st:.2f} s"
+            print(f"  {name}: final formation error {num(m, 'final_formation_error_m', '.3g', unit=' m')}, settles "
+                  f"(0.05 m) at {settle}, min distance {num(m, 'min_pairwise_distance_m', '.3f', unit=' m')}, "
+                  f"motor saturation {num(m, 'motor_saturation_fraction', '.2f', 100.0, ' %')}")
     elif ds.sizes["run"] == 1:
         m = metrics[0]
         for k in ("convergence_time_s@0.05", "velocity_consensus_time_s", "final_formation_error_m", "max_tilt_deg"):

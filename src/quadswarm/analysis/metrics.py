@@ -6,12 +6,34 @@ All functions take recorded arrays (numpy or xarray) with the layout of
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import functools
+import warnings
+from collections.abc import Callable, Sequence
+from typing import TypeVar
 
 import numpy as np
 import xarray as xr
 
+F = TypeVar("F", bound=Callable)
+
+
+def quiet_numpy(fn: F) -> F:
+    """Run ``fn`` without numpy's floating-point warnings (overflow in norms, all-NaN slices).
+
+    For metric functions that expect and handle NaN / inf (the recording of a diverged run is NaN
+    after its divergence; a far-away run overflows a norm to inf): the results say so, a warning
+    printed to the user would not.
+    """
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)
+            return fn(*args, **kwargs)
+    return wrapper  # type: ignore[return-value]
+
+
 __all__ = [
+    "quiet_numpy",
     "settling_time",
     "adjacent_distances",
     "adjacent_distance_error",
@@ -100,6 +122,7 @@ def tilt(attitude: xr.DataArray) -> np.ndarray:
     return np.arccos(np.clip(np.cos(a[..., 0]) * np.cos(a[..., 1]), -1.0, 1.0))
 
 
+@quiet_numpy
 def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]], d_star: float | None,
                 epsilons: Sequence[float] = (0.05, 0.02), velocity_epsilon: float = 0.05) -> list[dict]:
     """Per-run metrics of a paper-000 result, as a list of dicts (one per run).

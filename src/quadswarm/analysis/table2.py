@@ -45,7 +45,7 @@ def table2_rows(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
         if m["draw"] != -1:
             continue
         rows.append({"range": m["range"], "protocol": m["protocol"], "preset": m["preset"],
-                     "convergence_time_s": as_float(m[key]) if m["status"] == 0 else math.inf,
+                     "convergence_time_s": as_float(m.get(key)) if m["status"] == 0 else math.inf,
                      "paper_s": PAPER_TABLE2.get((m["range"], m["protocol"])),
                      "status": m["status"]})
     order = {r: k for k, r in enumerate(RANGES)}
@@ -81,7 +81,7 @@ def monte_carlo_stats(metrics: Iterable[dict], key: str = KEY) -> list[dict]:
     for m in metrics:
         if m["draw"] < 0:
             continue
-        v = as_float(m[key]) if m["status"] == 0 else math.inf
+        v = as_float(m.get(key)) if m["status"] == 0 else math.inf
         groups.setdefault((m["preset"], m["protocol"], m["range"]), []).append(v)
     order = {r: k for k, r in enumerate(RANGES)}
     out = []
@@ -151,7 +151,7 @@ def criteria_comparison(rows: Sequence[dict], mc: Sequence[dict], per_draw: Sequ
         by = {}
         for m in per_draw:
             if m["draw"] >= 0 and m["preset"] == preset:
-                v = as_float(m[key]) if m["status"] == 0 else math.inf
+                v = as_float(m.get(key)) if m["status"] == 0 else math.inf
                 by.setdefault((m["range"], m["draw"]), {})[m["protocol"]] = v
         n = len(by)
         n1 = sum(1 for d in by.values() if d.get("fixed-time", math.inf) < 4.0)

@@ -37,7 +37,7 @@ def _quintic_blend(a: np.ndarray, b: np.ndarray, t0: float, t1: float) -> Piecew
     d = np.asarray(b, float) - np.asarray(a, float)
     coeffs = np.zeros((1, 3, 6))
     for n in range(6):
-        coeffs[0, :, n] = d * _MIN_JERK[n] / T**n
+        coeffs[0, :, n] = d * _MIN_JERK[n] * (1.0 / T) ** n   # no overflow for a long T: tends to 0
     coeffs[0, :, 0] += np.asarray(a, float)
     return PiecewisePolynomial(np.array([t0, t1]), coeffs)
 
@@ -215,6 +215,11 @@ def build_runs_002(s: Scenario002) -> RunSet002:
         leader = plan.trajectory
         ext = s.simulation.extend_to_plan_s
         if ext is not None and plan.total_duration + ext > s.simulation.duration:
+            from .loader import MAX_DURATION_S
+            if plan.total_duration + ext > MAX_DURATION_S:
+                raise ConfigError("simulation.extend_to_plan_s",
+                                  f"the plan lasts {plan.total_duration:.4g} s: the simulation extended to it would "
+                                  f"exceed {MAX_DURATION_S:g} s (set extend_to_plan_s: null or a faster leader)")
             s = s.model_copy(update={"simulation": s.simulation.model_copy(
                 update={"duration": float(np.ceil(plan.total_duration + ext))})})
     else:

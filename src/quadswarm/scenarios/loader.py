@@ -16,6 +16,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 from pydantic import ValidationError
 
@@ -26,8 +27,10 @@ from .models import Scenario
 
 __all__ = ["builtin_names", "builtin_text", "load_scenario", "parse_scenario", "scenario_to_yaml",
            "with_overrides", "parse_override",
-           "range_label", "topology_of", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_VALUES"]
+           "range_label", "topology_of", "MAX_FILE_BYTES", "MAX_DEPTH", "MAX_VALUES", "MAX_DURATION_S"]
 
+#: the longest simulation the models accept (``simulation.duration <= 3600`` s)
+MAX_DURATION_S = 3600.0
 #: largest scenario file read, bytes
 MAX_FILE_BYTES = 16 * 2**20
 #: deepest nesting of mappings and lists in a scenario file
@@ -97,6 +100,12 @@ def topology_of(s: Scenario) -> Topology:
     return topo
 
 
+def _check_record(s) -> None:
+    rec = s.simulation.record
+    if rec != "all" and not rec:
+        raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
+
+
 def _cross_check(s: Scenario) -> None:
     n = s.topology.followers
     topology_of(s)
@@ -113,6 +122,7 @@ def _cross_check(s: Scenario) -> None:
         raise ConfigError("initial.velocities", f"needs one velocity per follower ({n})")
     if s.simulation.duration < s.simulation.dt:
         raise ConfigError("simulation.duration", "must be at least one step dt")
+    _check_record(s)
     c = s.comparison
     if c is not None:
         if len(c.unit_offsets) != n:
@@ -141,6 +151,28 @@ def _cross_check_002(s) -> None:
                           f"got {len(s.initial.positions)}")
     if s.simulation.duration < s.simulation.dt:
         raise ConfigError("simulation.duration", "must be at least one step dt")
+    _check_record(s)
+    ld = s.leader
+    if ld.kind == "minco":
+        dist = float(np.linalg.norm(np.subtract(ld.goal, ld.start)))
+        for field, speed, what in (
+                ("leader.planner.v_max", ld.planner.v_max, "the plan"),
+                ("leader.planner.initial_speed", ld.planner.initial_speed * ld.planner.v_max,
+                 "the planner's initial guess (initial_speed x v_max)")):
+            if dist / speed > MAX_DURATION_S:
+                raise ConfigError(field, f"{what} needs at least {dist / speed:.3g} s for the {dist:.3g} m from "
+                                  f"start to goal at {speed:.3g} m/s, longer than the longest simulation "
+                                  f"({MAX_DURATION_S:g} s)")
+    elif ld.duration < s.simulation.dt:
+        raise ConfigError("leader.duration", f"{ld.duration:g} s is shorter than one step dt = {s.simulation.dt:g} s")
+    tr = s.formation.transition
+    if tr is not None:
+        if tr.end - tr.start < s.simulation.dt:
+            raise ConfigError("formation.transition.end", f"the transition lasts {tr.end - tr.start:.3g} s, less "
+                              f"than one step dt = {s.simulation.dt:g} s")
+        if tr.end > MAX_DURATION_S:
+            raise ConfigError("formation.transition.end", f"{tr.end:g} s is after the longest simulation "
+                              f"({MAX_DURATION_S:g} s)")
     if s.vehicle.motors and s.vehicle.motor_time_constant < s.simulation.dt:
         raise ConfigError("vehicle.motor_time_constant", f"{s.vehicle.motor_time_constant:g} s is shorter than the "
                           f"step dt = {s.simulation.dt:g} s (explicit RK4 on the motor lag needs dt < 2.78 tau)")

@@ -33,9 +33,15 @@ RUNNING = 0
 DIVERGED_NONFINITE = 1
 DIVERGED_ATTITUDE = 2
 DIVERGED_BOUND = 3
+#: set after the kernel (``sim.runner.check_recording``): a run the kernel reported ok recorded a
+#: non-finite value (e.g. a diagnostic channel) or a position beyond ``runner.POSITION_BOUND_M``
+DIVERGED_RECORD_NONFINITE = 4
+DIVERGED_POSITION = 5
 STATUS_NAMES = {RUNNING: "ok", DIVERGED_NONFINITE: "diverged: non-finite state",
                 DIVERGED_ATTITUDE: "diverged: attitude beyond limit",
-                DIVERGED_BOUND: "diverged: state beyond bound"}
+                DIVERGED_BOUND: "diverged: state beyond bound",
+                DIVERGED_RECORD_NONFINITE: "diverged: non-finite record",
+                DIVERGED_POSITION: "diverged: position beyond bound"}
 
 
 @njit

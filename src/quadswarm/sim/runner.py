@@ -24,7 +24,7 @@ from .. import __version__
 from . import engine
 from .compile_notice import compile_notice
 
-__all__ = ["ModelSpec", "simulate", "channel_layout"]
+__all__ = ["ModelSpec", "simulate", "channel_layout", "check_recording", "POSITION_BOUND_M"]
 
 #: extra dimension names of a channel by its width
 _DIMS = {3: ("axis",), 4: ("rotor",), 9: ("row", "col")}
@@ -147,7 +147,69 @@ def simulate(runs: Any, *, progress: bool = False, chunks: int = 50, lanes_min_r
                     bar.update(int(s1 - s0))
     if bar is not None:
         bar.close()
+    check_recording(rec, layout, rec_every * dt, status, status_time, status_agent)
     return _to_dataset(runs, spec, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent)
+
+
+#: |position| (m) beyond which a run the kernel reported ok is marked diverged (``check_recording``)
+POSITION_BOUND_M = 1e6
+
+
+def check_recording(rec: np.ndarray, layout: list[tuple[str, int, int]], rec_dt: float, status: np.ndarray,
+                    status_time: np.ndarray, status_agent: np.ndarray, *,
+                    position_bound: float = POSITION_BOUND_M, block: int = 256) -> np.ndarray:
+    """Mark runs the kernel reported ok whose recording is not a valid flight (in place).
+
+    The kernels check the *state* for finiteness (and model bounds) at every step; this final
+    check covers what they do not see: a non-finite value in any recorded channel (diagnostics
+    included, or a float32 overflow) -> ``engine.DIVERGED_RECORD_NONFINITE``, and a position of
+    norm above ``position_bound`` -> ``engine.DIVERGED_POSITION``, with the time and agent of the
+    first such sample (non-finite first when both occur in the same sample).
+
+    Parameters
+    ----------
+    rec : (T, R, A, C) float
+        The recording (``NaN`` where a diverged run stopped; only ok runs are examined).
+    layout
+        ``(name, column, width)`` of the channels in ``rec``'s last axis (:func:`channel_layout`).
+    rec_dt
+        Sampling period of ``rec``, s.
+    status, status_time, status_agent : (R,)
+        Run status codes, time (s) and agent, updated in place.
+    position_bound
+        Largest admissible ``|p_i|``, m.
+    block
+        Samples examined at once (bounds the temporary boolean arrays).
+
+    Returns
+    -------
+    (R,) bool
+        The runs marked now.
+    """
+    ok = status == engine.RUNNING
+    found = np.zeros(status.shape, bool)
+    if rec.size == 0 or not ok.any():
+        return found
+    pos, col = None, 0
+    for name, _, w in layout:
+        if name == "position":
+            pos = slice(col, col + w)
+        col += w
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k0 in range(0, rec.shape[0], block):
+            blk = rec[k0:k0 + block]
+            nonfinite = ~np.isfinite(blk).all(axis=-1)                      # (B, R, A)
+            far = (np.linalg.norm(blk[..., pos], axis=-1) > position_bound) if pos is not None \
+                else np.zeros_like(nonfinite)
+            hit = (nonfinite | far) & (ok & ~found)[None, :, None]
+            for r in np.flatnonzero(hit.any(axis=(0, 2))):
+                k = int(np.argmax(hit[:, r].any(axis=-1)))
+                a = int(np.argmax(hit[k, r]))
+                status[r] = engine.DIVERGED_RECORD_NONFINITE if nonfinite[k, r, a] else engine.DIVERGED_POSITION
+                status_time[r] = (k0 + k) * rec_dt
+                status_agent[r] = a
+                found[r] = True
+    return found
 
 
 def _to_dataset(runs, spec: ModelSpec, rec: np.ndarray, layout, n_rec: int, rec_dt: float,

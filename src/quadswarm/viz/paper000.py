@@ -190,7 +190,8 @@ def _last_finite(p: np.ndarray) -> np.ndarray | None:
 
 
 def _missing(ax, what: str) -> None:
-    ax.text(0.5, 0.5, what, transform=ax.transAxes, ha="center", va="center", color="0.4")
+    text = getattr(ax, "text2D", ax.text)      # a 3-D axes places 2-D text with text2D
+    text(0.5, 0.5, what, transform=ax.transAxes, ha="center", va="center", color="0.4")
 
 
 # --------------------------------------------------------------------------------------
@@ -236,7 +237,10 @@ def _draw_paths3d(ax, ds: xr.Dataset, r: int, *, legend: bool = True, formation:
 
 def _panel_a(fb: FigureBase, ds: xr.Dataset, r: int) -> None:
     ax = fb.add_subplot(projection="3d")
-    _draw_paths3d(ax, ds, r)
+    if "position" not in ds:
+        _missing(ax, "position not recorded")
+    else:
+        _draw_paths3d(ax, ds, r)
     ax.set_title("(a) trajectories of the quadrotors and the leader" + _status_note(ds, r), fontsize=10)
 
 
@@ -449,8 +453,9 @@ def fig6(ds: xr.Dataset, preset: str = "repro", *, range: str = "(10,20)",  # no
         ax = fig.add_subplot(1, len(protocols), k + 1, projection="3d")
         axs.append(ax)
         idx = select_runs(ds, protocol=proto, preset=preset, range=range, draw=draw)
-        if idx.size == 0:
-            ax.set_title(f"({chr(97 + k)}) {protocol_label(proto)}: no such run", fontsize=10)
+        if idx.size == 0 or "position" not in ds:
+            ax.set_title(f"({chr(97 + k)}) {protocol_label(proto)}: "
+                         f"{'no such run' if idx.size == 0 else 'position not recorded'}", fontsize=10)
             continue
         r = int(idx[0])
         pts.append(_draw_paths3d(ax, ds, r, legend=(k == 0)))
@@ -479,6 +484,8 @@ def _metrics(ds: xr.Dataset, eps: float, runs: np.ndarray | None = None) -> list
     pairs, d_star = formation_spec(ds)
     keep = [v for v in ("position", "status") if v in ds]
     sub = ds[keep]
+    if "time" not in sub.coords:                   # no position recorded: the time axis still matters
+        sub = sub.assign_coords(time=ds.time)
     if runs is not None:
         sub = sub.isel(run=runs)
     if "status" not in sub:
