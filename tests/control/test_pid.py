@@ -105,3 +105,40 @@ def test_tilt_cone_holds_without_the_thrust_floor():
     u, phi, theta = thrust_and_attitude(3.0, -2.0, -20.0, 0.0, 0.0, 0.0, VP, row)
     tilt = math.acos(math.cos(phi) * math.cos(theta))
     assert tilt <= math.radians(70.0) + 1e-9 and u >= 0.0
+
+
+_WRAP_HUGE = """
+import math, sys
+from quadswarm.control.pid import wrap
+for a in (1e300, -1e300, 2.0 ** 60, 1e20, -7e16):
+    w = wrap(a)
+    assert -math.pi < w <= math.pi, (a, w)
+assert math.isnan(wrap(math.inf)) and math.isnan(wrap(math.nan))
+print("done")
+"""
+
+
+def test_wrap_terminates_for_huge_angles():
+    """wrap(1e300) looped forever (a - 2 pi == a): a run with an inertia of 1e300 kg m^2 hung the kernel.
+
+    In a subprocess with a timeout: the compiled loop cannot be interrupted in-process.
+    """
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-c", _WRAP_HUGE], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0 and r.stdout.strip() == "done", r.stderr[-2000:]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-3 * math.pi, 3 * math.pi))
+def test_wrap_is_unchanged_near_the_range(a):
+    """For |a| <= 3 pi wrap is the plain loop it always was (bit for bit): no result of a normal run moves."""
+    from quadswarm.control.pid import wrap
+
+    ref = a
+    while ref > math.pi:
+        ref -= 2.0 * math.pi
+    while ref <= -math.pi:
+        ref += 2.0 * math.pi
+    assert wrap(a) == ref

@@ -154,7 +154,14 @@ def torques(u_phi, u_theta, u_psi, p, q, r, vp):
 
 @njit
 def wrap(a: float) -> float:
-    """Wrap an angle to (-pi, pi] (cheap for angles already near that range)."""
+    """Wrap an angle to (-pi, pi] (cheap for angles already near that range).
+
+    Far outside (|a| > 3 pi) it first takes the exact ``np.fmod(a, 2 pi)``: subtracting 2 pi from an
+    angle of 1e300 rad changes nothing, so the loops alone never ended (a run with an absurd
+    inertia hung the kernel).  ``inf`` gives NaN (the run is then reported non-finite).
+    """
+    if a > 3.0 * math.pi or a < -3.0 * math.pi:
+        a = np.fmod(a, 2.0 * math.pi)
     while a > math.pi:
         a -= 2.0 * math.pi
     while a <= -math.pi:
