@@ -19,6 +19,11 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
   (leader + N - 1 followers on a 1 m lattice, every follower hears the leader, chain among
   followers), N = 1, 10, 100, 1000, 10000, against the numpy reference in the same run.
 
+Each line is printed (and flushed) as soon as its case finishes, so a piped run shows progress.
+``--quick`` is a smoke test of a few minutes at most (under 2 on this machine with the compiled
+code cached): the smaller cases only (batches of 5-1000 agent-runs, the 101-agent ring, paper-002
+with 2-100 agents), fewer steps, best of 2 calls; its lines have the same keys.
+
 Agents are counted including the virtual leader.  Numbers are for one thread unless
 ``--threads`` says otherwise.  A timed call is a whole ``simulate`` (set-up, kernel, result
 assembly) of at least 200 steps, so that the set-up -- reported separately as ``setup_s``, the
@@ -65,12 +70,12 @@ def _formation_002(n_agents: int):
     return with_overrides(s, over)
 
 
-def _time_002(n_agents: int, steps: int, with_ref: bool) -> dict:
+def _time_002(n_agents: int, steps: int, with_ref: bool, repeat: int = 5) -> dict:
     s = _formation_002(n_agents)
     dt = s.simulation.dt
     s = with_overrides(s, {"simulation.duration": steps * dt, "simulation.record_rate_hz": 1.0 / (steps * dt)})
     rs = build_runs_002(s)
-    first, best = _first_and_best(lambda: simulate(rs, chunks=1))
+    first, best = _first_and_best(lambda: simulate(rs, chunks=1), repeat)
     row = {"scenario": "paper-002-formation", "agents": rs.n_agents, "runs": 1, "steps": steps,
            "agent_steps_per_s": rs.n_agents * steps / best, "closed_loop_steps_per_s": steps / best,
            "seconds": best, "first_call_s": first}
@@ -140,76 +145,88 @@ def _first_and_best(fn, repeat: int = 5) -> tuple[float, float]:
     return first, best
 
 
-def _time_kernel(rs, steps: int, dt: float = 0.002) -> tuple[float, float]:
-    """Seconds for ``steps`` steps (best of 5) and the first call's time (compile or cache load)."""
+def _time_kernel(rs, steps: int, dt: float = 0.002, repeat: int = 5) -> tuple[float, float]:
+    """Seconds for ``steps`` steps (best of ``repeat``) and the first call's time (compile or cache load)."""
     s = rs.scenario
     s2 = with_overrides(s, {"simulation.duration": steps * dt, "simulation.dt": dt,
-                            "simulation.record_rate_hz": 1.0 / (steps * dt)})
+                            "simulation.record_rate_hz": 1.0 / (steps * dt)}, allow_large=True)
     rs2 = type(rs)(**{**rs.__dict__, "scenario": s2})
-    first, best = _first_and_best(lambda: simulate(rs2, chunks=1))
+    first, best = _first_and_best(lambda: simulate(rs2, chunks=1), repeat)
     return best, first
+
+
+def _emit(row: dict, as_json: bool) -> None:
+    """Print one result line now (flushed: a piped run shows each case as it finishes)."""
+    if as_json:
+        print(json.dumps(row), flush=True)
+        return
+    extra = f"  x{row['speedup_vs_numpy']:.1f} vs numpy" if "speedup_vs_numpy" in row else ""
+    ctrl = f" [{row['controller']}]" if "controller" in row else ""
+    print(f"{row['scenario'] + ctrl:30s} agents={row['agents']:6d} runs={row['runs']:6d} steps={row['steps']:6d} "
+          f"{row['agent_steps_per_s'] / 1e6:8.2f} M agent-steps/s{extra}", flush=True)
+
+
+#: case sizes: (batch totals of agents x runs, ring followers, paper-002 agents)
+FULL_SIZES = ((5, 100, 1000, 10000, 100000), (100, 1000, 10000), (1, 10, 100, 1000, 10000))
+QUICK_SIZES = ((5, 100, 1000), (100,), (1, 10, 100))
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--json", action="store_true")
     ap.add_argument("--threads", type=int, default=1)
-    ap.add_argument("--quick", action="store_true", help="fewer steps (smoke test)")
+    ap.add_argument("--quick", action="store_true",
+                    help="smoke test: the smaller cases, fewer steps, best of 2 (a few minutes at most)")
     ap.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES),
                     help="which cases to time (default: all)")
     args = ap.parse_args()
     numba.set_num_threads(args.threads)
-    rows = []
-    budget = 5e5 if args.quick else 3e6  # agent-steps per timed call (best of 5)
+    budget = 2e5 if args.quick else 3e6  # agent-steps per timed call (best of `repeat`)
     min_steps = 50 if args.quick else MIN_STEPS
-    for total in (5, 100, 1000, 10000, 100000) if "paper-000-batch" in args.cases else ():
+    repeat = 2 if args.quick else 5
+    batch_sizes, ring_sizes, sizes_002 = QUICK_SIZES if args.quick else FULL_SIZES
+    for total in batch_sizes if "paper-000-batch" in args.cases else ():
         s, rs = _runs_for(total)
         agents, runs = rs.n_agents, rs.n_runs
         steps = int(max(min_steps, min(10000, budget / (agents * runs))))
-        sec, first = _time_kernel(rs, steps)
+        sec, first = _time_kernel(rs, steps, repeat=repeat)
         row = {"scenario": "paper-000-batch", "controller": "continuous", "agents": agents, "runs": runs,
                "steps": steps, "agent_steps_per_s": agents * runs * steps / sec,
                "closed_loop_steps_per_s": steps / sec, "seconds": sec, "first_call_s": first, "threads": args.threads}
         rs_s = _sampled(rs)
-        sec_s, first_s = _time_kernel(rs_s, steps)
-        setup_s = _time_kernel(rs_s, 2)[0]
+        sec_s, first_s = _time_kernel(rs_s, steps, repeat=repeat)
+        setup_s = _time_kernel(rs_s, 2, repeat=repeat)[0]
         if agents * runs <= 10000:
             ref_steps = max(20, min(400, int(2e5 / (agents * runs))))
+            if args.quick:
+                ref_steps = max(5, ref_steps // 10)
             t0 = time.perf_counter()
             simulate_reference(rs, ref_steps, 0.002)
             ref = (time.perf_counter() - t0) / ref_steps
             row["numpy_reference_agent_steps_per_s"] = agents * runs / ref
             row["speedup_vs_numpy"] = row["agent_steps_per_s"] / row["numpy_reference_agent_steps_per_s"]
-        rows.append(row)
-        rows.append({**{k: v for k, v in row.items() if "numpy" not in k}, "controller": "sampled",
-                     "agent_steps_per_s": agents * runs * steps / sec_s, "closed_loop_steps_per_s": steps / sec_s,
-                     "seconds": sec_s, "first_call_s": first_s, "setup_s": setup_s,
-                     "speedup_vs_continuous": sec / sec_s})
-    for n in (100, 1000, 10000) if "paper-000-ring" in args.cases else ():
+        _emit(row, args.json)
+        _emit({**{k: v for k, v in row.items() if "numpy" not in k}, "controller": "sampled",
+               "agent_steps_per_s": agents * runs * steps / sec_s, "closed_loop_steps_per_s": steps / sec_s,
+               "seconds": sec_s, "first_call_s": first_s, "setup_s": setup_s,
+               "speedup_vs_continuous": sec / sec_s}, args.json)
+    for n in ring_sizes if "paper-000-ring" in args.cases else ():
         s, rs = _ring_runs(n)
         steps = int(max(min_steps, min(10000, budget / rs.n_agents)))
-        sec, first = _time_kernel(rs, steps)
+        sec, first = _time_kernel(rs, steps, repeat=repeat)
         row = {"scenario": "paper-000-ring", "controller": "continuous", "agents": rs.n_agents, "runs": 1,
                "steps": steps, "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
                "threads": args.threads}
-        rows.append(row)
-        sec_s, first_s = _time_kernel(_sampled(rs), steps)
-        rows.append({**row, "controller": "sampled", "agent_steps_per_s": rs.n_agents * steps / sec_s,
-                     "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s})
-    for n in (1, 10, 100, 1000, 10000) if "paper-002-formation" in args.cases else ():
+        _emit(row, args.json)
+        sec_s, first_s = _time_kernel(_sampled(rs), steps, repeat=repeat)
+        _emit({**row, "controller": "sampled", "agent_steps_per_s": rs.n_agents * steps / sec_s,
+               "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s}, args.json)
+    for n in sizes_002 if "paper-002-formation" in args.cases else ():
         n_eff = max(n, 2)  # N = 1: the leader alone needs one follower in a formation; reported as 2 agents
         steps = int(max(50, min(20000, budget / n_eff)))
-        row = _time_002(n_eff, steps, with_ref=True)
+        row = _time_002(n_eff, steps, with_ref=True, repeat=repeat)
         row["threads"] = args.threads
-        rows.append(row)
-    for r in rows:
-        if args.json:
-            print(json.dumps(r))
-        else:
-            extra = f"  x{r['speedup_vs_numpy']:.1f} vs numpy" if "speedup_vs_numpy" in r else ""
-            ctrl = f" [{r['controller']}]" if "controller" in r else ""
-            print(f"{r['scenario'] + ctrl:30s} agents={r['agents']:6d} runs={r['runs']:6d} steps={r['steps']:6d} "
-                  f"{r['agent_steps_per_s'] / 1e6:8.2f} M agent-steps/s{extra}")
+        _emit(row, args.json)
 
 
 if __name__ == "__main__":
