@@ -37,7 +37,8 @@ def _quintic_blend(a: np.ndarray, b: np.ndarray, t0: float, t1: float) -> Piecew
     d = np.asarray(b, float) - np.asarray(a, float)
     coeffs = np.zeros((1, 3, 6))
     for n in range(6):
-        coeffs[0, :, n] = d * _MIN_JERK[n] * (1.0 / T) ** n   # no overflow for a long T: tends to 0
+        # T**5 overflows (OverflowError) beyond ~1e61 s: such a reference is static, its coefficients 0
+        coeffs[0, :, n] = d * _MIN_JERK[n] / (T**n if T < 1e60 else math.inf)
     coeffs[0, :, 0] += np.asarray(a, float)
     return PiecewisePolynomial(np.array([t0, t1]), coeffs)
 
