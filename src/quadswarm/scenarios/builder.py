@@ -23,7 +23,7 @@ from ..vehicles.euler_drag import N_VEHICLE, EulerDragParams
 from .loader import range_label, topology_of
 from .models import CoordinationConfig, Scenario, TrackingConfig
 
-__all__ = ["RunSet", "build_runs", "tracking_gains", "coordination_row", "vehicle_params", "leader_of"]
+__all__ = ["RunSet", "build_runs", "plan_vars", "tracking_gains", "coordination_row", "vehicle_params", "leader_of"]
 
 
 class RunSetBase:
@@ -81,7 +81,26 @@ class RunSet(RunSetBase):
                 "range": self.range.astype(str), "draw": self.draw}
 
     def extra_vars(self) -> dict:
-        return {"formation_offset": (("run", "agent", "axis"), self.offsets.copy())}
+        # the offsets are constant: the formation references are one piece of degree 0
+        h_coeffs = self.offsets[0][:, None, :, None].copy()   # (N+1, 1, 3, 1)
+        h_breaks = np.array([0.0, self.scenario.simulation.duration])
+        return {"formation_offset": (("run", "agent", "axis"), self.offsets.copy()),
+                **plan_vars(self.leader, h_breaks, h_coeffs)}
+
+
+def plan_vars(leader: PiecewisePolynomial, h_breaks: np.ndarray, h_coeffs: np.ndarray) -> dict:
+    """The leader plan and the formation references as result-file variables.
+
+    ``plan_breaks (plan_piece_edge,)`` s (the last may be ``inf``: open-ended),
+    ``plan_coeffs (plan_piece, axis, plan_power)`` and ``formation_breaks (formation_piece_edge,)``,
+    ``formation_coeffs (agent, formation_piece, axis, formation_power)``: ascending powers of time
+    local to each piece (:class:`~quadswarm.planning.polynomial.PiecewisePolynomial`), m/s^k.
+    """
+    return {"plan_breaks": (("plan_piece_edge",), np.asarray(leader.breaks, float).copy()),
+            "plan_coeffs": (("plan_piece", "axis", "plan_power"), np.asarray(leader.coeffs, float).copy()),
+            "formation_breaks": (("formation_piece_edge",), np.asarray(h_breaks, float).copy()),
+            "formation_coeffs": (("agent", "formation_piece", "axis", "formation_power"),
+                                 np.asarray(h_coeffs, float).copy())}
 
 
 def tracking_gains(t: TrackingConfig, preset: str | None = None) -> TrackingGains:

@@ -22,7 +22,7 @@ from ..planning.polynomial import PiecewisePolynomial
 from ..sim import flatness_formation as FF
 from ..vehicles.motors import RotorParams, hover_rpm
 from ..vehicles.rigid_body import N_STATE, S_POS, S_ROT, S_ROTOR, RigidBodyParams
-from .builder import RunSetBase
+from .builder import RunSetBase, plan_vars
 from .loader import topology_of
 from .models002 import Scenario002
 
@@ -167,8 +167,10 @@ class RunSet002(RunSetBase):
 
     def extra_vars(self) -> dict:
         g = self.gains
-        return {"gain_kp": (("run",), g[:, 0].copy()), "gain_kv": (("run",), g[:, 1].copy()),
-                "gain_kR": (("run",), g[:, 2].copy()), "gain_kw": (("run",), g[:, 3].copy())}
+        out = {"gain_kp": (("run",), g[:, 0].copy()), "gain_kv": (("run",), g[:, 1].copy()),
+               "gain_kR": (("run",), g[:, 2].copy()), "gain_kw": (("run",), g[:, 3].copy())}
+        out.update(plan_vars(self.leader, self.h_breaks, self.h_coeffs))
+        return out
 
     def extra_attrs(self) -> dict:
         """Obstacle map, corridor and plan summary for the result file (JSON strings)."""
