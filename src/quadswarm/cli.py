@@ -167,6 +167,55 @@ def _cmd_plot(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .io.exports import export
+    opts: dict = {"run": args.run}
+    if args.format == "crazyflie":
+        from .io.exports.crazyflie import PROFILES, limits_with
+        agents = None
+        if args.agents:
+            try:
+                agents = [int(a) for a in args.agents.split(",")]
+            except ValueError:
+                raise ConfigError("--agents", f"must be comma-separated agent indices, got {args.agents!r}") from None
+        opts.update(agents=agents, source=args.source, tolerance=args.tolerance, check=not args.no_check,
+                    limits=limits_with(PROFILES["crazyflie-2.x"], args.vmax, args.amax, args.tilt_max_deg))
+    elif args.format == "mcap":
+        opts["distro"] = args.ros_distro
+    elif args.format in ("mp4", "gif"):
+        opts.update(fps=args.fps, seconds=args.seconds, size=args.size, progress=not args.quiet)
+    res = export(Path(args.result), args.format, Path(args.out), **opts)
+    for p in res.paths:
+        print(f"wrote {p}")
+    for n in res.notes:
+        print(f"  {n}")
+    return EXIT_OK
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    import os
+    import shutil
+    import subprocess
+    import tempfile
+
+    from .io.exports import require_module
+    from .io.exports.rerun_rrd import export_rerun
+    require_module("rerun", "rerun-sdk", "`quadswarm view`")
+    viewer = shutil.which("rerun") or shutil.which("rerun", path=str(Path(sys.executable).parent))
+    if viewer is None:
+        raise ConfigError("view", "the rerun viewer executable is not on PATH: pip install 'quadswarm[export]'")
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("view", "no display (DISPLAY / WAYLAND_DISPLAY unset): export a file instead with "
+                          "`quadswarm export RESULT --format rerun --out FILE.rrd` and open it where there is one")
+    from .io.exports import _result
+    ds = _result.load(args.result)
+    path = Path(tempfile.mkdtemp(prefix="quadswarm-view-")) / f"{Path(args.result).parent.name or 'result'}.rrd"
+    export_rerun(ds, path, run=args.run)
+    subprocess.Popen([viewer, str(path)], start_new_session=True)
+    print(f"opened {path} in the rerun viewer")
+    return EXIT_OK
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="quadswarm", description="Multi-quadrotor formation control: "
                                 "simulate, compare and certify formation controllers.")
@@ -214,6 +263,28 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("result", metavar="RESULT")
     sp.add_argument("--out", required=True)
     sp.set_defaults(fn=_cmd_plot)
+    sp = sub.add_parser("export", help="export a result: crazyflie trajectories, ROS 2 bag (mcap), rerun, mp4, gif")
+    sp.add_argument("result", metavar="RESULT")
+    sp.add_argument("--format", required=True, help="crazyflie | mcap | rerun | mp4 | gif")
+    sp.add_argument("--out", required=True, help="output (directory for crazyflie and mcap, file otherwise)")
+    sp.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    sp.add_argument("--agents", default=None, help="crazyflie: comma-separated agents (default all; 0 = leader)")
+    sp.add_argument("--source", default="auto", help="crazyflie: plan (exact) | path (fitted) | auto (plan if stored)")
+    sp.add_argument("--tolerance", type=float, default=0.01, help="crazyflie: max error of a fitted path, m")
+    sp.add_argument("--vmax", type=float, default=None, help="crazyflie: speed limit, m/s (profile crazyflie-2.x)")
+    sp.add_argument("--amax", type=float, default=None, help="crazyflie: acceleration limit, m/s^2")
+    sp.add_argument("--tilt-max-deg", type=float, default=None, help="crazyflie: tilt limit, deg")
+    sp.add_argument("--no-check", action="store_true", help="crazyflie: skip the memory and limit checks")
+    sp.add_argument("--ros-distro", default="jazzy", help="mcap: message definitions of jazzy | humble")
+    sp.add_argument("--fps", type=float, default=30.0, help="mp4/gif: frames per second (default 30)")
+    sp.add_argument("--seconds", type=float, default=10.0, help="mp4/gif: video length at most, s (default 10)")
+    sp.add_argument("--size", default="960x720", help="mp4/gif: WIDTHxHEIGHT pixels (default 960x720)")
+    sp.add_argument("--quiet", action="store_true", help="no progress bar")
+    sp.set_defaults(fn=_cmd_export)
+    sp = sub.add_parser("view", help="open a result in the rerun viewer (needs rerun-sdk and a display)")
+    sp.add_argument("result", metavar="RESULT")
+    sp.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    sp.set_defaults(fn=_cmd_view)
     return p
 
 
