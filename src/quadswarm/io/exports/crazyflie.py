@@ -149,11 +149,15 @@ def _taylor_shift(c: np.ndarray, s: float) -> np.ndarray:
 def _local_coeffs(breaks: np.ndarray, coeffs: np.ndarray, a: float) -> np.ndarray:
     """``(3, D+1)`` coefficients, in time local to ``a``, of a piecewise polynomial on a piece starting at ``a``.
 
-    ``a`` must not be inside a piece boundary interval it does not start in (the callers pass the
-    union of all breaks). After the last break the final position is held (degree 0), as
-    :class:`~quadswarm.planning.polynomial.PiecewisePolynomial` does.
+    The segment starting at ``a`` must not contain a break (the callers cut at the union of all
+    breaks). Before the first break the first position is held and after the last break the
+    final one (degree 0), as :class:`~quadswarm.planning.polynomial.PiecewisePolynomial` does.
     """
     k_last = coeffs.shape[0] - 1
+    if a < breaks[0]:                       # before the start: the first position is held
+        out = np.zeros_like(coeffs[0])
+        out[:, 0] = coeffs[0][:, 0]
+        return out
     if a >= breaks[-1]:
         end = _taylor_shift(coeffs[k_last], float(breaks[-1] - breaks[k_last]))
         out = np.zeros_like(end)
