@@ -97,6 +97,7 @@ def _render(ds, path: Path, fmt: str, run: int, fps: float, seconds: float, size
             trail_seconds: float, progress: bool) -> int:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
+    from matplotlib.ticker import MaxNLocator
     from tqdm import tqdm
 
     t = R.times(ds)
@@ -106,7 +107,7 @@ def _render(ds, path: Path, fmt: str, run: int, fps: float, seconds: float, size
     w, h = size
     fig = Figure(figsize=(w / 100.0, h / 100.0), dpi=100)
     canvas = FigureCanvasAgg(fig)
-    ax = fig.add_axes((0.0, 0.0, 1.0, 0.94), projection="3d")
+    ax = fig.add_axes((0.0, 0.06, 1.0, 0.88), projection="3d")
     cyl = R.obstacles(ds)
     h_obs = R.obstacle_height(ds)
     pts = p.reshape(-1, 3)
@@ -130,6 +131,7 @@ def _render(ds, path: Path, fmt: str, run: int, fps: float, seconds: float, size
     ax.set_box_aspect(span, zoom=1.2)
     ax.view_init(elev=28, azim=-60)
     ax.tick_params(labelsize=7, pad=0)
+    ax.zaxis.set_major_locator(MaxNLocator(3))
     col = agent_colors(n_a) / 255.0
     if len(cyl):
         wires = _cylinder_wires(cyl, h_obs)
@@ -142,9 +144,9 @@ def _render(ds, path: Path, fmt: str, run: int, fps: float, seconds: float, size
     # the moving artists are "animated": left out of the full draw, drawn over a saved background
     (graph,) = ax.plot([], [], [], color="0.3", lw=0.8, alpha=0.7, label="communication links", animated=True)
     trails = [ax.plot([], [], [], color=col[i], lw=1.2, animated=True)[0] for i in range(n_a)]
-    dots = [ax.plot([], [], [], "o", color=col[i], ms=6 if i == 0 else 5, mec="k", mew=0.4, animated=True,
+    dots = [ax.plot([], [], [], "o", color=col[i], ms=7 if i == 0 else 6, mec="k", mew=0.4, animated=True,
                     label="leader" if i == 0 else ("followers" if i == 1 else None))[0] for i in range(n_a)]
-    ax.legend(loc="upper right", fontsize=7, frameon=False)
+    fig.legend(loc="lower center", ncol=4, fontsize=7, frameon=False)
     clock = fig.text(0.02, 0.96, "", fontsize=10, family="monospace", animated=True)
     fig.text(0.98, 0.96, f"{R.name(ds)}  run {run}", fontsize=8, ha="right", color="0.3")
     window = max(1, int(round(trail_seconds / (R.record_dt(ds) or 1.0))))
