@@ -200,7 +200,7 @@ def _cmd_view(args: argparse.Namespace) -> int:
 
     from .io.exports import require_module
     from .io.exports.rerun_rrd import export_rerun
-    require_module("rerun", "rerun-sdk", "`quadswarm view`")
+    require_module("rerun", "rerun-sdk", "`quadswarm view`", field="view")
     viewer = shutil.which("rerun") or shutil.which("rerun", path=str(Path(sys.executable).parent))
     if viewer is None:
         raise ConfigError("view", "the rerun viewer executable is not on PATH: pip install 'quadswarm[export]'")

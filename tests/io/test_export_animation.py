@@ -17,6 +17,7 @@ def test_mp4_frames_and_size(result_002, tmp_path):
     res = export(result_002, "mp4", out, fps=12, seconds=1.5, size="320x240", progress=False)
     assert res.paths == [out]
     n, secs = iio_ffmpeg.count_frames_and_secs(str(out))
+    # ffmpeg reports the duration to within one frame (1/12 s)
     assert n == 18 and secs == pytest.approx(1.5, abs=1 / 12)
     gen = iio_ffmpeg.read_frames(str(out))
     meta = next(gen)

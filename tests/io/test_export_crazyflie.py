@@ -65,6 +65,7 @@ def test_minco_plan_is_converted_exactly(minco_result, tmp_path):
         assert path in res.paths
         assert path.read_text().splitlines()[0] == HEADER
         dur, c = load_pieces(path)
+        # 1e-12 s: cumulative sums of float64 durations written with 17 digits
         np.testing.assert_allclose(np.concatenate([[0.0], np.cumsum(dur)]), want_breaks, atol=1e-12)
         ref = lead(t, order=2) + PiecewisePolynomial(hb, hc[i])(t, order=2)
         for der in range(3):
@@ -96,9 +97,9 @@ def test_simulated_path_is_fitted_within_the_bound(which, request, tmp_path):
     fine = np.linspace(t[0], t[-1], 8 * (t.size - 1) + 1)
     for i in range(ds.sizes["agent"]):
         dur, c = load_pieces(tmp_path / "cf" / f"cf{i + 1}.csv")
-        assert dur.sum() == pytest.approx(t[-1] - t[0], abs=1e-9)
+        assert dur.sum() == pytest.approx(t[-1] - t[0], abs=1e-9)     # float64 sum of the piece durations
         err_samples = np.linalg.norm(evaluate(dur, c, t)[:, :3] - p[:, i], axis=1).max()
-        assert err_samples <= tol
+        assert err_samples <= tol                                      # the stated bound itself
         # between samples: against the cubic Hermite interpolant of the recorded positions and velocities
         ref = CubicHermiteSpline(t, p[:, i], v[:, i], axis=0)(fine)
         assert np.linalg.norm(evaluate(dur, c, fine)[:, :3] - ref, axis=1).max() <= tol

@@ -66,13 +66,14 @@ def test_bag_reproduces_the_result(which, request, tmp_path):
         np.testing.assert_array_equal(pos, p[:, i])                         # float64 in, float64 out
         q = np.array([[m.pose.orientation.x, m.pose.orientation.y, m.pose.orientation.z, m.pose.orientation.w]
                       for m in poses])
-        np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-12)   # unit, to float64 rounding
         # quaternion -> matrix equals the recorded attitude; 1e-9: conversion rounding only (~1e-15)
         np.testing.assert_allclose(Rotation.from_quat(q).as_matrix(), rot[:, i], atol=1e-9)
         odom = [m for _, m in msgs[f"/agent_{i}/odom"]]
         assert odom[0].child_frame_id == f"agent_{i}"
         lin = np.array([[m.twist.twist.linear.x, m.twist.twist.linear.y, m.twist.twist.linear.z] for m in odom])
-        np.testing.assert_allclose(lin, np.einsum("tji,tj->ti", rot[:, i], vel[:, i]), atol=1e-9)  # R^T v
+        # body-frame linear twist R^T v; 1e-9 m/s: the quaternion round trip perturbs R by ~1e-15
+        np.testing.assert_allclose(lin, np.einsum("tji,tj->ti", rot[:, i], vel[:, i]), atol=1e-9)
         if "angular_velocity" in ds:
             ang = np.array([[m.twist.twist.angular.x, m.twist.twist.angular.y, m.twist.twist.angular.z]
                             for m in odom])
@@ -85,12 +86,13 @@ def test_bag_reproduces_the_result(which, request, tmp_path):
     assert [x.child_frame_id for x in tf[0].transforms] == [f"agent_{i}" for i in range(n_a)]
     ref = ds.reference_position.isel(run=0).values
     err = np.linalg.norm(p[:, 1:] - p[:, :1] - (ref[:, 1:] - ref[:, :1]), axis=-1).max(axis=1)
+    # the same formula on the same float64 data: 1e-12 m allows for a different order of operations
     np.testing.assert_allclose([m.data for _, m in msgs["/formation_error"]], err, rtol=0, atol=1e-12)
     (s_plan, plan), = msgs["/leader/plan"]
     assert s_plan == stamps[0] and len(plan.poses) == n_t
     lead = PiecewisePolynomial(ds.plan_breaks.values, ds.plan_coeffs.values)(t)[0]
     got = np.array([[x.pose.position.x, x.pose.position.y, x.pose.position.z] for x in plan.poses])
-    np.testing.assert_allclose(got, lead, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(got, lead, rtol=0, atol=1e-12)      # the same evaluation of the stored plan
     (_, obs), = msgs["/obstacles"]
     cyl = np.asarray(__import__("json").loads(ds.attrs.get("obstacles", "[]")), float).reshape(-1, 3)
     assert len(obs.markers) == len(cyl)

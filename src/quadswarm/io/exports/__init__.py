@@ -37,12 +37,12 @@ FORMATS: dict[str, tuple[str, str]] = {
 INSTALL_HINT = "pip install 'quadswarm[export]'"
 
 
-def require_module(module: str, package: str, what: str) -> Any:
-    """Import an optional dependency, or ``ConfigError`` saying what to install."""
+def require_module(module: str, package: str, what: str, field: str = "--format") -> Any:
+    """Import an optional dependency, or ``ConfigError`` (on ``field``) saying what to install."""
     try:
         return importlib.import_module(module)
     except ImportError:
-        raise ConfigError("--format", f"{what} needs the optional package {package!r}: {INSTALL_HINT}") from None
+        raise ConfigError(field, f"{what} needs the optional package {package!r}: {INSTALL_HINT}") from None
 
 
 def export(result: Any, fmt: str, out: str | Path, **options: Any) -> ExportResult:

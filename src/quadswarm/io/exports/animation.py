@@ -18,6 +18,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from ...errors import ConfigError
 from . import _result as R
@@ -93,7 +94,7 @@ def _frame_sink(path: Path, fmt: str, size: tuple[int, int], fps: float):
     return gen
 
 
-def _render(ds, path: Path, fmt: str, run: int, fps: float, seconds: float, size: tuple[int, int],
+def _render(ds: xr.Dataset, path: Path, fmt: str, run: int, fps: float, seconds: float, size: tuple[int, int],
             trail_seconds: float, progress: bool) -> int:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -180,7 +181,7 @@ def _render(ds, path: Path, fmt: str, run: int, fps: float, seconds: float, size
     return len(frames)
 
 
-def export_animation(ds, out: str | Path, *, fmt: str = "mp4", run: int = 0, fps: float = 30.0,
+def export_animation(ds: xr.Dataset, out: str | Path, *, fmt: str = "mp4", run: int = 0, fps: float = 30.0,
                      seconds: float = 10.0, size: tuple[int, int] | str = (960, 720), trail_seconds: float = 4.0,
                      progress: bool = True) -> ExportResult:
     """Render run ``run`` of ``ds`` to the video ``out`` (atomically).

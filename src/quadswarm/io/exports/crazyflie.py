@@ -34,6 +34,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from ...errors import ConfigError
 from . import _result as R
@@ -173,7 +174,7 @@ def _pad(c: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
-def plan_trajectory(ds, agent: int, *, t_end: float | None = None) -> Trajectory4D:
+def plan_trajectory(ds: xr.Dataset, agent: int, *, t_end: float | None = None) -> Trajectory4D:
     """The planned trajectory of ``agent`` (leader plan + formation reference), converted exactly.
 
     Parameters
@@ -358,7 +359,7 @@ def csv_text(traj: Trajectory4D) -> str:
     return HEADER + "\n" + body + "\n"
 
 
-def _yaml_text(ds, run: int, agents: Sequence[int], trajs: dict[int, Trajectory4D], source: str) -> str:
+def _yaml_text(ds: xr.Dataset, run: int, agents: Sequence[int], trajs: dict[int, Trajectory4D], source: str) -> str:
     import yaml
     robots = {}
     for i in agents:
@@ -375,7 +376,7 @@ def _yaml_text(ds, run: int, agents: Sequence[int], trajs: dict[int, Trajectory4
     return head + yaml.safe_dump({"robots": robots}, sort_keys=False, default_flow_style=None)
 
 
-def _agents(ds, agents: Sequence[int] | None) -> list[int]:
+def _agents(ds: xr.Dataset, agents: Sequence[int] | None) -> list[int]:
     n = R.n_agents(ds)
     if agents is None:
         return list(range(n))
@@ -385,7 +386,7 @@ def _agents(ds, agents: Sequence[int] | None) -> list[int]:
     return sorted({int(a) for a in agents})
 
 
-def export_crazyflie(ds, out: str | Path, *, run: int = 0, agents: Sequence[int] | None = None,
+def export_crazyflie(ds: xr.Dataset, out: str | Path, *, run: int = 0, agents: Sequence[int] | None = None,
                      source: str = "auto", tolerance: float = 0.01, limits: VehicleLimits | None = None,
                      check: bool = True) -> ExportResult:
     """Write ``OUT/cfN.csv`` for every agent and ``OUT/crazyflies.yaml``.

@@ -28,6 +28,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from ...errors import ConfigError
 from . import _result as R
@@ -49,7 +50,7 @@ def _is_bag(path: Path) -> bool:
     return (path / "metadata.yaml").is_file()
 
 
-def export_mcap(ds, out: str | Path, *, run: int = 0, distro: str = "jazzy") -> ExportResult:
+def export_mcap(ds: xr.Dataset, out: str | Path, *, run: int = 0, distro: str = "jazzy") -> ExportResult:
     """Write run ``run`` of ``ds`` as a rosbag2 directory ``out`` with MCAP storage.
 
     Parameters

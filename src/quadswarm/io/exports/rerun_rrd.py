@@ -21,6 +21,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
+import xarray as xr
 
 from ...errors import ConfigError
 from . import _result as R
@@ -56,7 +57,8 @@ def _corridor_meshes(path: np.ndarray, polys: list[np.ndarray]) -> list[tuple[np
     return out
 
 
-def write_rrd(ds, path: str | Path, *, run: int = 0, trail_seconds: float = 4.0, trail_points: int = 40) -> None:
+def write_rrd(ds: xr.Dataset, path: str | Path, *, run: int = 0, trail_seconds: float = 4.0,
+              trail_points: int = 40) -> None:
     """Log run ``run`` of ``ds`` to the file ``path`` (not atomic; see :func:`export_rerun`)."""
     import rerun as rr
     from scipy.spatial.transform import Rotation
@@ -65,7 +67,7 @@ def write_rrd(ds, path: str | Path, *, run: int = 0, trail_seconds: float = 4.0,
     p = R.positions(ds, run)
     n_t, n_a = p.shape[:2]
     col = agent_colors(n_a)
-    rec = rr.RecordingStream("quadswarm", recording_id=f"{R.name(ds) or 'result'}-run{run}")
+    rec = rr.RecordingStream("quadswarm")     # a new recording id each time: two exports never merge
     rec.save(str(path))
     idx = [rr.TimeColumn(TIMELINE, duration=t)]
 
@@ -132,7 +134,7 @@ def write_rrd(ds, path: str | Path, *, run: int = 0, trail_seconds: float = 4.0,
     rec.disconnect()
 
 
-def export_rerun(ds, out: str | Path, *, run: int = 0, trail_seconds: float = 4.0) -> ExportResult:
+def export_rerun(ds: xr.Dataset, out: str | Path, *, run: int = 0, trail_seconds: float = 4.0) -> ExportResult:
     """Write run ``run`` of ``ds`` to the Rerun recording ``out`` (``.rrd``), atomically.
 
     Parameters
