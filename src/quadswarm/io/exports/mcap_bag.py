@@ -109,10 +109,10 @@ def export_mcap(ds: xr.Dataset, out: str | Path, *, run: int = 0, distro: str = 
     vel = R.velocities(ds, run)
     v_body = np.zeros_like(p) if vel is None else np.einsum("taji,taj->tai", rot, vel)   # R^T v
     w_body = R.body_rates(ds, run)
+    if vel is None or w_body is None:
+        notes.append("velocities or rates missing: zero twist components")
     if w_body is None:
         w_body = np.zeros_like(p)
-    if vel is None or R.body_rates(ds, run) is None:
-        notes.append("velocities or rates missing: zero twist components")
     err = R.formation_error(ds, run)
     lead = R.leader_plan(ds)
     plan_p = lead(t)[0] if lead is not None else p[:, 0]
