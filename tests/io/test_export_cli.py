@@ -64,8 +64,10 @@ def test_view_without_display(result_002, capsys, monkeypatch):
     assert code == 2 and len(err) == 1 and "no display" in err[0]
 
 
-def test_view_opens_the_viewer(result_002, capsys, monkeypatch):
+def test_view_opens_the_viewer(result_002, capsys, monkeypatch, tmp_path):
+    import tempfile
     calls = []
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))   # the recording goes to tmp_path, not /tmp
     monkeypatch.setenv("DISPLAY", ":0")
     monkeypatch.setattr(subprocess, "Popen", lambda args, **kw: calls.append(args))   # no window in tests
     code, out, _ = run(["view", result_002, "--run", "1"], capsys)
@@ -73,7 +75,7 @@ def test_view_opens_the_viewer(result_002, capsys, monkeypatch):
     viewer, path = calls[0]
     assert "rerun" in viewer and path.endswith(".rrd") and path in out
     import pathlib
-    assert pathlib.Path(path).stat().st_size > 0
+    assert pathlib.Path(path).stat().st_size > 0 and pathlib.Path(path).is_relative_to(tmp_path)
 
 
 def test_atomic_outputs_leave_nothing_on_failure(tmp_path):
