@@ -18,10 +18,18 @@ EXIT_OK, EXIT_FAIL, EXIT_CONFIG = 0, 1, 2
 
 def _cmd_list(args: argparse.Namespace) -> int:
     from .scenarios.loader import builtin_names, load_scenario
+    groups: dict[str, list] = {}
     for name in builtin_names():
         s = load_scenario(name)
-        desc = " ".join(s.description.split())
-        print(f"{name:28s} paper {s.paper}  {desc[:90]}")
+        groups.setdefault(s.category, []).append(s)
+    for cat in sorted(groups, key=lambda c: (c != "paper reproduction", c)):
+        print(f"{cat}:")
+        for s in groups[cat]:
+            desc = " ".join(s.description.split())
+            comp = f"{s.coordination.protocol} + {s.position_law.law} + {s.attitude_law.law} on {s.vehicle.model}"
+            print(f"  {s.name:30s} {comp}")
+            if desc:
+                print(f"  {'':30s} {desc[:100]}")
     return EXIT_OK
 
 
@@ -40,71 +48,69 @@ def _load(args: argparse.Namespace):
     return s
 
 
-def _require_paper(s, paper: str, command: str, other: str) -> None:
-    if s.paper != paper:
-        raise ConfigError("scenario", f"{s.name} is a paper-{s.paper} scenario; `{command}` is for paper {paper} "
-                          f"(use `quadswarm {other}` instead)")
+def _run_label(ds, r: int) -> str:
+    parts = []
+    for c in ("protocol", "preset", "range"):
+        if c in ds.coords and str(ds[c].values[r]):
+            parts.append(str(ds[c].values[r]))
+    if "draw" in ds.coords and int(ds.draw.values[r]) >= 0:
+        parts.append(f"draw {int(ds.draw.values[r])}")
+    return ", ".join(parts) or "-"
 
 
 def _report_status(ds) -> int:
-    from .sim.engine import STATUS_NAMES
-    bad = [int(r) for r in ds.run.values if int(ds.status.values[r]) != 0]
+    from .sim.status import status_name
+    bad = [r for r in range(ds.sizes["run"]) if int(ds.status.values[r]) != 0]
     for r in bad:
-        labels = ", ".join(str(ds[c].values[r]) or "-" for c in ("protocol", "preset", "range") if c in ds.coords)
-        print(f"warning: run {r} ({labels}): "
-              f"{STATUS_NAMES[int(ds.status.values[r])]} at t = {float(ds.status_time.values[r]):.3f} s, "
+        print(f"warning: run {int(ds.run.values[r])} ({_run_label(ds, r)}): "
+              f"{status_name(int(ds.status.values[r]))} at t = {float(ds.status_time.values[r]):.3f} s, "
               f"agent {int(ds.status_agent.values[r])}", file=sys.stderr)
     return len(bad)
 
 
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        if v != v:
+            return "nan"
+        if v in (float("inf"), float("-inf")):
+            return "never" if v > 0 else "-inf"
+        return f"{v:.4g}"
+    return str(v)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .reproduce import run_scenario
+    from .pipeline import run
     s = _load(args)
     out = Path(args.out)
-    ds, metrics = run_scenario(s, out, progress=not args.quiet, figures=not args.no_figures)
+    ds, summary = run(s, out, progress=not args.quiet, figures=not args.no_figures)
     n_bad = _report_status(ds)
     print(f"wrote {out / 'result.nc'} and {out / 'metrics.json'} ({ds.sizes['run']} run(s), "
           f"{ds.sizes['time']} samples)")
-    if s.paper == "002":
-        for name, m in metrics["presets"].items():
-            st = m["formation_settle_time_s"]
-            print(f"  {name}: final formation error {m['final_formation_error_m']:.3g} m, settles (0.05 m) at "
-                  f"{'never' if st is None else f'{st:.2f} s'}, min distance {m['min_pairwise_distance_m']:.3f} m, "
-                  f"motor saturation {100 * m['motor_saturation_fraction']:.2f} %")
-    elif ds.sizes["run"] == 1:
-        m = metrics[0]
-        for k in ("convergence_time_s@0.05", "velocity_consensus_time_s", "final_formation_error_m", "max_tilt_deg"):
-            if k in m:
-                print(f"  {k}: {m[k]:.4g}")
+    keys = ("convergence_time_s@0.05", "formation_time_s@0.05", "final_formation_error_m", "min_pairwise_distance_m",
+            "motor_saturation_fraction", "max_tilt_deg")
+    runs = summary["runs"]
+    for m in runs[:20]:
+        vals = ", ".join(f"{k} {_fmt(m[k])}" for k in keys if k in m)
+        print(f"  run {m['run']} ({_run_label(ds, runs.index(m))}): {vals}")
+    if len(runs) > 20:
+        print(f"  ... {len(runs) - 20} more runs in {out / 'metrics.json'}")
     return EXIT_FAIL if n_bad == ds.sizes["run"] else EXIT_OK
 
 
-PAPERS = ("paper-000", "paper-002")
-
-
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce_paper000, write_report
-    from .reproduce002 import reproduce_paper002
-    out = Path(args.out)
-    papers = args.papers or list(PAPERS)
-    for p in papers:
-        if p not in PAPERS:
-            raise ConfigError("PAPER", f"unknown paper {p!r}; choose from {list(PAPERS)}")
-    sections = []
-    for p in papers:
-        if p == "paper-000":
-            sections.append(reproduce_paper000(out, draws=args.draws, progress=not args.quiet, quiet=args.quiet))
-        else:
-            sections.append(reproduce_paper002(out, progress=not args.quiet, quiet=args.quiet))
-    path = write_report(out, sections)
+    from .reproduce import reproduce
+    path = reproduce(Path(args.out), args.sections or None, draws=args.draws, progress=not args.quiet,
+                     quiet=args.quiet)
     print(f"wrote {path}")
     return EXIT_OK
 
 
 def _cmd_gains(args: argparse.Namespace) -> int:
-    from .reproduce002 import certificate_text, certify
+    from .analysis.certificates import certificate_text, certify, require_certifiable
     s = _load(args)
-    _require_paper(s, "002", "gains", "bounds")
+    require_certifiable(s)
     cert = certify(s, select=args.select)
     print(f"Theorem 1-2 certificates (paper 002, Algorithm 1) for {s.name}:")
     print(certificate_text(cert))
@@ -132,8 +138,10 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     from .coordination.bounds import fixed_time_bounds, format_bounds
     from .scenarios.loader import topology_of
     s = _load(args)
-    _require_paper(s, "000", "bounds", "gains")
-    ft = s.coordination.fixed_time
+    ft = s.coordination
+    if ft.protocol != "fixed-time":
+        raise ConfigError("coordination.protocol", f"the bounds of Theorems 1-2 are for the fixed-time protocol (8), "
+                          f"got {ft.protocol!r}")
     topo = topology_of(s)
     b = [fixed_time_bounds(topo, ft.alpha1, ft.beta1, ft.alpha2, ft.beta2, ft.p, ft.q, form=f, mapping=ft.mapping)
          for f in ("(15)", "(15')")]
@@ -145,7 +153,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from .io.results import read_result
-    from .viz.paper000 import save_paper000_figures
+    from .pipeline import present
     path = Path(args.result)
     if not path.is_file():
         raise ConfigError("RESULT", f"file not found: {path}")
@@ -155,13 +163,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise ConfigError("RESULT", f"{path} is not a quadswarm result file ({type(e).__name__})") from None
     if "scenario" not in ds.attrs:
         raise ConfigError("RESULT", f"{path} has no 'scenario' attribute: not a quadswarm result file")
-    out = Path(args.out)
-    if str(ds.attrs.get("paper")) == "002":
-        from .viz.paper002 import save_paper002_figures
-        files = save_paper002_figures(ds, out)
-    else:
-        is_batch = bool(ds.sizes.get("run", 1) > 1 and any(str(r) for r in ds.range.values))
-        files = save_paper000_figures(None if is_batch else ds, ds if is_batch else None, out)
+    files = present(ds, Path(args.out))
     for f in files:
         print(f"wrote {f}")
     return EXIT_OK
@@ -186,7 +188,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.set_defaults(fn=_cmd_run)
     sp = sub.add_parser("reproduce", help="reproduce the papers' experiments into a report")
-    sp.add_argument("papers", nargs="*", metavar="PAPER", help="paper-000, paper-002 (default: all)")
+    sp.add_argument("sections", nargs="*", metavar="SECTION", help="paper-000, paper-002, methods (default: all)")
     sp.add_argument("--out", default="out", help="output directory (default: out)")
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
     sp.add_argument("--quiet", action="store_true")
@@ -205,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
     sp.set_defaults(fn=_cmd_bounds)
-    sp = sub.add_parser("gains", help="Theorem 1-2 certificates of a paper-002 scenario's gains (Algorithm 1)")
+    sp = sub.add_parser("gains", help="paper 002's Theorem 1-2 certificates of a scenario's gains (Algorithm 1)")
     sp.add_argument("scenario")
     sp.add_argument("--select", action="store_true", help="also print gains that pass Theorem 2")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")

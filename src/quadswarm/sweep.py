@@ -30,12 +30,7 @@ from .errors import ConfigError
 from .io.results import atomic_write, write_json
 from .scenarios import build_run_set
 
-__all__ = ["build_run_set", "slice_runs", "run_chunk", "run_sweep", "fingerprint"]
-
-
-def slice_runs(rs, idx: np.ndarray):
-    """A run set restricted to the runs ``idx`` (its ``PER_RUN`` arrays sliced on axis 0)."""
-    return replace(rs, **{name: getattr(rs, name)[idx] for name in rs.PER_RUN})
+__all__ = ["build_run_set", "run_chunk", "run_sweep", "fingerprint", "n_runs_of"]
 
 
 def fingerprint(s) -> str:
@@ -44,28 +39,23 @@ def fingerprint(s) -> str:
     return hashlib.sha256(text.encode()).hexdigest()[:20]
 
 
-def _metrics_000(s, ds) -> list[dict]:
-    from .analysis.metrics import run_metrics
-    return run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance,
-                       epsilons=s.metrics.epsilons, velocity_epsilon=s.metrics.velocity_epsilon)
-
-
-def _metrics_002(s, ds) -> list[dict]:
-    from .analysis.metrics002 import preset_metrics
-    pm = preset_metrics(ds, rpm_min=s.vehicle.rpm_min, rpm_max=s.vehicle.rpm_max, eps=s.metrics.epsilons[0],
-                        goal=np.asarray(s.leader.goal))
-    return [{"preset": str(ds.preset.values[r]), **pm[str(ds.preset.values[r])]} for r in range(ds.sizes["run"])]
+def n_runs_of(s) -> int:
+    """Number of runs of a scenario's batch (without building them)."""
+    from .scenarios.build import expand_batch
+    from .scenarios.loader import parse_scenario
+    return len(expand_batch(s, lambda d, src: parse_scenario(d, source=src)))
 
 
 def run_chunk(scenario_json: str, idx: list[int]) -> list[dict]:
     """Simulate the runs ``idx`` of a scenario and return their metrics (picklable: for workers)."""
+    from .analysis.metrics import run_metrics
+    from .pipeline import metric_options
     from .scenarios.loader import parse_scenario
     from .sim.runner import simulate
     s = parse_scenario(json.loads(scenario_json))
-    rs = build_run_set(s)
-    sub = slice_runs(rs, np.asarray(idx, dtype=int))
-    ds = simulate(sub)
-    rows = _metrics_002(rs.scenario, ds) if s.paper == "002" else _metrics_000(s, ds)
+    batch = build_run_set(s, select=np.asarray(idx, dtype=int))
+    ds = simulate(batch)
+    rows = run_metrics(ds, **metric_options(s))
     for k, m in zip(idx, rows, strict=True):
         m["run"] = int(k)
     return rows
@@ -118,8 +108,7 @@ def run_sweep(s, out: str | Path, *, chunk_runs: int = 200, executor: str = "loc
         raise ConfigError("--executor", f"must be one of local, processes, dask; got {executor!r}")
     out = Path(out)
     (out / "chunks").mkdir(parents=True, exist_ok=True)
-    rs = build_run_set(s)
-    n = rs.x0.shape[0]
+    n = n_runs_of(s)
     chunks = [list(range(a, min(a + chunk_runs, n))) for a in range(0, n, chunk_runs)]
     fp = fingerprint(s) + f"-c{chunk_runs}"  # a different chunking never reuses these files
     sj = json.dumps(s.model_dump(mode="json"))
@@ -183,14 +172,13 @@ def run_sweep(s, out: str | Path, *, chunk_runs: int = 200, executor: str = "loc
     runs = [m for k in sorted(done) for m in done[k]]
     summary: dict[str, Any] = {"scenario": s.name, "quadswarm_version": __version__, "fingerprint": fp,
                                "chunks": len(chunks), "runs": runs}
-    if s.paper == "000" and s.comparison is not None and s.formation.adjacent_pairs:
-        from .analysis.table2 import monte_carlo_stats, primary_key, table2_csv, table2_rows
+    if s.formation.adjacent_pairs and any(m.get("range") for m in runs):
+        from .analysis.table2 import monte_carlo_csv, monte_carlo_stats, primary_key, table2_csv, table2_rows
         key = primary_key(s.metrics.epsilons)
         rows = table2_rows(runs, key)
         summary["table2"] = rows
         summary["monte_carlo"] = monte_carlo_stats(runs, key)
         atomic_write(out / "table2.csv", lambda p: p.write_text(table2_csv(rows)))
-        from .reproduce import monte_carlo_csv
         atomic_write(out / "monte_carlo.csv", lambda p: p.write_text(monte_carlo_csv(summary["monte_carlo"])))
     write_json(summary, out / "metrics.json")
     return {"runs": runs, "chunks": len(chunks), "computed": todo, "reused": reused,

@@ -1,4 +1,4 @@
-"""Metrics of paper-000 results (spec 000 Sec. 10.4 and 13.1 item 10).
+"""Metrics of results: one settling rule, one formation error, for every composition (docs/paper-000.md, docs/paper-002.md).
 
 All functions take recorded arrays (numpy or xarray) with the layout of
 :func:`quadswarm.sim.runner.simulate` and work on every run at once.
@@ -19,6 +19,7 @@ __all__ = [
     "velocity_consensus_error",
     "tilt",
     "min_pairwise_distance",
+    "tilt_from_rotation",
     "run_metrics",
 ]
 
@@ -69,8 +70,15 @@ def adjacent_distance_error(position: xr.DataArray, pairs: Sequence[tuple[int, i
 
 
 def formation_error(position: xr.DataArray, reference: xr.DataArray) -> np.ndarray:
-    """``max_i ||p_i - (p_0 + r_i)||`` over followers, shape ``(T, R)``, m."""
-    e = np.linalg.norm(position.values[:, :, 1:] - reference.values[:, :, 1:], axis=-1)
+    """``max_i ||(p_i - p_0) - (ref_i - ref_0)||`` over followers, shape ``(T, R)``, m.
+
+    ``ref_i - ref_0 = h_i*`` (``r_i`` of paper 000) is the formation offset of the plan and ``p_0`` the
+    leader's actual position (for a prescribed leader ``p_0 = ref_0`` and this is
+    ``max_i ||p_i - (p_0* + h_i*)||``): the one formation error of both papers.
+    """
+    p = position.values
+    ref = reference.values
+    e = np.linalg.norm((p[:, :, 1:] - p[:, :, :1]) - (ref[:, :, 1:] - ref[:, :, :1]), axis=-1)
     return e.max(axis=-1)
 
 
@@ -81,80 +89,144 @@ def velocity_consensus_error(virtual_velocity: xr.DataArray) -> np.ndarray:
 
 
 def min_pairwise_distance(position: np.ndarray) -> np.ndarray:
-    """Smallest distance between any two agents over the whole run, ``(T, R, N, 3) -> (R,)``, m.
+    """Smallest distance between any two of the given agents over the whole run, ``(T, R, N, 3) -> (R,)``, m.
 
-    The methods have no inter-agent collision avoidance; this is reported, not enforced.
+    On the record grid only.  The methods have no inter-agent collision avoidance; this is
+    reported, not enforced.
     """
     n = position.shape[2]
     best = np.full(position.shape[1], np.inf)
-    for i in range(n):
-        for j in range(i + 1, n):
-            d = np.linalg.norm(position[:, :, i] - position[:, :, j], axis=-1)
-            best = np.fmin(best, np.nanmin(d, axis=0))
+    with np.errstate(invalid="ignore"):
+        for i in range(n):
+            for j in range(i + 1, n):
+                d = np.linalg.norm(position[:, :, i] - position[:, :, j], axis=-1)
+                best = np.fmin(best, np.nanmin(np.where(np.isfinite(d), d, np.inf), axis=0))
     return best
 
 
 def tilt(attitude: xr.DataArray) -> np.ndarray:
-    """Tilt of the thrust axis from vertical, ``acos(cos(phi) cos(theta))``, ``(T, R, N+1)``, rad."""
+    """Tilt of the thrust axis from vertical, ``acos(cos(phi) cos(theta))``, ``(T, R, N+1)``, rad (Euler angles)."""
     a = attitude.values
     return np.arccos(np.clip(np.cos(a[..., 0]) * np.cos(a[..., 1]), -1.0, 1.0))
 
 
-def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]], d_star: float | None,
-                epsilons: Sequence[float] = (0.05, 0.02), velocity_epsilon: float = 0.05) -> list[dict]:
-    """Per-run metrics of a paper-000 result, as a list of dicts (one per run).
+def tilt_from_rotation(rotation: xr.DataArray) -> np.ndarray:
+    """Tilt ``acos(R_33)`` (the body z axis from vertical), ``(T, R, N+1)``, rad."""
+    return np.arccos(np.clip(rotation.values[..., 2, 2], -1.0, 1.0))
 
-    Keys: labels, ``status``; ``convergence_time_s`` (real layer) and
-    ``virtual_convergence_time_s`` per epsilon; ``velocity_consensus_time_s``;
-    ``final/max formation error``; ``max_tilt_deg``; ``min_z_m``;
-    ``final_adjacent_distances_m``.
+
+def _first(ds: xr.Dataset, name: str, r: int, default=None):
+    if name in ds.variables and ds[name].dims == ("run",):
+        v = ds[name].values[r]
+        return v.item() if hasattr(v, "item") else v
+    return default
+
+
+def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star: float | None = None,
+                epsilons: Sequence[float] = (0.05, 0.02), velocity_epsilon: float = 0.05,
+                include_leader: bool = False, goal: np.ndarray | None = None,
+                obstacles: tuple[np.ndarray, float, float] | None = None) -> list[dict]:
+    """Per-run metrics of a result, a list of dicts (one per run, in run order).
+
+    Each metric is computed when its channels were recorded:
+
+    * labels (every per-run string/int coordinate), ``status``;
+    * ``pairs``/``d_star`` (adjacent distances, paper 000's Table 2): ``convergence_time_s@eps``
+      (settling of ``max_pairs | ||p_i - p_j|| - d* |``), its virtual-layer twin, the final
+      distances and error, the largest error after 5 s;
+    * ``velocity_consensus_time_s`` (virtual velocities within ``velocity_epsilon`` of the leader's);
+    * the formation error (:func:`formation_error`): ``formation_time_s@eps``, final, max, max after
+      5 s and the mean over 30-35 s;
+    * ``max_tilt_deg`` (Euler attitude or rotation), ``min_z_m``, ``min_pairwise_distance_m`` (among
+      the vehicles: the followers, and the leader when ``include_leader``);
+    * rotors: ``motor_saturation_fraction`` (whole run and after 3 s) against the run's rpm limits;
+    * ``max_attitude_error_psi``; ``leader_goal_error_m`` when ``goal`` is given; obstacle clearance
+      when ``obstacles = (cylinders (K, 3), inflation, height)`` is given.
+
+    Settling times are ``inf`` when the error still exceeds the tolerance at the end.
     """
     t = ds.time.values
-    out: list[dict] = [dict(run=int(r), protocol=str(ds.protocol.values[r]), preset=str(ds.preset.values[r]),
-                            range=str(ds.range.values[r]), draw=int(ds.draw.values[r]),
-                            status=int(ds.status.values[r])) for r in range(ds.sizes["run"])]
+    n_runs = ds.sizes["run"]
+    label_names = [k for k, c in ds.coords.items() if c.dims == ("run",) and k not in ("run",)]
+    out: list[dict] = []
+    for r in range(n_runs):
+        m: dict = {"run": int(ds.run.values[r])}
+        for k in label_names:
+            v = ds[k].values[r]
+            m[k] = v.item() if hasattr(v, "item") else v
+        m["status"] = int(ds.status.values[r])
+        out.append(m)
     have = set(ds.data_vars)
-    if pairs and d_star is not None and "position" in have:
-        ed = adjacent_distance_error(ds.position, pairs, d_star)
-        dist = adjacent_distances(ds.position, pairs).values
-        for eps in epsilons:
-            tc = settling_time(t, ed, eps)
-            for r, m in enumerate(out):
-                m[f"convergence_time_s@{eps:g}"] = float(tc[r])
-        late = t >= 5.0
-        for r, m in enumerate(out):
-            m["final_adjacent_distances_m"] = [float(v) for v in dist[-1, r]]
-            m["final_adjacent_distance_error_m"] = float(ed[-1, r])
-            m["max_adjacent_distance_error_after_5s_m"] = float(np.nanmax(ed[late, r])) if late.any() else None
-        if "virtual_position" in have:
-            edv = adjacent_distance_error(ds.virtual_position, pairs, d_star)
+    late = t >= 5.0
+    with np.errstate(invalid="ignore", over="ignore"):
+        if pairs and d_star is not None and "position" in have:
+            ed = adjacent_distance_error(ds.position, pairs, d_star)
+            dist = adjacent_distances(ds.position, pairs).values
             for eps in epsilons:
-                tv = settling_time(t, edv, eps)
+                tc = settling_time(t, ed, eps)
                 for r, m in enumerate(out):
-                    m[f"virtual_convergence_time_s@{eps:g}"] = float(tv[r])
-    if "virtual_velocity" in have:
-        tvc = settling_time(t, velocity_consensus_error(ds.virtual_velocity), velocity_epsilon)
-        for r, m in enumerate(out):
-            m["velocity_consensus_time_s"] = float(tvc[r])
-    if "position" in have and "reference_position" in have:
-        fe = formation_error(ds.position, ds.reference_position)
-        for eps in epsilons:
-            tf = settling_time(t, fe, eps)
+                    m[f"convergence_time_s@{eps:g}"] = float(tc[r])
             for r, m in enumerate(out):
-                m[f"formation_time_s@{eps:g}"] = float(tf[r])
-        for r, m in enumerate(out):
-            m["final_formation_error_m"] = float(fe[-1, r])
-            m["max_formation_error_after_5s_m"] = float(np.nanmax(fe[t >= 5.0, r])) if np.any(t >= 5) else None
-    if "attitude" in have:
-        tl = tilt(ds.attitude)[:, :, 1:]
-        late = t >= 5.0
-        for r, m in enumerate(out):
-            m["max_tilt_deg"] = float(np.degrees(np.nanmax(tl[:, r])))
-            m["max_tilt_after_5s_deg"] = float(np.degrees(np.nanmax(tl[late, r]))) if late.any() else None
-    if "position" in have:
-        z = ds.position.values[:, :, 1:, 2]
-        mpd = min_pairwise_distance(ds.position.values[:, :, 1:])
-        for r, m in enumerate(out):
-            m["min_z_m"] = float(np.nanmin(z[:, r]))
-            m["min_pairwise_distance_m"] = float(mpd[r])
+                m["final_adjacent_distances_m"] = [float(v) for v in dist[-1, r]]
+                m["final_adjacent_distance_error_m"] = float(ed[-1, r])
+                m["max_adjacent_distance_error_after_5s_m"] = float(np.nanmax(ed[late, r])) if late.any() else None
+            if "virtual_position" in have:
+                edv = adjacent_distance_error(ds.virtual_position, pairs, d_star)
+                for eps in epsilons:
+                    tv = settling_time(t, edv, eps)
+                    for r, m in enumerate(out):
+                        m[f"virtual_convergence_time_s@{eps:g}"] = float(tv[r])
+        if "virtual_velocity" in have:
+            tvc = settling_time(t, velocity_consensus_error(ds.virtual_velocity), velocity_epsilon)
+            for r, m in enumerate(out):
+                m["velocity_consensus_time_s"] = float(tvc[r])
+        if "position" in have and "reference_position" in have:
+            fe = formation_error(ds.position, ds.reference_position)
+            for eps in epsilons:
+                tf = settling_time(t, fe, eps)
+                for r, m in enumerate(out):
+                    m[f"formation_time_s@{eps:g}"] = float(tf[r])
+            win = (t >= 30.0) & (t <= 35.0)
+            for r, m in enumerate(out):
+                m["final_formation_error_m"] = float(fe[-1, r])
+                m["max_formation_error_m"] = float(np.nanmax(fe[:, r]))
+                m["max_formation_error_after_5s_m"] = float(np.nanmax(fe[late, r])) if late.any() else None
+                m["mean_formation_error_30_35_m"] = float(np.nanmean(fe[win, r])) if win.any() else None
+        tl = None
+        if "attitude" in have:
+            tl = tilt(ds.attitude)
+        elif "rotation" in have:
+            tl = tilt_from_rotation(ds.rotation)
+        if tl is not None:
+            tl = tl[:, :, 1:]
+            for r, m in enumerate(out):
+                m["max_tilt_deg"] = float(np.degrees(np.nanmax(tl[:, r])))
+                m["max_tilt_after_5s_deg"] = float(np.degrees(np.nanmax(tl[late, r]))) if late.any() else None
+        if "position" in have:
+            first = 0 if include_leader else 1
+            z = ds.position.values[:, :, 1:, 2]
+            mpd = min_pairwise_distance(ds.position.values[:, :, first:])
+            for r, m in enumerate(out):
+                m["min_z_m"] = float(np.nanmin(z[:, r]))
+                m["min_pairwise_distance_m"] = float(mpd[r])
+        if "rotor_command_raw" in have and "actuation.rpm_min" in ds:
+            from .actuators import motor_saturation_fraction
+            lo, hi = ds["actuation.rpm_min"].values, ds["actuation.rpm_max"].values
+            ok = np.isfinite(lo) & np.isfinite(hi)
+            sat = motor_saturation_fraction(ds, np.where(ok, lo, 0.0), np.where(ok, hi, np.inf))
+            sat3 = motor_saturation_fraction(ds, np.where(ok, lo, 0.0), np.where(ok, hi, np.inf), t_from=3.0)
+            for r, m in enumerate(out):
+                if ok[r]:
+                    m["motor_saturation_fraction"] = float(sat[r])
+                    m["motor_saturation_fraction_after_3s"] = float(sat3[r])
+        if "attitude_error_psi" in have:
+            for r, m in enumerate(out):
+                m["max_attitude_error_psi"] = float(np.nanmax(ds.attitude_error_psi.values[:, r]))
+        if goal is not None and "position" in have:
+            for r, m in enumerate(out):
+                m["leader_goal_error_m"] = float(np.linalg.norm(ds.position.values[-1, r, 0] - np.asarray(goal)))
+        if obstacles is not None and "position" in have and len(obstacles[0]):
+            from .clearance import obstacle_metrics
+            for m, om in zip(out, obstacle_metrics(ds, *obstacles), strict=True):
+                m.update(om)
     return out

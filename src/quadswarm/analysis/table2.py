@@ -13,7 +13,7 @@ from collections.abc import Iterable, Sequence
 
 import numpy as np
 
-__all__ = ["PAPER_TABLE2", "RANGES", "table2_rows", "table2_csv", "monte_carlo_stats",
+__all__ = ["PAPER_TABLE2", "RANGES", "table2_rows", "table2_csv", "monte_carlo_stats", "monte_carlo_csv", "csv_text",
            "criteria_comparison", "criterion_feasibility"]
 
 RANGES = ("(0,2)", "(3,5)", "(5,10)", "(10,20)")
@@ -170,3 +170,20 @@ def criterion_feasibility(m: dict) -> dict:
             "passed": bool(ok),
             "detail": f"velocity consensus {_fmt(tv)} s, formation error settles (0.05 m) at {_fmt(tf)} s, "
                       f"adjacent distances at {_fmt(ta)} s"}
+
+
+def csv_text(rows: list[dict], columns: list[str]) -> str:
+    """CSV of ``rows`` (dicts) with ``columns``: floats to 3 decimals, ``inf`` spelt out."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([(f"{r[c]:.3f}" if isinstance(r[c], float) and math.isfinite(r[c]) else
+                     ("inf" if isinstance(r[c], float) and math.isinf(r[c]) else r[c])) for c in columns])
+    return buf.getvalue()
+
+
+def monte_carlo_csv(mc: list[dict]) -> str:
+    """CSV of :func:`quadswarm.analysis.table2.monte_carlo_stats` rows."""
+    return csv_text(mc, ["preset", "protocol", "range", "draws", "not_converged", "mean_s", "sd_s", "min_s", "max_s",
+                     "mean_converged_s"])

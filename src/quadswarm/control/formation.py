@@ -45,9 +45,100 @@ N_CTRL = 21
 
 
 @njit
+def formation_thrust_vector(i, x, pos, vel, hp, hv, ref_p, ref_v, acc, indptr, indices, weights, kp, kv, g, out,
+                            oep, oev, oa):
+    """Eq. (18): the errors ``e_p, e_v`` and the thrust vector ``A`` of agent ``i``.
+
+    Follower ``i >= 1``: ``e_p = sum_j a_ij [(p_i - h_i*) - (p_j - h_j*)]`` (neighbours only, the
+    leader j = 0 with ``h_0* = 0`` and its actual state), ``e_v`` likewise with velocities.
+    Leader ``i = 0`` (the single-agent tracking law): ``e_p = p_0 - ref_p``, ``e_v = v_0 - ref_v``.
+    Then ``A = -kp e_p - kv e_v + acc + g e3``.
+
+    Parameters
+    ----------
+    i : int
+        Agent.
+    x : (N+1, S) float
+        States (only agent i's and its neighbours' rows are read); p at ``pos:pos+3``, v at ``vel:vel+3``.
+    hp, hv : (N+1, 3) float
+        Formation references ``h_j*`` (m) and ``h_j*'`` (m/s) of every agent.
+    ref_p, ref_v : (3,) float
+        The leader's reference (used for ``i = 0`` only), m and m/s.
+    acc : (3,) float
+        Reference acceleration ``p0*'' + h_i*''`` (m/s^2).
+    indptr, indices, weights
+        CSR neighbour lists.
+    kp, kv, g : float
+        Gains (1/s^2, 1/s) and gravity (m/s^2).
+    out : (>= oa + 3,) float
+        Written: ``e_p`` at ``oep``, ``e_v`` at ``oev``, ``A`` at ``oa`` (3 each).
+    oep, oev, oa : int
+        Output offsets (``C_EP, C_EV, C_A`` of the controller vector, or signal-bus columns).
+    """
+    xi = x[i]
+    for k in range(3):
+        if i == 0:
+            ep = xi[pos + k] - ref_p[k]
+            ev = xi[vel + k] - ref_v[k]
+        else:
+            ep = 0.0
+            ev = 0.0
+            for n in range(indptr[i], indptr[i + 1]):
+                j = indices[n]
+                w = weights[n]
+                ep += w * ((xi[pos + k] - hp[i, k]) - (x[j, pos + k] - hp[j, k]))
+                ev += w * ((xi[vel + k] - hv[i, k]) - (x[j, vel + k] - hv[j, k]))
+        out[oep + k] = ep
+        out[oev + k] = ev
+        cstar = acc[k] + (g if k == 2 else 0.0)
+        out[oa + k] = -kp * ep - kv * ev + cstar                   # eq. (18)
+
+
+@njit
+def se3_attitude(r, w, acc, jerk, snap, psi, g, jm, k_r, k_w, yaw_mode, work, out, oa, oer, oc, om, og):
+    """Eqs. (13)-(17) for one agent: ``R*`` from ``A = out[C_A:C_A+3]``, ``c``, errors and torque.
+
+    Parameters
+    ----------
+    r : (9,) float
+        Actual rotation, row-major.
+    w : (3,) float
+        Body rates, rad/s.
+    acc, jerk, snap : (3,) float
+        Reference derivatives for the flatness feed-forward ``omega*, omega_dot*`` (eqs. 10-11)
+        and the Assumption-4 fallback direction ``acc + g e3``.
+    psi : (3,) float
+        Yaw reference and derivatives.
+    g, jm, k_r, k_w, yaw_mode
+        Gravity (m/s^2), inertia (9, row-major, kg m^2), gains (N m, N m s), yaw-rate formula.
+    work : (>= N_FLAT + 22,) float
+        Scratch.
+    out : float array
+        Reads ``A`` at ``oa``; writes ``e_R`` at ``oer``, ``e_omega`` at ``oer + 3``, ``Psi`` at
+        ``oer + 6``, ``c`` at ``oc``, ``M`` at ``om`` (N m) and the guard flag at ``og`` (the controller
+        vector's ``C_*`` or signal-bus columns).
+    """
+    ff = work[0:N_FLAT]
+    rd = work[N_FLAT + 9:N_FLAT + 18]
+    err = work[N_FLAT + 18:N_FLAT + 31]
+    # flatness feed-forward of the references: omega*, omega_dot* (eqs. 10-11)
+    flat_agent(acc, jerk, snap, psi[0], psi[1], psi[2], g, jm, yaw_mode, ff)
+    cps, sps = math.cos(psi[0]), math.sin(psi[0])
+    out[og] = desired_attitude(out[oa], out[oa + 1], out[oa + 2], cps, sps, acc[0], acc[1], acc[2] + g, g, rd)
+    # c_i = A_i . z_B (third column of the actual R)
+    out[oc] = out[oa] * r[2] + out[oa + 1] * r[5] + out[oa + 2] * r[8]
+    attitude_errors(r, rd, w, ff[F_OMEGA:F_OMEGA + 3], ff[F_OMEGA_DOT:F_OMEGA_DOT + 3], err)
+    for k in range(3):
+        out[oer + k] = err[k]
+        out[oer + 3 + k] = err[3 + k]
+    out[oer + 6] = err[6]
+    out[om], out[om + 1], out[om + 2] = geometric_torque(err, w, jm, k_r, k_w)
+
+
+@njit
 def formation_control_agent(i, x, pos, vel, rot, omg, href, lead, psi, indptr, indices, weights, gains, g, jm,
                             yaw_mode, work, out):
-    """Controller (17)-(18) of agent ``i``.
+    """Controller (17)-(18) of agent ``i``: :func:`formation_thrust_vector` then :func:`se3_attitude`.
 
     Parameters
     ----------
@@ -73,53 +164,23 @@ def formation_control_agent(i, x, pos, vel, rot, omg, href, lead, psi, indptr, i
         Inertia of agent i, row-major.
     yaw_mode : int
         Yaw-rate formula of the feed-forward (see :mod:`quadswarm.control.flatness`).
-    work : (>= N_FLAT + 25,) float
+    work : (>= N_FLAT + 31,) float
         Scratch.
     out : (N_CTRL,) float
         Written: errors, A, thrust, torque (layout constants ``C_*``).
     """
-    kp, kv = gains[G_KP], gains[G_KV]
-    ff = work[0:N_FLAT]
     acc = work[N_FLAT:N_FLAT + 3]
     jerk = work[N_FLAT + 3:N_FLAT + 6]
     snap = work[N_FLAT + 6:N_FLAT + 9]
-    rd = work[N_FLAT + 9:N_FLAT + 18]
-    err = work[N_FLAT + 18:N_FLAT + 31]
     for k in range(3):
         acc[k] = lead[2, k] + href[i, 2, k]
         jerk[k] = lead[3, k] + href[i, 3, k]
         snap[k] = lead[4, k] + href[i, 4, k]
-    # flatness feed-forward of the references: omega*, omega_dot* (eqs. 10-11)
-    flat_agent(acc, jerk, snap, psi[0], psi[1], psi[2], g, jm, yaw_mode, ff)
+    formation_thrust_vector(i, x, pos, vel, href[:, 0, :], href[:, 1, :], lead[0], lead[1], acc, indptr, indices,
+                            weights, gains[G_KP], gains[G_KV], g, out, C_EP, C_EV, C_A)
     xi = x[i]
-    for k in range(3):
-        if i == 0:
-            ep = xi[pos + k] - lead[0, k]
-            ev = xi[vel + k] - lead[1, k]
-        else:
-            ep = 0.0
-            ev = 0.0
-            for n in range(indptr[i], indptr[i + 1]):
-                j = indices[n]
-                w = weights[n]
-                ep += w * ((xi[pos + k] - href[i, 0, k]) - (x[j, pos + k] - href[j, 0, k]))
-                ev += w * ((xi[vel + k] - href[i, 1, k]) - (x[j, vel + k] - href[j, 1, k]))
-        out[C_EP + k] = ep
-        out[C_EV + k] = ev
-        cstar = acc[k] + (g if k == 2 else 0.0)
-        out[C_A + k] = -kp * ep - kv * ev + cstar                   # eq. (18)
-    cps, sps = math.cos(psi[0]), math.sin(psi[0])
-    out[C_GUARD] = desired_attitude(out[C_A], out[C_A + 1], out[C_A + 2], cps, sps,
-                                    acc[0], acc[1], acc[2] + g, g, rd)
-    r = xi[rot:rot + 9]
-    # c_i = A_i . z_B (third column of the actual R)
-    out[C_THRUST] = out[C_A] * r[2] + out[C_A + 1] * r[5] + out[C_A + 2] * r[8]
-    attitude_errors(r, rd, xi[omg:omg + 3], ff[F_OMEGA:F_OMEGA + 3], ff[F_OMEGA_DOT:F_OMEGA_DOT + 3], err)
-    for k in range(3):
-        out[C_ER + k] = err[k]
-        out[C_EW + k] = err[3 + k]
-    out[C_PSI] = err[6]
-    out[C_M], out[C_M + 1], out[C_M + 2] = geometric_torque(err, xi[omg:omg + 3], jm, gains[G_KR], gains[G_KW])
+    se3_attitude(xi[rot:rot + 9], xi[omg:omg + 3], acc, jerk, snap, psi, g, jm, gains[G_KR], gains[G_KW], yaw_mode,
+                 work, out, C_A, C_ER, C_THRUST, C_M, C_GUARD)
 
 
 def thrust_reference_norm(lead_acc: np.ndarray, h_acc: np.ndarray, g: float) -> np.ndarray:
@@ -129,4 +190,4 @@ def thrust_reference_norm(lead_acc: np.ndarray, h_acc: np.ndarray, g: float) -> 
     return np.linalg.norm(a, axis=-1)
 
 
-__all__ = ["formation_control_agent", "thrust_reference_norm", "F_C"]
+__all__ = ["formation_control_agent", "formation_thrust_vector", "se3_attitude", "thrust_reference_norm", "F_C"]

@@ -92,8 +92,48 @@ def clamped_rate(integral: float, error: float, clamp: float) -> float:
 
 
 @njit
+def thrust_vector(ux, uy, uz, vx, vy, vz, k1d, k2d, k3d, g, uz_min, tilt_on, tan_tilt):
+    """Eq. (10) with the safeguards: the thrust vector ``U_bar`` (m/s^2) that realises ``U`` on model (3).
+
+    ``U_bar = U + (K/m) v + g e3`` (drag compensation ``k1d, k2d, k3d = K1/m, K2/m, K3/m``, 1/s),
+    then the floor ``U_bar_z >= uz_min`` and, when ``tilt_on``, the tilt cone
+    ``sqrt(U_bar_x^2 + U_bar_y^2) <= tan_tilt U_bar_z`` by scaling the horizontal part.
+
+    Returns
+    -------
+    (bx, by, bz) : the safeguarded thrust vector, m/s^2.
+    """
+    bx = ux + k1d * vx
+    by = uy + k2d * vy
+    bz = uz + g + k3d * vz
+    if bz < uz_min:
+        bz = uz_min
+    h2 = bx * bx + by * by
+    if tilt_on and bz < 1e-6:
+        bz = 1e-6  # the cone needs an upward component (matters only with the thrust floor off)
+    hmax = tan_tilt * bz  # tilt cone: sqrt(bx^2 + by^2) <= tan(tilt_max) bz
+    if tilt_on and h2 > hmax * hmax:
+        s = hmax / math.sqrt(h2)
+        bx *= s
+        by *= s
+    return bx, by, bz
+
+
+@njit
+def thrust_and_angles(bx, by, bz, m, cps, sps):
+    """Eqs. (11)-(12): thrust ``u = m |U_bar|`` (N) and desired roll/pitch (rad) for yaw ``(cos, sin)``."""
+    nb = math.sqrt(bx * bx + by * by + bz * bz)
+    u = m * nb  # eq. (11)
+    sphi = (bx * sps - by * cps) / nb if nb > 0.0 else 0.0
+    sphi = min(1.0, max(-1.0, sphi))
+    return u, math.asin(sphi), math.atan2(bx * cps + by * sps, bz)  # eq. (12), quadrant-safe
+
+
+@njit
 def thrust_and_attitude(ux, uy, uz, vx, vy, vz, vp, tp):
     """Eqs. (10)-(12): thrust and desired roll/pitch that realise ``U`` on model (3).
+
+    :func:`thrust_vector` then :func:`thrust_and_angles`, with the rows of the per-run kernel.
 
     Parameters
     ----------
@@ -109,25 +149,9 @@ def thrust_and_attitude(ux, uy, uz, vx, vy, vz, vp, tp):
     (u, phi_d, theta_d) : thrust (N) and desired roll, pitch (rad).
     """
     m = vp[V_MASS]
-    bx = ux + vp[V_K1] / m * vx
-    by = uy + vp[V_K2] / m * vy
-    bz = uz + vp[V_G] + vp[V_K3] / m * vz
-    if bz < tp[T_UZ_MIN]:
-        bz = tp[T_UZ_MIN]
-    h2 = bx * bx + by * by
-    if tp[T_TILT_MAX] > 0.0 and bz < 1e-6:
-        bz = 1e-6  # the cone needs an upward component (matters only with the thrust floor off)
-    hmax = tp[T_TAN_TILT] * bz  # tilt cone: sqrt(bx^2 + by^2) <= tan(tilt_max) bz
-    if tp[T_TILT_MAX] > 0.0 and h2 > hmax * hmax:
-        s = hmax / math.sqrt(h2)
-        bx *= s
-        by *= s
-    nb = math.sqrt(bx * bx + by * by + bz * bz)
-    u = m * nb  # eq. (11)
-    cps, sps = tp[T_COS_PSI_D], tp[T_SIN_PSI_D]
-    sphi = (bx * sps - by * cps) / nb if nb > 0.0 else 0.0
-    sphi = min(1.0, max(-1.0, sphi))
-    return u, math.asin(sphi), math.atan2(bx * cps + by * sps, bz)  # eq. (12), quadrant-safe
+    bx, by, bz = thrust_vector(ux, uy, uz, vx, vy, vz, vp[V_K1] / m, vp[V_K2] / m, vp[V_K3] / m, vp[V_G],
+                               tp[T_UZ_MIN], tp[T_TILT_MAX] > 0.0, tp[T_TAN_TILT])
+    return thrust_and_angles(bx, by, bz, m, tp[T_COS_PSI_D], tp[T_SIN_PSI_D])
 
 
 @njit
@@ -163,8 +187,70 @@ def wrap(a: float) -> float:
 
 
 @njit
+def pid_position(x, ref_pos, ref_vel, ref_acc, ip, kp, ki, kd, ff, clamp, u_out, dx):
+    """Eq. (9), the position PID on the reference (the virtual state of paper 000).
+
+    Parameters
+    ----------
+    x : (S,) float
+        The agent's state row (position at 0:3 m, velocity at 3:6 m/s, integrator at ``ip:ip+3`` m s).
+    ref_pos, ref_vel, ref_acc : (3,) float
+        Reference position (m), velocity (m/s, the D-reference) and acceleration (m/s^2, the
+        feed-forward, weighted by ``ff``).
+    ip : int
+        Column of the position integrator.
+    kp, ki, kd, ff, clamp : float
+        Gains (1/s^2, 1/s^3, 1/s), feed-forward weight (0 or 1) and integrator clamp (m s).
+    u_out : (3,) float
+        Written: the virtual input ``U`` (m/s^2).
+    dx : (S,) float
+        Written: integrator rates at ``ip:ip+3`` (conditional integration when clamped).
+    """
+    for k in range(3):
+        e = ref_pos[k] - x[k]                 # e = p_hat - p (spec 000 Sec. 12.16)
+        ed = ref_vel[k] - x[3 + k]            # D-reference: v_hat (spec Sec. 7)
+        u_out[k] = kp * e + ki * x[ip + k] + kd * ed + ff * ref_acc[k]  # eq. (9)
+        dx[ip + k] = clamped_rate(x[ip + k], e, clamp)
+
+
+@njit
+def euler_attitude_pid(x, ia, phi_d, theta_d, psi_d, kpa, kia, kda, aclamp, vp, dx):
+    """Eqs. (13)-(14): attitude PID (derivative on measurement) and the torque inversion of (4).
+
+    Parameters
+    ----------
+    x : (S,) float
+        The agent's state row (Euler angles at 6:9 rad, rates at 9:12 rad/s, integrator at ``ia:ia+3`` rad s).
+    phi_d, theta_d, psi_d : float
+        Desired Euler angles (rad); the yaw error is wrapped to (-pi, pi].
+    kpa, kia, kda, aclamp : float
+        Attitude gains and integrator clamp (rad s).
+    vp
+        Vehicle parameter row (:mod:`quadswarm.vehicles.euler_drag`).
+    dx : (S,) float
+        Written: integrator rates at ``ia:ia+3``.
+
+    Returns
+    -------
+    (tau_phi, tau_theta, tau_psi) : torques of eq. (4).
+    """
+    e0 = phi_d - x[6]
+    e1 = theta_d - x[7]
+    e2 = wrap(psi_d - x[8])
+    dx[ia] = clamped_rate(x[ia], e0, aclamp)
+    dx[ia + 1] = clamped_rate(x[ia + 1], e1, aclamp)
+    dx[ia + 2] = clamped_rate(x[ia + 2], e2, aclamp)
+    # eq. (13) with derivative on measurement (spec 000 Sec. 13.1 item 5)
+    u0 = kpa * e0 + kia * x[ia] - kda * x[9]
+    u1 = kpa * e1 + kia * x[ia + 1] - kda * x[10]
+    u2 = kpa * e2 + kia * x[ia + 2] - kda * x[11]
+    return torques(u0, u1, u2, x[9], x[10], x[11], vp)
+
+
+@njit
 def track_agent(x, ph, vh, vhat_dot, ip, ia, vp, tp, cmd, dx):
-    """Tracking layer (9)-(14) of one follower.
+    """Tracking layer (9)-(14) of one follower: :func:`pid_position`, :func:`thrust_and_attitude`,
+    :func:`euler_attitude_pid`.
 
     Parameters
     ----------
@@ -184,33 +270,16 @@ def track_agent(x, ph, vh, vhat_dot, ip, ia, vp, tp, cmd, dx):
         Written: integrator derivatives at ``ip:ip+3`` and ``ia:ia+3`` (conditional
         integration when clamped).
     """
-    clamp = tp[T_INT_CLAMP]
-    ff = tp[T_FF]
-    kp, ki, kd = tp[T_KP], tp[T_KI], tp[T_KD]
-    for k in range(3):
-        e = x[ph + k] - x[k]                 # e = p_hat - p (spec 000 Sec. 12.16)
-        ed = x[vh + k] - x[3 + k]            # D-reference: v_hat (spec Sec. 7)
-        cmd[k] = kp * e + ki * x[ip + k] + kd * ed + ff * vhat_dot[k]  # eq. (9)
-        dx[ip + k] = clamped_rate(x[ip + k], e, clamp)
+    pid_position(x, x[ph:ph + 3], x[vh:vh + 3], vhat_dot, ip, tp[T_KP], tp[T_KI], tp[T_KD], tp[T_FF],
+                 tp[T_INT_CLAMP], cmd[0:3], dx)
     psi_d = tp[T_PSI_D]
     u, phi_d, theta_d = thrust_and_attitude(cmd[0], cmd[1], cmd[2], x[3], x[4], x[5], vp, tp)
     cmd[3] = u
     cmd[4] = phi_d
     cmd[5] = theta_d
     cmd[6] = psi_d
-    aclamp = tp[T_ATT_INT_CLAMP]
-    e0 = phi_d - x[6]
-    e1 = theta_d - x[7]
-    e2 = wrap(psi_d - x[8])
-    dx[ia] = clamped_rate(x[ia], e0, aclamp)
-    dx[ia + 1] = clamped_rate(x[ia + 1], e1, aclamp)
-    dx[ia + 2] = clamped_rate(x[ia + 2], e2, aclamp)
-    # eq. (13) with derivative on measurement (spec 000 Sec. 13.1 item 5)
-    kpa, kia, kda = tp[T_KP_ATT], tp[T_KI_ATT], tp[T_KD_ATT]
-    u0 = kpa * e0 + kia * x[ia] - kda * x[9]
-    u1 = kpa * e1 + kia * x[ia + 1] - kda * x[10]
-    u2 = kpa * e2 + kia * x[ia + 2] - kda * x[11]
-    cmd[7], cmd[8], cmd[9] = torques(u0, u1, u2, x[9], x[10], x[11], vp)
+    cmd[7], cmd[8], cmd[9] = euler_attitude_pid(x, ia, phi_d, theta_d, psi_d, tp[T_KP_ATT], tp[T_KI_ATT],
+                                                tp[T_KD_ATT], tp[T_ATT_INT_CLAMP], vp, dx)
 
 
 N_SCALAR = 15

@@ -94,8 +94,11 @@ def coordinate_agent(i, phat, vhat, offsets, p0, v0, a0, indptr, indices, weight
         Follower index (1..N).
     phat, vhat : (N+1, 3) float
         Virtual positions / velocities in m and m/s (row 0 unused: the leader is ``p0, v0``).
-    offsets : (N+1, 3) float
-        Formation offsets ``r_i`` (m), ``r_0 = 0``.
+    offsets : (N+1, 3) or (N+1, 9) float
+        Formation offsets ``r_i`` (m), ``r_0 = 0``; with 9 columns also ``r_i'`` (m/s) and ``r_i''``
+        (m/s^2) of a moving formation (Cor. 1 of paper 002 applied to paper 000's layer,
+        RECONSTRUCTED): the velocity layer then runs on ``v_hat_i - r_i'`` and adds ``r_i''``, so that
+        ``p_hat_i - r_i -> p_0`` and ``v_hat_i -> v_0 + r_i'``; constant offsets give the paper's law.
     p0, v0, a0 : (3,) float
         Leader position (m), velocity (m/s), acceleration (m/s^2) at this time.
     indptr, indices, weights
@@ -107,6 +110,7 @@ def coordinate_agent(i, phat, vhat, offsets, p0, v0, a0, indptr, indices, weight
     """
     proto = int(cp[C_PROTOCOL])
     mu = cp[C_MU]
+    moving = offsets.shape[1] >= 9
     for k in range(3):
         acc_p = 0.0  # position-layer sum
         acc_v = 0.0  # velocity-layer sum
@@ -117,10 +121,13 @@ def coordinate_agent(i, phat, vhat, offsets, p0, v0, a0, indptr, indices, weight
             w = weights[n]
             if j == 0:
                 dp = phat[i, k] - offsets[i, k] - p0[k]
-                dv = vhat[i, k] - v0[k]
+                dv = (vhat[i, k] - offsets[i, 3 + k]) - v0[k] if moving else vhat[i, k] - v0[k]
             else:
                 dp = (phat[i, k] - offsets[i, k]) - (phat[j, k] - offsets[j, k])
-                dv = vhat[i, k] - vhat[j, k]
+                if moving:
+                    dv = (vhat[i, k] - offsets[i, 3 + k]) - (vhat[j, k] - offsets[j, 3 + k])
+                else:
+                    dv = vhat[i, k] - vhat[j, k]
             if proto == FIXED_TIME:
                 s1, s2 = sig_pair(dp, mu)
                 acc_p += w * s1
@@ -151,6 +158,8 @@ def coordinate_agent(i, phat, vhat, offsets, p0, v0, a0, indptr, indices, weight
             pdot = vhat[i, k] - cp[C_GP_MU] * acc_p
         if cp[C_LEADER_FF] != 0.0:
             vdot += a0[k]
+        if moving:
+            vdot += offsets[i, 6 + k]
         out[k] = pdot
         out[3 + k] = vdot
 

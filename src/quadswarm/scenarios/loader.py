@@ -1,8 +1,12 @@
 """Load, validate and print scenario files.
 
 ``load_scenario`` accepts a built-in name (``quadswarm list``) or a path to a YAML file and
-returns a validated :class:`~quadswarm.scenarios.models.Scenario`.  Every failure is a
-:class:`~quadswarm.errors.ConfigError` whose field is the dotted path of the bad entry.
+returns a validated scenario (:func:`quadswarm.scenarios.schema.scenario_model`).  Validation
+covers the fields, their cross-constraints (one offset per follower, ...), the composition (a
+law that needs a signal or a vehicle capability nothing provides is refused, naming the fields)
+and every run of the batch.  Every failure is a :class:`~quadswarm.errors.ConfigError` whose
+field is the dotted path of the bad entry.  Files written for quadswarm 0.1 (``paper: "000"`` /
+``"002"``) are translated by :mod:`quadswarm.scenarios.legacy`.
 """
 
 from __future__ import annotations
@@ -14,13 +18,14 @@ from typing import Any
 import yaml
 from pydantic import ValidationError
 
+from ..components import DISCRIMINATORS, SECTIONS, STAGES, components
 from ..errors import ConfigError
-from ..graph import Topology
-from .models import Scenario
+from ..signals import SIGNALS
+from .build import composition_of, expand_batch, range_label, topology_of
+from .schema import scenario_model
 
 __all__ = ["builtin_names", "builtin_text", "load_scenario", "parse_scenario", "scenario_to_yaml",
-           "with_overrides", "parse_override",
-           "range_label", "topology_of"]
+           "with_overrides", "parse_override", "range_label", "topology_of", "check_composition"]
 
 
 def _builtin_dir():
@@ -42,18 +47,24 @@ def builtin_text(name: str) -> str:
 
 def _loc(loc: tuple[Any, ...]) -> str:
     out = ""
-    for part in loc:
+    parts = list(loc)
+    section_stage = {v: k for k, v in SECTIONS.items()}
+    for n, part in enumerate(parts):
         if isinstance(part, int):
             out += f"[{part}]"
-        else:
-            out += ("." if out else "") + str(part)
+            continue
+        # a union member's tag (coordination -> fixed-time -> alpha1): not a field of the file
+        if n > 0 and isinstance(parts[n - 1], str) and parts[n - 1] in section_stage and n == 1:
+            if part in components(section_stage[parts[n - 1]]):
+                continue
+        out += ("." if out else "") + str(part)
     return out
 
 
 def _from_validation_error(e: ValidationError) -> ConfigError:
     err = e.errors()[0]
     loc = tuple(p for p in err["loc"] if not (isinstance(p, str) and p.startswith(("function-", "literal[", "list[",
-                                                                                      "tuple[", "union["))))
+                                                                                      "tuple[", "union[", "dict["))))
     msg = err["msg"]
     if msg.startswith("Value error, "):
         msg = msg[len("Value error, "):]
@@ -63,98 +74,106 @@ def _from_validation_error(e: ValidationError) -> ConfigError:
         msg = "unknown field"
     elif err["type"] == "literal_error":
         msg = msg.replace("Input should be", "must be one of")
+    elif err["type"] == "union_tag_invalid":
+        ctx = err.get("ctx", {})
+        disc = str(ctx.get("discriminator", "")).strip("'")
+        loc = (*loc, disc)
+        msg = f"must be one of {ctx.get('expected_tags', '')}, got {ctx.get('tag')!r}"
+    elif err["type"] == "union_tag_not_found":
+        disc = str(err.get("ctx", {}).get("discriminator", "")).strip("'")
+        loc = (*loc, disc)
+        msg = "required field is missing (it names the component)"
     return ConfigError(_loc(loc) or "scenario", msg)
 
 
-def range_label(a: float, b: float) -> str:
-    """Label of an initial range as written in Table 2: ``(0,2)``, ``(10,20)``."""
-    def f(v: float) -> str:
-        return str(int(v)) if float(v).is_integer() else repr(float(v))
-    return f"({f(a)},{f(b)})"
+#: signals the plan stage writes
+PLAN_SIGNALS = frozenset(n for n in SIGNALS if n.startswith("plan."))
 
 
-def topology_of(s: Scenario) -> Topology:
-    """The scenario's :class:`~quadswarm.graph.Topology` (validated)."""
-    t = s.topology
-    try:
-        topo = Topology.from_edges(t.followers, t.edges, t.leader_links, directed=t.directed)
-    except ConfigError:
-        raise
-    topo.validate(require_undirected=t.require_undirected)
-    return topo
+def check_composition(s) -> None:
+    """Refuse a composition whose components cannot work together (ConfigError naming the fields).
+
+    * every stage's ``requires`` must be among the vehicle's ``provides``;
+    * every signal a stage reads must be written by the plan or an earlier stage;
+    * the sampled controller exists for the paper-000 composition only (docs/architecture.md).
+    """
+    comp = composition_of(s)
+    veh = comp.components["vehicle"]
+    for st in ("coordinate", "position", "attitude", "actuate"):
+        c = comp.components[st]
+        missing = [r for r in c.requires if r not in veh.provides]
+        if missing:
+            raise ConfigError(f"{SECTIONS[st]}.{DISCRIMINATORS[st]}",
+                              f"{c.name!r} needs a vehicle with {', '.join(missing)}; vehicle.model "
+                              f"{veh.name!r} provides {', '.join(veh.provides) or 'none'}")
+    have = set(PLAN_SIGNALS)
+    for st in STAGES[1:]:
+        c = comp.components[st]
+        missing = [r for r in c.reads if r not in have]
+        if missing:
+            raise ConfigError(f"{SECTIONS[st]}.{DISCRIMINATORS[st]}",
+                              f"{c.name!r} reads {', '.join(missing)}, which no earlier stage writes")
+        have.update(c.writes)
+    if s.simulation.controller == "sampled":
+        from ..sim.paper000_kernels import eligible
+        why = eligible(comp, s)
+        if why:
+            raise ConfigError("simulation.controller", f"'sampled' is available for the paper-000 composition "
+                              f"(consensus + pid + euler-pid + ideal + euler-drag, prescribed leader, constant "
+                              f"formation) only: {why}")
 
 
-def _cross_check(s: Scenario) -> None:
+def _cross_check(s) -> None:
     n = s.topology.followers
     topology_of(s)
-    if len(s.formation.offsets) != n:
-        raise ConfigError("formation.offsets", f"needs one offset per follower ({n}), got {len(s.formation.offsets)}")
-    for k, (i, j) in enumerate(s.formation.adjacent_pairs):
+    f = s.formation
+    if len(f.offsets) != n:
+        raise ConfigError("formation.offsets", f"needs one offset per follower ({n}), got {len(f.offsets)}")
+    if f.transition is not None and len(f.transition.to) != n:
+        raise ConfigError("formation.transition.to", f"needs one h_i* per follower ({n})")
+    for k, (i, j) in enumerate(f.adjacent_pairs):
         if not (1 <= i <= n and 1 <= j <= n) or i == j:
             raise ConfigError(f"formation.adjacent_pairs[{k}]", f"must be two distinct followers in 1..{n}")
-    if s.formation.adjacent_pairs and s.formation.adjacent_distance is None:
+    if f.adjacent_pairs and f.adjacent_distance is None:
         raise ConfigError("formation.adjacent_distance", "required when adjacent_pairs are given")
-    if len(s.initial.positions) != n:
-        raise ConfigError("initial.positions", f"needs one position per follower ({n}), got {len(s.initial.positions)}")
-    if s.initial.velocities is not None and len(s.initial.velocities) != n:
+    ini = s.initial
+    if ini.positions is not None and len(ini.positions) != n:
+        raise ConfigError("initial.positions", f"needs one position per follower ({n}), got {len(ini.positions)}")
+    if ini.velocities is not None and len(ini.velocities) != n:
         raise ConfigError("initial.velocities", f"needs one velocity per follower ({n})")
-    if s.simulation.duration < s.simulation.dt:
+    if ini.unit_offsets is not None and len(ini.unit_offsets) != n:
+        raise ConfigError("initial.unit_offsets", f"needs one (u_x, u_y) per follower ({n})")
+    for key, pts in ini.special_sets.items():
+        if len(pts) != n:
+            raise ConfigError(f"initial.special_sets.{key}", f"needs one (x, y) per follower ({n})")
+    sim = s.simulation
+    if sim.duration < sim.dt:
         raise ConfigError("simulation.duration", "must be at least one step dt")
-    c = s.comparison
-    if c is not None:
-        if len(c.unit_offsets) != n:
-            raise ConfigError("comparison.unit_offsets", f"needs one (u_x, u_y) per follower ({n})")
-        labels = {range_label(a, b) for a, b in c.ranges}
-        for key, pts in c.special_sets.items():
-            if key not in labels:
-                raise ConfigError(f"comparison.special_sets.{key}", f"is not one of the ranges {sorted(labels)}")
-            if len(pts) != n:
-                raise ConfigError(f"comparison.special_sets.{key}", f"needs one (x, y) per follower ({n})")
-        for p in c.monte_carlo.presets:
-            if p not in c.presets:
-                raise ConfigError("comparison.monte_carlo.presets", f"preset {p!r} is not in comparison.presets")
-
-
-def _cross_check_002(s) -> None:
-    n = s.topology.followers
-    topology_of(s)
-    if len(s.formation.offsets) != n:
-        raise ConfigError("formation.offsets", f"needs one h_i* per follower ({n}), got {len(s.formation.offsets)}")
-    tr = s.formation.transition
-    if tr is not None and len(tr.to) != n:
-        raise ConfigError("formation.transition.to", f"needs one h_i* per follower ({n})")
-    if len(s.initial.positions) != n + 1:
-        raise ConfigError("initial.positions", f"needs the leader and every follower ({n + 1}), "
-                          f"got {len(s.initial.positions)}")
-    if s.simulation.duration < s.simulation.dt:
-        raise ConfigError("simulation.duration", "must be at least one step dt")
-    if s.vehicle.motors and s.vehicle.motor_time_constant < s.simulation.dt:
-        raise ConfigError("vehicle.motor_time_constant", f"{s.vehicle.motor_time_constant:g} s is shorter than the "
-                          f"step dt = {s.simulation.dt:g} s (explicit RK4 on the motor lag needs dt < 2.78 tau)")
+    tau = getattr(s.actuation, "motor_time_constant", None)
+    if tau is not None and tau < sim.dt:
+        raise ConfigError("actuation.motor_time_constant", f"{tau:g} s is shorter than the step dt = {sim.dt:g} s "
+                          "(explicit RK4 on the motor lag needs dt < 2.78 tau)")
+    check_composition(s)
 
 
 def parse_scenario(data: Any, *, source: str = "scenario"):
-    """Validate a mapping (parsed YAML) into a scenario model (chosen by its ``paper`` field)."""
-    from .models002 import Scenario002
-
+    """Validate a mapping (parsed YAML) into a scenario: fields, cross-constraints, composition, batch."""
     if not isinstance(data, dict):
         raise ConfigError("scenario", f"{source} must contain a YAML mapping at the top level")
-    paper = str(data.get("paper", "000"))
-    if paper not in ("000", "002"):
-        raise ConfigError("paper", f"must be one of '000', '002', got {paper!r}")
-    model = Scenario002 if paper == "002" else Scenario
+    if "paper" in data:
+        from .legacy import translate
+        data = translate(data)
     try:
-        s = model.model_validate(data)
+        s = scenario_model().model_validate(data)
     except ValidationError as e:
         raise _from_validation_error(e) from None
-    if paper == "002":
-        _cross_check_002(s)
-    else:
-        _cross_check(s)
+    _cross_check(s)
+    if s.batch:
+        expand_batch(s, lambda d, src: parse_scenario(d, source=src))   # every run of the batch is valid
     return s
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
+def load_scenario(name_or_path: str | Path):
     """Load a built-in scenario by name or a user YAML file by path.
 
     Raises
@@ -180,29 +199,19 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return parse_scenario(data, source=source)
 
 
-def scenario_to_yaml(s: Scenario) -> str:
+def scenario_to_yaml(s) -> str:
     """The fully resolved scenario as YAML (every default written out)."""
     return yaml.safe_dump(s.model_dump(mode="json"), sort_keys=False, default_flow_style=None)
 
 
-def with_overrides(s: Scenario, overrides: dict[str, Any]) -> Scenario:
+def with_overrides(s, overrides: dict[str, Any]):
     """A copy of ``s`` with dotted-path overrides applied and re-validated.
 
-    ``with_overrides(s, {"tracking.preset": "paper-literal", "simulation.duration": 5})``
+    ``with_overrides(s, {"position_law.preset": "paper-literal", "simulation.duration": 5})``;
+    a mapping value replaces the section it names (``{"coordination": {"protocol": "linear"}}``).
     """
-    data = s.model_dump(mode="json")
-    for path, value in overrides.items():
-        node = data
-        parts = path.split(".")
-        for p in parts[:-1]:
-            if not isinstance(node, dict):
-                raise ConfigError(path, "is not a field of a mapping")
-            if node.get(p) is None:
-                node[p] = {}
-            node = node[p]
-        if not isinstance(node, dict):
-            raise ConfigError(path, "is not a field of a mapping")
-        node[parts[-1]] = value
+    from .build import apply_overlay
+    data = apply_overlay(s.model_dump(mode="json"), overrides, where="--set")
     return parse_scenario(data, source="overrides")
 
 

@@ -29,13 +29,7 @@ from numba import prange
 
 from .._jit import njit, njit_parallel
 
-RUNNING = 0
-DIVERGED_NONFINITE = 1
-DIVERGED_ATTITUDE = 2
-DIVERGED_BOUND = 3
-STATUS_NAMES = {RUNNING: "ok", DIVERGED_NONFINITE: "diverged: non-finite state",
-                DIVERGED_ATTITUDE: "diverged: attitude beyond limit",
-                DIVERGED_BOUND: "diverged: state beyond bound"}
+from .status import DIVERGED_ATTITUDE, DIVERGED_BOUND, DIVERGED_NONFINITE, RUNNING, STATUS_NAMES  # noqa: F401
 
 
 @njit

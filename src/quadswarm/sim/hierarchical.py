@@ -136,22 +136,9 @@ def post_step(t, x, work, r, model):
 integrate = make_integrator(rhs, post_step, "hierarchical")
 
 
-def _run_lanes(*args, **kwargs):
-    """The run-vectorised batch kernel (imported lazily: it imports this module)."""
-    from .hierarchical_lanes import run_lanes
-    return run_lanes(*args, **kwargs)
-
-
-def _run_sampled(*args, **kwargs):
-    """The sampled-controller kernel (imported lazily: it imports this module)."""
-    from .hierarchical_sampled import run_sampled
-    return run_sampled(*args, **kwargs)
-
-
 def _spec():
     from .runner import ModelSpec
     return ModelSpec(
-        lanes=_run_lanes, sampled=_run_sampled,
         name="hierarchical (paper 000)", integrate=integrate, n_state=N_STATE, n_diag=N_DIAG, n_held=N_HELD,
         n_work=lambda n_agents: N_WORK, state_channels=STATE_CHANNELS, diag_channels=DIAG_CHANNELS,
         units={"position": "m", "velocity": "m/s", "attitude": "rad", "attitude_rate": "rad/s",

@@ -1,19 +1,24 @@
-"""Run a batched simulation and label its recording.
+"""Run a batch and label its recording.
 
-Python decides, the kernel computes: this module sets up arrays, calls the model's
-compiled integrator in chunks (so a progress bar can advance), and wraps the decimated
-recording in an :class:`xarray.Dataset` with dimensions ``(time, run, agent, ...)``.
+Python decides, the kernel computes: this module picks a kernel for every group of a batch
+(:class:`~quadswarm.scenarios.build.Batch`), sets up arrays, calls the compiled kernel in chunks
+(so a progress bar can advance) and wraps the decimated recordings in one
+:class:`xarray.Dataset` with dimensions ``(time, run, agent, ...)``, the runs in batch order.
 
-A run set (``scenarios.builder.RunSet`` for paper 000, ``scenarios.builder002.RunSet002``
-for paper 002) provides ``scenario``, ``x0 (R, N+1, S)``, ``spec`` (a :class:`ModelSpec`),
-``model_tuple()``, ``labels()`` (per-run coordinates) and ``extra_vars()``.
+Kernel choice (:func:`kernel_of`, ``simulation.backend``):
+
+* ``auto`` -- the paper-000 composition runs on its specialised kernels
+  (:mod:`quadswarm.sim.paper000_kernels`: ``sampled`` for a digital controller, ``lanes`` for
+  batches of at least 8 runs, else ``hierarchical``); every other composition on the composed
+  reference engine (:mod:`quadswarm.sim.composed`);
+* ``reference`` -- the composed engine for every composition (the oracle of agreement tests).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
+import sys
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,34 +26,36 @@ import numpy as np
 import xarray as xr
 
 from .. import __version__
+from ..errors import ConfigError
 from . import engine
+from .status import STATUS_NAMES
 
-__all__ = ["ModelSpec", "simulate", "channel_layout"]
+__all__ = ["simulate", "kernel_of", "ModelSpec", "channel_layout"]
 
 #: extra dimension names of a channel by its width
 _DIMS = {3: ("axis",), 4: ("rotor",), 9: ("row", "col")}
+#: per-run parameters stored in the result, by section
+_PARAM_SECTIONS = ("coordination", "position_law", "attitude_law", "actuation", "vehicle")
 
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """What the runner needs to know about a compiled model."""
+    """What the runner needs to know about a compiled per-run model (:mod:`quadswarm.sim.engine`)."""
 
     name: str
-    integrate: Callable
+    integrate: Any
     n_state: int
     n_diag: int
     n_held: int
-    n_work: Callable[[int], int]           # scratch size from the number of agents
+    n_work: Any                            # scratch size from the number of agents
     state_channels: dict[str, tuple[int, int]]
     diag_channels: dict[str, tuple[int, int]]
     units: dict[str, str] = field(default_factory=dict)
     axis_labels: dict[str, list[str]] = field(default_factory=dict)
-    lanes: Callable | None = None          # optional run-vectorised batch kernel (see hierarchical_lanes)
-    sampled: Callable | None = None        # optional sampled-controller kernel (see hierarchical_sampled)
 
 
 def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, int, int]]:
-    """``(name, first column, width)`` of every recorded channel, in recording order."""
+    """``(name, first column, width)`` of every recorded channel of a :class:`ModelSpec`, in recording order."""
     all_names = list(spec.state_channels) + list(spec.diag_channels)
     chosen = all_names if names == "all" else [n for n in all_names if n in names]
     out = []
@@ -62,97 +69,175 @@ def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, i
     return out
 
 
-def _steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
+def steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
+    """``(n_total, rec_every)``: steps of the horizon (a multiple of the recording period) and the period."""
     n = int(round(duration / dt))
     every = max(1, int(round(1.0 / (rate_hz * dt))))
     if every > n:
-        from ..errors import ConfigError
         raise ConfigError("simulation.record_rate_hz", f"the recording period {every * dt:g} s exceeds the "
                           f"duration {duration:g} s")
-    # make the horizon a multiple of the recording period so the final state is recorded
     n = int(math.ceil(n / every) * every)
     return n, every
 
 
-def simulate(runs: Any, *, progress: bool = False, chunks: int = 50, lanes_min_runs: int = 8) -> xr.Dataset:
-    """Simulate every run of ``runs`` in one compiled batch.
+def kernel_of(rs) -> str:
+    """``"sampled" | "lanes" | "hierarchical" | "composed"`` for a run set (module docstring)."""
+    from .paper000_kernels import LANES_MIN_RUNS, eligible
+    sim = rs.simulation
+    fast = sim.backend == "auto" and not eligible(rs.composition, rs.runs[0].scenario)
+    if sim.controller == "sampled":
+        if not fast:
+            raise ConfigError("simulation.controller", "'sampled' needs the paper-000 composition and backend auto")
+        return "sampled"
+    if not fast:
+        return "composed"
+    ctrl_every = 1 if sim.control_rate_hz is None else max(1, int(round(1.0 / (sim.control_rate_hz * sim.dt))))
+    return "lanes" if (rs.n_runs >= LANES_MIN_RUNS and ctrl_every == 1) else "hierarchical"
 
-    Parameters
-    ----------
-    runs
-        A run set (see module docstring).
-    progress
-        Show a progress bar (tqdm) over the time horizon.
-    chunks
-        Number of kernel calls the horizon is split into (only affects the progress bar).
-    lanes_min_runs
-        Batches of at least this many runs use the model's run-vectorised kernel when it has
-        one (paper 000 with a continuous-time controller); the result is the same to rounding.
 
-    Returns
-    -------
-    xarray.Dataset
-        Recorded channels with dims ``(time, run, agent, ...)``, per-run labels and
-        ``status``, ``status_time``, ``status_agent``; attributes ``scenario`` (resolved,
-        JSON) and ``quadswarm_version``.
-    """
-    s = runs.scenario
-    spec: ModelSpec = runs.spec
-    sim = s.simulation
+def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], set[str]]:
+    """Recorded channels ``(name, column in [state | diagnostics], width, unit, labels)`` and derived ones."""
+    comp_ch = rs.composition.channels()
+    want = rs.simulation.record
+    names = [c[0] for c in comp_ch]
+    if want != "all":
+        unknown = [n for n in want if n not in names]
+        if unknown:
+            raise ConfigError("simulation.record", f"{', '.join(map(repr, unknown))} is not recorded by this "
+                              f"composition; available: {', '.join(names)}")
+        if not want:
+            raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
+    chosen = [c for c in comp_ch if want == "all" or c[0] in want]
+    derived: set[str] = set()
+    if kernel == "composed":
+        n_state = rs.composition.n_state
+        return [(n, (c if kind == "state" else n_state + c), w, u, lab) for n, kind, c, w, u, lab in chosen], derived
+    from .hierarchical import SPEC
+    out = []
+    for n, _kind, _c, w, u, lab in chosen:
+        if n in SPEC.state_channels:
+            out.append((n, SPEC.state_channels[n][0], w, u, lab))
+        elif n in SPEC.diag_channels:
+            out.append((n, SPEC.n_state + SPEC.diag_channels[n][0], w, u, lab))
+        else:
+            derived.add(n)
+    return out, derived
+
+
+def _compiling_note(kernel: str, progress: bool) -> None:
+    if progress:
+        print(f"(compiling the {kernel} kernel on first use; cached afterwards)", file=sys.stderr, flush=True)
+
+
+def _simulate_group(rs, *, progress: bool, chunks: int) -> xr.Dataset:
+    sim = rs.simulation
     dt = sim.dt
-    n_total, rec_every = _steps(sim.duration, dt, sim.record_rate_hz)
+    n_total, rec_every = steps(sim.duration, dt, sim.record_rate_hz)
     ctrl_every = 1 if sim.control_rate_hz is None else max(1, int(round(1.0 / (sim.control_rate_hz * dt))))
     if ctrl_every > n_total:
-        from ..errors import ConfigError
         raise ConfigError("simulation.control_rate_hz", f"the controller period {ctrl_every * dt:g} s exceeds the "
                           f"duration {sim.duration:g} s")
-    layout = channel_layout(spec, sim.record)
-    chan_idx = np.concatenate([np.arange(c, c + w) for _, c, w in layout]).astype(np.int64)
+    kernel = kernel_of(rs)
+    layout, derived = _channels(rs, kernel)
+    chan_idx = (np.concatenate([np.arange(c, c + w) for _, c, w, _, _ in layout]).astype(np.int64) if layout
+                else np.zeros(0, np.int64))
     dtype = np.float32 if sim.record_dtype == "float32" else np.float64
-    n_runs, n_agents = runs.x0.shape[0], runs.x0.shape[1]
+    n_runs, n_agents = rs.n_runs, rs.n_agents
     n_rec = n_total // rec_every + 1
     rec = np.full((n_rec, n_runs, n_agents, chan_idx.size), np.nan, dtype=dtype)
-    model = runs.model_tuple()
-    x = runs.x0.copy()
+    x = rs.x0.copy()
     status = np.zeros(n_runs, dtype=np.int64)
     status_time = np.full(n_runs, np.nan)
     status_agent = np.full(n_runs, -1, dtype=np.int64)
     bounds = np.linspace(0, n_total, min(chunks, n_total) + 1).round().astype(int)
     bar = None
+    name = rs.scenario.name
     if progress:
         from tqdm import tqdm
-        # the batch kernel advances the bar by fractions of steps (groups of runs in turn): show whole steps
-        bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False,
+        bar = tqdm(total=n_total, unit="step", desc=f"{name} ({n_runs} runs)", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
-    n_work = spec.n_work(n_agents)
-    if getattr(sim, "controller", "continuous") == "sampled":
-        if spec.sampled is None:
-            from ..errors import ConfigError
-            raise ConfigError("simulation.controller", f"'sampled' is not available for the {spec.name} model")
-        spec.sampled(runs, x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
-                     status_agent, bar)
-    elif spec.lanes is not None and ctrl_every == 1 and n_runs >= lanes_min_runs:
-        # batched paper-000 runs: the kernel vectorised over runs
-        spec.lanes(runs, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent, bar)
+    if kernel in ("sampled", "lanes"):
+        from . import paper000_kernels as K
+        v = K.view(rs)
+        if kernel == "sampled":
+            from .hierarchical_sampled import run_sampled
+            run_sampled(v, x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
+                        status_agent, bar)
+        else:
+            from .hierarchical_lanes import run_lanes
+            run_lanes(v, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent, bar)
     else:
-        held = np.zeros((n_runs, n_agents, max(spec.n_held, 1)))  # zero-order hold, persists across chunks
+        if kernel == "hierarchical":
+            from . import paper000_kernels as K
+            from .hierarchical import SPEC
+            model = K.model_tuple(K.view(rs))
+            integrate, n_diag, n_held, n_work = SPEC.integrate, SPEC.n_diag, SPEC.n_held, SPEC.n_work(n_agents)
+        else:
+            from ..signals import N_BUS
+            from .composed import N_HELD, compiled_model, work_size
+            integrate = compiled_model(rs.composition)
+            model = _composed_model(rs)
+            n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
+        held = np.zeros((n_runs, n_agents, max(n_held, 1)))  # zero-order hold, persists across chunks
         for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-            spec.integrate(model, x, held, spec.n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
-                           ctrl_every, chan_idx, rec, status, status_time, status_agent)
+            integrate(model, x, held, n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every, ctrl_every,
+                      chan_idx, rec, status, status_time, status_agent)
             if bar is not None:
                 bar.update(int(s1 - s0))
     if bar is not None:
         bar.close()
-    return _to_dataset(runs, spec, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent)
+    ds = _to_dataset(rs, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent, kernel)
+    return _add_derived(ds, rs, derived)
 
 
-def _to_dataset(runs, spec: ModelSpec, rec: np.ndarray, layout, n_rec: int, rec_dt: float,
-                status, status_time, status_agent) -> xr.Dataset:
-    s = runs.scenario
-    n_runs, n_agents = runs.x0.shape[0], runs.x0.shape[1]
+def _composed_model(rs) -> tuple:
+    indptr, indices, weights = rs.topology.csr()
+    off = rs.composition.offsets
+    lay = np.array([off["coordinate"], off["position"], off["attitude"], off["actuate"]], dtype=np.int64)
+    p = rs.params
+    c = np.ascontiguousarray
+    return (rs.leader.breaks, rs.leader.coeffs, c(rs.h_breaks), c(rs.h_coeffs), c(rs.yaw), indptr, indices,
+            weights, c(p["coordinate"]), c(p["position"]), c(p["attitude"]), c(p["actuate"]), c(p["vehicle"]), lay,
+            c(rs.limits))
+
+
+def _add_derived(ds: xr.Dataset, rs, derived: set[str]) -> xr.Dataset:
+    """Channels the paper-000 kernels do not record but the composition defines (constant formation)."""
+    if "formation_reference" in derived:
+        h = np.broadcast_to(rs.h_coeffs[:, 0, :, 0], (ds.sizes["time"], rs.n_runs, rs.n_agents, 3))
+        ds["formation_reference"] = (("time", "run", "agent", "axis"), h.astype(float).copy())
+        ds["formation_reference"].attrs["units"] = "m"
+    if "reference_velocity" in derived:
+        t = ds.time.values
+        v = rs.leader(t, order=1)[1]                                   # (T, 3): constant offsets add nothing
+        ds["reference_velocity"] = (("time", "run", "agent", "axis"),
+                                    np.broadcast_to(v[:, None, None, :], (t.size, rs.n_runs, rs.n_agents, 3)).copy())
+        ds["reference_velocity"].attrs["units"] = "m/s"
+    return ds
+
+
+def _param_vars(rs) -> dict:
+    out: dict[str, Any] = {}
+    for sec in _PARAM_SECTIONS:
+        blocks = [getattr(sp.scenario, sec) for sp in rs.runs]
+        for name, value in blocks[0].model_dump().items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                continue
+            vals = [getattr(b, name, np.nan) for b in blocks]
+            try:
+                out[f"{sec}.{name}"] = (("run",), np.asarray(vals, float))
+            except (TypeError, ValueError):
+                continue
+    return out
+
+
+def _to_dataset(rs, rec: np.ndarray, layout, n_rec: int, rec_dt: float, status, status_time, status_agent,
+                kernel: str) -> xr.Dataset:
+    n_runs, n_agents = rs.n_runs, rs.n_agents
     data: dict[str, Any] = {}
     col = 0
-    for name, _, w in layout:
+    units, comps = {}, {}
+    for name, _, w, unit, labels in layout:
         block = rec[..., col:col + w]
         col += w
         if w == 1:
@@ -161,41 +246,130 @@ def _to_dataset(runs, spec: ModelSpec, rec: np.ndarray, layout, n_rec: int, rec_
             dims = _DIMS[w]
             shape = block.shape[:3] + ((3, 3) if w == 9 else (w,))
             data[name] = (("time", "run", "agent", *dims), block.reshape(shape))
+        units[name] = unit
+        if labels:
+            comps[name] = ", ".join(labels)
     data["status"] = (("run",), status.copy())
     data["status_time"] = (("run",), status_time.copy())
     data["status_agent"] = (("run",), status_agent.copy())
-    data.update(runs.extra_vars())
-    coords: dict[str, Any] = {
-        "time": np.arange(n_rec) * rec_dt,
-        "run": np.arange(n_runs),
-        "agent": np.arange(n_agents),
-        "axis": ["x", "y", "z"],
-    }
-    if any(w == 4 for _, _, w in layout):
+    data["formation_offset"] = (("run", "agent", "axis"),
+                                np.broadcast_to(rs.h_coeffs[:, 0, :, 0], (n_runs, n_agents, 3)).copy())
+    data.update(_param_vars(rs))
+    coords: dict[str, Any] = {"time": np.arange(n_rec) * rec_dt, "run": rs.run_index.copy(),
+                              "agent": np.arange(n_agents), "axis": ["x", "y", "z"]}
+    if any(w == 4 for _, _, w, _, _ in layout):
         coords["rotor"] = np.arange(4)
-    if any(w == 9 for _, _, w in layout):
+    if any(w == 9 for _, _, w, _, _ in layout):
         coords["row"] = np.arange(3)
         coords["col"] = np.arange(3)
-    for k, v in runs.labels().items():
+    for k, v in rs.labels().items():
         coords[k] = ("run", v)
+    names = rs.composition.names
+    coords["composition"] = ("run", np.array([" ".join(f"{st}={names[st]}" for st in
+                                                       ("coordinate", "position", "attitude", "actuate", "vehicle"))
+                                              for _ in range(n_runs)]))
+    coords["kernel"] = ("run", np.array([kernel] * n_runs))
     ds = xr.Dataset(data, coords=coords)
+    for k, u in units.items():
+        ds[k].attrs["units"] = u
+    for k, lab in comps.items():
+        ds[k].attrs["components"] = lab
+    ds["status_time"].attrs["units"] = "s"
+    ds["formation_offset"].attrs["units"] = "m"
+    return ds
+
+
+def _plan_vars_attrs(batch) -> tuple[dict, dict]:
+    """The leader and formation plans (piecewise polynomials) and the obstacle map of the first group."""
+    rs = next((g for g in batch.groups if g.plan.result is not None), batch.groups[0])
+    lp = rs.plan
+    vars_ = {"plan_breaks": (("plan_piece_edge",), rs.leader.breaks.copy()),
+             "plan_coeffs": (("plan_piece", "axis", "plan_power"), rs.leader.coeffs.copy()),
+             "formation_breaks": (("formation_piece_edge",), rs.h_breaks.copy()),
+             "formation_coeffs": (("agent", "formation_piece", "axis", "formation_power"), rs.h_coeffs.copy())}
+    attrs: dict[str, Any] = {"obstacles": json.dumps(np.asarray(lp.cylinders).tolist())}
+    if lp.corridor is not None:
+        attrs["corridor_path"] = json.dumps(lp.corridor.path.tolist())
+        attrs["corridor_polytopes"] = json.dumps([h.tolist() for h in lp.corridor.polytopes])
+        attrs["corridor_inflation_m"] = float(rs.runs[0].scenario.leader.corridor.inflation)
+    if lp.result is not None:
+        p = lp.result
+        attrs["plan"] = json.dumps({"duration_s": p.total_duration, "pieces": int(len(p.durations)),
+                                    "converged": p.converged, "iterations": p.iterations,
+                                    "evaluations": p.evaluations, "message": p.message, "cost": p.cost,
+                                    "planning_time_s": p.planning_time_s, "compile_time_s": lp.compile_time_s,
+                                    "cost_terms": p.cost_terms})
+    return vars_, attrs
+
+
+def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
+    """Datasets of several groups along ``run``, in batch order (a channel absent from a group is NaN there)."""
+    if len(parts) == 1:
+        return parts[0]
+    ref: dict[str, xr.DataArray] = {}
+    for ds in parts:
+        for k in ds.data_vars:
+            ref.setdefault(k, ds[k])
+    filled = []
+    for ds in parts:
+        ds = ds.copy()
+        for k, r in ref.items():
+            if k in ds.data_vars:
+                continue
+            for d in r.dims:
+                if d not in ds.dims and d in r.coords:
+                    ds = ds.assign_coords({d: r[d].values})
+            shape = tuple(ds.sizes[d] if d in ds.sizes else r.sizes[d] for d in r.dims)
+            ds[k] = (r.dims, np.full(shape, np.nan))
+            ds[k].attrs.update(r.attrs)
+        filled.append(ds)
+    return xr.concat(filled, dim="run", join="outer").sortby("run")
+
+
+def simulate(runs, *, progress: bool = False, chunks: int = 50) -> xr.Dataset:
+    """Simulate every run of a batch (or of one run set) and return the labelled recording.
+
+    Parameters
+    ----------
+    runs
+        A :class:`~quadswarm.scenarios.build.Batch` (``quadswarm.scenarios.build_run_set``) or one
+        :class:`~quadswarm.scenarios.build.RunSet`.
+    progress
+        Show a progress bar (tqdm) over the time horizon.
+    chunks
+        Number of kernel calls the horizon is split into (only affects the progress bar).
+
+    Returns
+    -------
+    xarray.Dataset
+        Recorded channels with dims ``(time, run, agent, ...)``, per-run labels (``protocol,
+        preset, range, draw``, batch axes, ``composition``, ``kernel``), per-run parameters
+        (``position_law.kp``, ...), ``status``, ``status_time``, ``status_agent``; the plans
+        (``plan_*``, ``formation_*``); attributes ``scenario`` (the scenario as given, JSON),
+        ``quadswarm_version``, ``status_codes`` and, for a planned leader, the plan summary,
+        obstacle map and corridor.
+    """
+    from ..scenarios.build import Batch
+    batch = runs if isinstance(runs, Batch) else Batch(scenario=runs.scenario, groups=(runs,), runs=runs.runs)
+    s = batch.scenario
+    parts = [_simulate_group(g, progress=progress, chunks=chunks) for g in batch.groups]
+    ds = _concat(parts)   # groups with different horizons: the shorter ones are NaN at the end
+    vars_, attrs = _plan_vars_attrs(batch)
+    for k, v in vars_.items():
+        ds[k] = v
+    g0 = batch.groups[0]
     ds.attrs.update({
         "title": f"quadswarm result: {s.name}",
         "scenario": json.dumps(s.model_dump(mode="json")),
         "scenario_name": s.name,
-        "paper": s.paper,
-        "model": spec.name,
         "quadswarm_version": __version__,
-        "dt_s": s.simulation.dt,
-        "record_dt_s": rec_dt,
-        "status_codes": json.dumps(engine.STATUS_NAMES),
+        "dt_s": g0.simulation.dt,
+        "record_dt_s": float(ds.time.values[1] - ds.time.values[0]) if ds.sizes["time"] > 1 else g0.simulation.dt,
+        "status_codes": json.dumps(STATUS_NAMES),
+        **attrs,
     })
-    if hasattr(runs, "extra_attrs"):
-        ds.attrs.update(runs.extra_attrs())
-    for k, u in spec.units.items():
-        if k in ds:
-            ds[k].attrs["units"] = u
-    for k, lab in spec.axis_labels.items():
-        if k in ds:
-            ds[k].attrs["components"] = ", ".join(lab)
     return ds
+
+
+# the engine's status constants, for callers that used to import them from here
+RUNNING = engine.RUNNING

@@ -36,7 +36,9 @@ B_JINV = 11   # 9 entries, inverse inertia
 B_DRAG = 20   # 1.0: quadratic drag on
 B_FLOOR = 21  # 1.0: floor at z = 0
 B_MOTORS = 22  # 1.0: rotor model on
-N_BODY = 23
+B_ARM = 23    # arm length d, m (the drag option's reference length)
+B_YAW_MODE = 24  # yaw-rate formula of a prescribed (flat) agent's feed-forward (control.flatness YAW_*)
+N_BODY = 25
 
 
 @dataclass(frozen=True)
@@ -50,12 +52,14 @@ class RigidBodyParams:
     floor: bool = False
     motors: bool = True
     rotor: RotorParams = RotorParams()
+    yaw_mode: int = 0                                             # control.flatness.YAW_EXACT
 
     def row(self) -> np.ndarray:
         """Body parameter row, shape ``(N_BODY,)``."""
         j = np.asarray(self.inertia, float)
         return np.concatenate([[self.mass, self.g], j.ravel(), np.linalg.inv(j).ravel(),
-                               [float(self.drag), float(self.floor), float(self.motors)]])
+                               [float(self.drag), float(self.floor), float(self.motors), self.rotor.arm_length,
+                                float(self.yaw_mode)]])
 
 
 @njit
@@ -67,23 +71,22 @@ def body_wrench(x, f, mx, my, mz, bp, rp):
 
 
 @njit
-def derivative(x, f, mx, my, mz, wc0, wc1, wc2, wc3, bp, rp, out):
-    """Right-hand side of eq. (3) and the motor lag for one vehicle.
+def body_derivative(x, ft, tx, ty, tz, d, bp, out):
+    """Eq. (3) for one vehicle under the body wrench ``(ft, tx, ty, tz)`` (N, N m): columns 0:18.
 
     Parameters
     ----------
-    x : (>=22,) float
+    x : (>=18,) float
         State (module docstring).
-    f, mx, my, mz : float
-        Thrust (N) and body torque (N m); used only when the rotor model is off.
-    wc0..wc3 : float
-        Commanded rotor speeds (rpm), clamped; used only when the rotor model is on.
-    bp, rp
-        Body and rotor parameter rows.
-    out : (>=22,) float
-        Written: time derivative in columns 0:22.
+    ft, tx, ty, tz : float
+        Thrust (N) along z_B and body torque (N m).
+    d : float
+        Arm length (m), the drag option's reference length.
+    bp
+        Body parameter row.
+    out : (>=18,) float
+        Written: time derivative of p, v, R, omega.
     """
-    ft, tx, ty, tz = body_wrench(x, f, mx, my, mz, bp, rp)
     m = bp[B_MASS]
     a = ft / m
     vx, vy, vz = x[3], x[4], x[5]
@@ -95,7 +98,6 @@ def derivative(x, f, mx, my, mz, wc0, wc1, wc2, wc3, bp, rp, out):
     ay = a * x[S_ROT + 5]
     az = a * x[S_ROT + 8] - bp[B_G]
     if bp[B_DRAG] != 0.0:
-        d = rp[M_ARM]
         sp = math.sqrt(vx * vx + vy * vy + vz * vz)
         k = -0.1 * math.pi * d * d * sp / m
         ax += k * vx
@@ -125,6 +127,27 @@ def derivative(x, f, mx, my, mz, wc0, wc1, wc2, wc3, bp, rp, out):
     out[S_OMEGA] = ji[0] * g0 + ji[1] * g1 + ji[2] * g2
     out[S_OMEGA + 1] = ji[3] * g0 + ji[4] * g1 + ji[5] * g2
     out[S_OMEGA + 2] = ji[6] * g0 + ji[7] * g1 + ji[8] * g2
+
+
+@njit
+def derivative(x, f, mx, my, mz, wc0, wc1, wc2, wc3, bp, rp, out):
+    """Right-hand side of eq. (3) and the motor lag for one vehicle (:func:`body_derivative` + the lag).
+
+    Parameters
+    ----------
+    x : (>=22,) float
+        State (module docstring).
+    f, mx, my, mz : float
+        Thrust (N) and body torque (N m); used only when the rotor model is off.
+    wc0..wc3 : float
+        Commanded rotor speeds (rpm), clamped; used only when the rotor model is on.
+    bp, rp
+        Body and rotor parameter rows.
+    out : (>=22,) float
+        Written: time derivative in columns 0:22.
+    """
+    ft, tx, ty, tz = body_wrench(x, f, mx, my, mz, bp, rp)
+    body_derivative(x, ft, tx, ty, tz, rp[M_ARM], bp, out)
     if bp[B_MOTORS] != 0.0:
         tau = rp[M_TAU]
         out[S_ROTOR] = (wc0 - x[S_ROTOR]) / tau

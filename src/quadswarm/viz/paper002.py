@@ -42,7 +42,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ..analysis.metrics002 import formation_error_002
+from ..analysis.metrics import formation_error
 from .style import finite_or_nan, new_figure, protocol_color, save_figure
 
 __all__ = [
@@ -154,7 +154,8 @@ def _status_note(ds: xr.Dataset, r: int) -> str:
 
 def _gains_note(ds: xr.Dataset, r: int) -> str:
     parts = []
-    for name, sym in (("gain_kp", "k_p"), ("gain_kv", "k_v"), ("gain_kR", "k_R"), ("gain_kw", r"k_\omega")):
+    for name, sym in (("position_law.kp", "k_p"), ("position_law.kv", "k_v"), ("attitude_law.kR", "k_R"),
+                      ("attitude_law.kw", r"k_\omega")):
         if name in ds:
             v = float(ds[name].values[r])
             if math.isfinite(v):
@@ -185,7 +186,7 @@ def _missing(ax, what: str) -> None:
 
 
 def _rpm_limits(ds: xr.Dataset) -> tuple[float | None, float | None]:
-    v = _scenario(ds).get("vehicle") or {}
+    v = _scenario(ds).get("actuation") or {}
     lo, hi = v.get("rpm_min"), v.get("rpm_max")
     return (None if lo is None else float(lo)), (None if hi is None else float(hi))
 
@@ -253,7 +254,7 @@ def fig_formation_error(ds: xr.Dataset, *, threshold: float = FORMATION_THRESHOL
                         log: bool = True) -> Figure:
     """Formation error ``max_i ||p_i - p_0 - h_i*||`` (m) vs time, one line per run/preset.
 
-    The line data is exactly :func:`quadswarm.analysis.metrics002.formation_error_002`
+    The line data is exactly :func:`quadswarm.analysis.metrics.formation_error`
     (non-finite samples as NaN), in run order; ``threshold`` is drawn dashed.
     """
     t = ds.time.values
@@ -266,7 +267,7 @@ def fig_formation_error(ds: xr.Dataset, *, threshold: float = FORMATION_THRESHOL
         drawn = False
     else:
         with np.errstate(invalid="ignore", over="ignore"):
-            fe = finite_or_nan(formation_error_002(ds))
+            fe = finite_or_nan(formation_error(ds.position, ds.reference_position))
         drawn = True
     if drawn:
         for r, lab in enumerate(labels):
@@ -539,7 +540,7 @@ def _draw_map(ax, ds: xr.Dataset) -> None:
 
 def fig_clearance(ds: xr.Dataset) -> Figure:
     """Obstacle clearance over time per preset: leader to the inflated cylinders, followers to the raw ones."""
-    from ..analysis.metrics002 import clearance_series
+    from ..analysis.clearance import clearance_series
     fig = new_figure(10.0, 4.2)
     ax = fig.add_subplot()
     if "obstacles" not in ds.attrs:

@@ -1,128 +1,52 @@
-"""Paper 002 workflows: run a scenario into result + metrics + figures, certify gains, report section."""
+"""Paper 002's experiments: the obstacle-free flight and the flight through the forest, the certificates.
+
+``reproduce_paper002(out)`` runs ``paper-002-open`` and ``paper-002-forest`` through the pipeline
+(:mod:`quadswarm.pipeline`) into ``out/paper-002/`` and returns the report section (Markdown).
+"""
 
 from __future__ import annotations
 
 import json
+import math
 import time
 from pathlib import Path
-from typing import Any
 
-import numpy as np
+from .. import pipeline
+from ..analysis.certificates import certificate_text, certify
+from ..io.results import atomic_write
 
-from . import __version__
-from .analysis.metrics002 import preset_metrics
-from .control.gains import check_theorem1, check_theorem2, format_certificate, select_gains
-from .errors import ConfigError
-from .io.results import atomic_write, write_json, write_result
-from .scenarios.builder002 import RunSet002, build_runs_002
-from .scenarios.loader import load_scenario
-from .scenarios.models002 import Scenario002
-from .sim.runner import simulate
-
-__all__ = ["run_scenario_002", "certify", "reproduce_paper002"]
+__all__ = ["reproduce_paper002"]
 
 
-def _inertia(s: Scenario002) -> np.ndarray:
-    j = np.asarray(s.vehicle.inertia, float)
-    return np.diag(j) if j.shape == (3,) else j
-
-
-def certify(s: Scenario002, rs: RunSet002 | None = None, *, select: bool = False) -> dict[str, Any]:
-    """Theorem 1-2 certificates for every gain preset of a scenario (spec 002 Sec. 7).
-
-    Returns ``{"D": (N,), "Omega1": float, "presets": {name: {"theorem1": ..., "theorem2": ...}},
-    "selected": select_gains result (if ``select``)}``.
-    """
-    rs = rs or build_runs_002(s)
-    n = s.topology.followers
-    jl = [_inertia(s)] * n
-    d = np.full(n, s.certificates.D) if s.certificates.D is not None else rs.thrust_bound()
-    om = s.certificates.Omega1
-    out: dict[str, Any] = {"D": d, "Omega1": om, "presets": {}}
-    # initial attitude errors: R_i(0) = level vs the R_i* the controller commands at t = 0
-    for r, name in enumerate(s.controller.run_presets):
-        g = s.controller.presets[name]
-        t1 = check_theorem1(g.kR, g.kw, jl)
-        t2 = check_theorem2(rs.topology, jl, d, om, g.kp, g.kv, g.kR, g.kw, v_sign=s.certificates.v_sign,
-                            Psi0=_initial_psi(rs, r))
-        out["presets"][name] = {"theorem1": t1, "theorem2": t2}
-    if select:
-        out["selected"] = select_gains(rs.topology, jl, d, Omega1=om, kp=s.controller.presets[
-            s.controller.run_presets[0]].kp, kv=s.controller.presets[s.controller.run_presets[0]].kv)
-    return out
-
-
-def _initial_psi(rs: RunSet002, run: int = 0) -> np.ndarray:
-    """``Psi(R_i(0), R_i*(0))`` of the followers from the controller (gains of ``run``) at t = 0."""
-    from .control.flatness import N_FLAT
-    from .control.formation import C_PSI, N_CTRL, formation_control_agent
-    from .planning.polynomial import PiecewisePolynomial
-    lead = rs.leader(0.0, order=4)
-    href = np.stack([PiecewisePolynomial(rs.h_breaks, rs.h_coeffs[i])(0.0, order=4) for i in range(rs.n_agents)])
-    indptr, indices, weights = rs.topology.csr()
-    work = np.empty(N_FLAT + 40)
-    out = np.empty(N_CTRL)
-    jm = rs.body[0, 2:11].copy()
-    psi = []
-    for i in range(1, rs.n_agents):
-        formation_control_agent(i, rs.x0[0], 0, 3, 6, 15, href, lead, rs.psi_ref[i], indptr, indices, weights,
-                                rs.gains[run], rs.params.g, jm, 0, work, out)
-        psi.append(out[C_PSI])
-    return np.asarray(psi)
-
-
-def certificate_text(cert: dict[str, Any]) -> str:
-    """Plain-text certificate report for every preset (and the selected gains, if any)."""
-    parts = [f"D_i = {np.array2string(np.asarray(cert['D']), precision=3)} m/s^2, Omega1 = {cert['Omega1']:g}"]
-    for name, c in cert["presets"].items():
-        parts.append(format_certificate(c["theorem2"], label=f"preset {name}"))
-        t1 = c["theorem1"]
-        parts.append(f"Theorem 1 (attitude subsystem) for preset {name}: {'holds' if t1['ok'] else 'FAILS'}; "
-                     f"b-window (27) = (0, {t1['b_upper']:.4g})")
-    if "selected" in cert:
-        parts.append(format_certificate(cert["selected"]["check"], label="selected gains (Algorithm 1)"))
-    return "\n\n".join(parts)
-
-
-def run_scenario_002(s: Scenario002, out: Path, *, progress: bool = False, figures: bool = True):
-    """Simulate a paper-002 scenario into ``out/`` (result.nc, metrics.json, figures).
-
-    ``metrics.json`` is ``{"scenario", "quadswarm_version", "presets": {name: {...}}, "certificates"}``.
-    """
-    rs = build_runs_002(s)
-    s = rs.scenario  # the duration may have been extended to the plan
-    ds = simulate(rs, progress=progress)
-    v = s.vehicle
-    pm = preset_metrics(ds, rpm_min=v.rpm_min, rpm_max=v.rpm_max, eps=s.metrics.epsilons[0],
-                        goal=np.asarray(s.leader.goal))
-    try:
-        cert = certify(s, rs)
-        cert_summary = {name: {"theorem1_ok": bool(c["theorem1"]["ok"]), "theorem2_ok": bool(c["theorem2"]["ok"]),
-                               "theorem2_failed": [f["condition"] for f in c["theorem2"]["failed"]]}
-                        for name, c in cert["presets"].items()}
-    except ConfigError as e:  # e.g. a directed follower graph: the theorems do not apply
-        cert = None
-        cert_summary = {"not_applicable": str(e)}
-    if rs.plan is not None:
-        from .analysis.metrics002 import obstacle_metrics
-        om = obstacle_metrics(ds, rs.cylinders, s.leader.corridor.inflation,
-                              s.obstacles.height if s.obstacles is not None else 3.0)
-        for name in pm:
-            pm[name].update({"plan_duration_s": rs.plan.total_duration, "planning_time_s": rs.plan.planning_time_s,
-                             "plan_converged": rs.plan.converged, "plan_iterations": rs.plan.iterations,
-                             **om[name]})
-    summary = {"scenario": s.name, "quadswarm_version": __version__, "presets": pm, "certificates": cert_summary}
-    out.mkdir(parents=True, exist_ok=True)
-    write_result(ds, out / "result.nc")
-    write_json(summary, out / "metrics.json")
-    if figures:
-        from .viz.paper002 import save_paper002_figures
-        save_paper002_figures(ds, out)
+def run_002(s, out: Path, *, progress: bool = False):
+    """Simulate a scenario of the paper-002 composition into ``out/``; returns ``(ds, summary, certificates)``."""
+    batch = pipeline.build(s)
+    ds = pipeline.simulate(batch, progress=progress)
+    summary = pipeline.analyse(ds, s, batch=batch)
+    pipeline.save(out, ds, summary)
+    cert = certify(s, batch)
     return ds, summary, cert
 
 
+def _by_preset(summary: dict) -> dict[str, dict]:
+    out = {}
+    plan = summary.get("plan") or {}
+    for m in summary["runs"]:
+        m = dict(m)
+        if plan:
+            m.update({"plan_duration_s": plan.get("duration_s"), "planning_time_s": plan.get("planning_time_s"),
+                      "plan_compile_time_s": plan.get("compile_time_s"), "plan_converged": plan.get("converged"),
+                      "plan_iterations": plan.get("iterations")})
+        out[m.get("preset") or f"run{m['run']}"] = m
+    return out
+
+
 def _f(v) -> str:
-    return "-" if v is None else (f"{v:.3g}" if abs(v) < 1e-2 else f"{v:.3f}")
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "-"
+    if isinstance(v, float) and math.isinf(v):
+        return "never" if v > 0 else "-inf"
+    return f"{v:.3g}" if abs(v) < 1e-2 else f"{v:.3f}"
 
 
 def reproduce_paper002(out: Path, *, progress: bool = True, quiet: bool = False) -> str:
@@ -133,14 +57,13 @@ def reproduce_paper002(out: Path, *, progress: bool = True, quiet: bool = False)
     """
     t0 = time.perf_counter()
     root = out / "paper-002"
-    from .viz.paper002 import save_paper002_figures
     parts = []
     for name, sub in (("paper-002-open", "open"), ("paper-002-forest", "forest")):
-        s = load_scenario(name)
+        s = pipeline.load(name)
         if not quiet:
-            print(f"[paper-002] {name}: presets {', '.join(s.controller.run_presets)}", flush=True)
-        ds, summary, cert = run_scenario_002(s, root / sub, progress=progress, figures=False)
-        figs = save_paper002_figures(ds, root, prefix=f"{sub}_")
+            print(f"[paper-002] {name}", flush=True)
+        ds, summary, cert = run_002(s, root / sub, progress=progress)
+        figs = pipeline.present(ds, root, prefix=f"{sub}_")
         parts.append((name, ds, summary, cert, figs))
     ctext = certificate_text(parts[0][3])
     atomic_write(root / "certificates.txt", lambda p: p.write_text(ctext + "\n"))
@@ -159,7 +82,7 @@ def _metric_table(pm: dict, rows: list[tuple[str, str]]) -> list[str]:
 _ROWS = [("final formation error (m)", "final_formation_error_m"),
          ("max formation error (m)", "max_formation_error_m"),
          ("mean formation error over 30-35 s (m)", "mean_formation_error_30_35_m"),
-         ("formation settles below 0.05 m at (s)", "formation_settle_time_s"),
+         ("formation settles below 0.05 m at (s)", "formation_time_s@0.05"),
          ("minimum pairwise distance (m)", "min_pairwise_distance_m"),
          ("motor saturation fraction (whole run)", "motor_saturation_fraction"),
          ("motor saturation fraction after 3 s", "motor_saturation_fraction_after_3s"),
@@ -167,6 +90,7 @@ _ROWS = [("final formation error (m)", "final_formation_error_m"),
          ("leader goal error at the end (m)", "leader_goal_error_m"),
          ("plan duration (s)", "plan_duration_s"),
          ("planning time (s)", "planning_time_s"),
+         ("planner compile time (s, cold cache only)", "plan_compile_time_s"),
          ("min leader clearance to the inflated obstacles (m)", "min_leader_clearance_inflated_m"),
          ("min follower clearance to the obstacles (m)", "min_follower_clearance_m")]
 
@@ -192,7 +116,7 @@ def _section002(parts, ctext, out: Path, elapsed: float) -> str:
              f"Leader + 3 followers, triangle formation (circumradius 1 m), RK4 at 1 kHz, rotor model on, both gain "
              f"presets in one batch per scenario ({elapsed:.1f} s for the section).", ""]
     for name, ds, summary, _cert, figs in parts:
-        pm = summary["presets"]
+        pm = _by_preset(summary)
         if name == "paper-002-open":
             lines += ["### Obstacle-free flight (`paper-002-open`)", "",
                       "Straight rest-to-rest minimum-jerk leader reference (-15, 0, 1) -> (15, 0, 1) m in 30 s, "
@@ -211,7 +135,7 @@ def _section002(parts, ctext, out: Path, elapsed: float) -> str:
         lines += ["", "Figures:", ""] + [f"![{f.stem}]({f.relative_to(out)})" for f in figs] + [""]
     cert = parts[0][3]
     lines += ["### Certificates (Theorem 1-2, Algorithm 1)", ""]
-    for pname, c in cert["presets"].items():
+    for pname, c in cert["runs"].items():
         failed = c["theorem2"]["failed"]
         if failed:
             desc = "; ".join(f"{f['condition']} needs {f['required']:.4g}, has {f['actual']:.4g}" for f in failed)

@@ -1,4 +1,4 @@
-"""``quadswarm reproduce``: the papers' experiments into result files, figures and a report.
+"""Paper 000's experiments (Sec. 5.1 feasibility, Sec. 5.2 Table 2, the bounds) through the pipeline.
 
 ``reproduce_paper000(out)`` writes ``out/paper-000/``:
 
@@ -6,8 +6,6 @@
   ``metrics.json``) for both tracking presets;
 * ``comparison/``: all Table-2 runs in one batch (``result.nc``, ``metrics.json``);
 * ``table2.csv``, ``monte_carlo.csv``, ``bounds.txt`` and the figures (PNG).
-
-``write_report(out, sections)`` writes ``out/report.md`` from the sections' Markdown.
 """
 
 from __future__ import annotations
@@ -21,10 +19,11 @@ from typing import Any
 
 import numpy as np
 
-from . import __version__
-from .analysis.metrics import run_metrics
-from .analysis.table2 import (
+from .. import pipeline
+from ..analysis.table2 import (
     PAPER_TABLE2,
+    csv_text,
+    monte_carlo_csv,
     RANGES,
     criteria_comparison,
     criterion_feasibility,
@@ -33,14 +32,11 @@ from .analysis.table2 import (
     table2_csv,
     table2_rows,
 )
-from .coordination.bounds import fixed_time_bounds, format_bounds
-from .io.results import atomic_write, write_json, write_result
-from .scenarios.builder import build_runs
-from .scenarios.loader import load_scenario, topology_of, with_overrides
-from .scenarios.models import Scenario
-from .sim.runner import simulate
+from ..coordination.bounds import fixed_time_bounds, format_bounds
+from ..io.results import atomic_write
+from ..scenarios.loader import topology_of, with_overrides
 
-__all__ = ["run_scenario", "reproduce_paper000", "write_report"]
+__all__ = ["reproduce_paper000", "with_draws", "deterministic_only", "sampled_table2"]
 
 
 def _log(msg: str, quiet: bool) -> None:
@@ -48,35 +44,19 @@ def _log(msg: str, quiet: bool) -> None:
         print(msg, flush=True)
 
 
-def run_scenario(s: Scenario, out: Path, *, progress: bool = False, figures: bool = True):
-    """Simulate a scenario, write ``out/result.nc`` and ``out/metrics.json`` (and figures).
+def with_draws(s, draws: int):
+    """The comparison scenario with ``draws`` Monte-Carlo draws per range (in every block that has draws)."""
+    blocks = [b.model_dump(mode="json") for b in (s.batch or [])]
+    for b in blocks:
+        if b.get("draws") is not None:
+            b["draws"]["count"] = int(draws)
+    return with_overrides(s, {"batch": blocks})
 
-    Returns ``(dataset, metrics)``: per-run metrics (paper 000) or the metrics.json summary (002).
-    """
-    if s.paper == "002":
-        from .reproduce002 import run_scenario_002
-        ds, summary, _ = run_scenario_002(s, out, progress=progress, figures=figures)
-        return ds, summary
-    ds = simulate(build_runs(s), progress=progress)
-    metrics = run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance,
-                          epsilons=s.metrics.epsilons, velocity_epsilon=s.metrics.velocity_epsilon)
-    summary: dict[str, Any] = {"scenario": s.name, "quadswarm_version": __version__, "runs": metrics}
-    if s.comparison is not None and s.formation.adjacent_pairs:
-        key = primary_key(s.metrics.epsilons)
-        rows = table2_rows(metrics, key)
-        summary["table2"] = rows
-        summary["monte_carlo"] = monte_carlo_stats(metrics, key)
-    # metrics first, files after: a failure leaves neither file behind
-    out.mkdir(parents=True, exist_ok=True)
-    write_result(ds, out / "result.nc")
-    write_json(summary, out / "metrics.json")
-    if figures:
-        from .viz.paper000 import save_paper000_figures
-        if s.comparison is None:
-            save_paper000_figures(ds, None, out)
-        else:
-            save_paper000_figures(None, ds, out)
-    return ds, metrics
+
+def deterministic_only(s):
+    """The comparison scenario without its Monte-Carlo blocks."""
+    blocks = [b.model_dump(mode="json") for b in (s.batch or []) if b.draws is None]
+    return with_overrides(s, {"batch": blocks})
 
 
 SAMPLED_RATES_HZ = (1000.0, 250.0)
@@ -87,14 +67,13 @@ def sampled_table2(cmp_s: Scenario, rates_hz=SAMPLED_RATES_HZ, dt: float = 0.001
 
     Returns rows ``{range, protocol, preset, control_rate_hz, convergence_time_s}``.
     """
-    base = with_overrides(cmp_s, {"comparison.monte_carlo.draws": 0, "simulation.record": ["position"],
-                                  "simulation.controller": "sampled", "simulation.dt": dt})
+    base = with_overrides(deterministic_only(cmp_s), {"simulation.record": ["position"],
+                                                      "simulation.controller": "sampled", "simulation.dt": dt})
     out = []
     for rate in rates_hz:
         s = with_overrides(base, {"simulation.control_rate_hz": float(rate)})
-        ds = simulate(build_runs(s))
-        m = run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance,
-                        epsilons=s.metrics.epsilons, velocity_epsilon=s.metrics.velocity_epsilon)
+        ds = pipeline.simulate(pipeline.build(s))
+        m = pipeline.analyse(ds, s)["runs"]
         out += [{**r, "control_rate_hz": float(rate)} for r in table2_rows(m, primary_key(s.metrics.epsilons))]
     return out
 
@@ -132,22 +111,6 @@ def _study_text(study: dict, bounds) -> str:
     return "\n".join(lines)
 
 
-def _csv(rows: list[dict], columns: list[str]) -> str:
-    buf = io.StringIO()
-    w = csv.writer(buf, lineterminator="\n")
-    w.writerow(columns)
-    for r in rows:
-        w.writerow([(f"{r[c]:.3f}" if isinstance(r[c], float) and math.isfinite(r[c]) else
-                     ("inf" if isinstance(r[c], float) and math.isinf(r[c]) else r[c])) for c in columns])
-    return buf.getvalue()
-
-
-def monte_carlo_csv(mc: list[dict]) -> str:
-    """CSV of :func:`quadswarm.analysis.table2.monte_carlo_stats` rows."""
-    return _csv(mc, ["preset", "protocol", "range", "draws", "not_converged", "mean_s", "sd_s", "min_s", "max_s",
-                     "mean_converged_s"])
-
-
 def _f(v: float | None) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "-"
@@ -170,20 +133,24 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
     t_start = time.perf_counter()
     root = out / "paper-000"
     root.mkdir(parents=True, exist_ok=True)
-    feas_base = load_scenario("paper-000-feasibility")
+    feas_base = pipeline.load("paper-000-feasibility")
     feas: dict[str, tuple[Any, dict]] = {}
     for preset in ("repro", "paper-literal"):
-        s = with_overrides(feas_base, {"tracking.preset": preset})
+        s = with_overrides(feas_base, {"position_law.preset": preset})
         _log(f"[paper-000] Sec. 5.1 feasibility run, preset {preset}", quiet)
-        ds, m = run_scenario(s, root / f"feasibility-{preset}", progress=progress, figures=False)
-        feas[preset] = (ds, m[0])
-    cmp_s = load_scenario("paper-000-comparison")
+        ds, summary = pipeline.run(s, root / f"feasibility-{preset}", progress=progress, figures=False)
+        feas[preset] = (ds, summary["runs"][0])
+    cmp_s = pipeline.load("paper-000-comparison")
     if draws is not None:
-        cmp_s = with_overrides(cmp_s, {"comparison.monte_carlo.draws": int(draws)})
-    n_runs = build_runs(cmp_s).n_runs
+        cmp_s = with_draws(cmp_s, draws)
+    batch = pipeline.build(cmp_s)
+    n_runs = batch.n_runs
     _log(f"[paper-000] Sec. 5.2 comparison: {n_runs} runs in one batch", quiet)
     t0 = time.perf_counter()
-    ds_cmp, metrics = run_scenario(cmp_s, root / "comparison", progress=progress, figures=False)
+    ds_cmp = pipeline.simulate(batch, progress=progress)
+    summary = pipeline.analyse(ds_cmp, cmp_s)
+    pipeline.save(root / "comparison", ds_cmp, summary)
+    metrics = summary["runs"]
     t_cmp = time.perf_counter() - t0
     rows = table2_rows(metrics)
     mc = monte_carlo_stats(metrics)
@@ -191,31 +158,31 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
     atomic_write(root / "monte_carlo.csv", lambda p: p.write_text(monte_carlo_csv(mc)))
     _log("[paper-000] Table 2 with the sampled controller (1 kHz, 250 Hz)", quiet)
     sampled = sampled_table2(cmp_s)
-    atomic_write(root / "table2_sampled.csv", lambda p: p.write_text(_csv(
+    atomic_write(root / "table2_sampled.csv", lambda p: p.write_text(csv_text(
         sampled, ["range", "protocol", "preset", "control_rate_hz", "convergence_time_s"])))
     crit = criteria_comparison(rows, mc, metrics, preset="repro")
     crit_lit = criteria_comparison(rows, mc, (), preset="paper-literal")
     c4 = {p: criterion_feasibility(m) for p, (_, m) in feas.items()}
-    ft = feas_base.coordination.fixed_time
+    ft = feas_base.coordination
     topo = topology_of(feas_base)
     bounds = [fixed_time_bounds(topo, ft.alpha1, ft.beta1, ft.alpha2, ft.beta2, ft.p, ft.q, form=f,
                                 mapping=ft.mapping) for f in ("(15)", "(15')")]
     btxt = format_bounds(bounds)
     atomic_write(root / "bounds.txt", lambda p: p.write_text(btxt + "\n"))
     _log("[paper-000] virtual layer alone vs the Theorem 1-2 bounds (120 random spreads, 1e-3..1e3 m)", quiet)
-    from .scenarios.builder import coordination_row
-    from .sim.virtual_layer import bound_study
-    study = bound_study(topo, coordination_row(feas_base.coordination, "fixed-time"),
+    from ..coordination.components import consensus_row
+    from ..sim.virtual_layer import bound_study
+    study = bound_study(topo, consensus_row(feas_base.coordination)[:11],
                         np.asarray(feas_base.formation.offsets, float), draws=120)
     atomic_write(root / "virtual_layer_bounds.csv", lambda p: p.write_text(
         "spread_m,settling_s\n" + "".join(f"{a:.6g},{b:.4f}\n" for a, b in zip(study["spread"], study["settling_s"],
                                                                                 strict=True))))
     btxt += "\n\n" + _study_text(study, bounds)
-    from .viz.paper000 import save_paper000_figures
+    from ..viz.paper000 import save_paper000_figures
     figs = save_paper000_figures(feas["repro"][0], ds_cmp, root, table=rows, metrics=metrics)
     elapsed = time.perf_counter() - t_start
     return _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed,
-                       cmp_s.comparison.monte_carlo.draws, sampled)
+                       max((b.draws.count for b in cmp_s.batch or [] if b.draws is not None), default=0), sampled)
 
 
 def _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed, draws,
@@ -322,11 +289,3 @@ _DEVIATIONS_000 = [
     "layer alone exceeds it for spreads above ~10 m); the rigorous (15) holds in every test.",
     "- **Ground**: followers start at z = 0 and the model has no ground contact; they dip slightly below 0.",
 ]
-
-
-def write_report(out: Path, sections: list[str]) -> Path:
-    """Write ``out/report.md`` (atomically) from report sections."""
-    head = [f"# quadswarm reproduction report (quadswarm {__version__})", "",
-            "Generated by `quadswarm reproduce`. Every number below was computed by this run.", ""]
-    text = "\n".join(head) + "\n" + "\n\n".join(sections) + "\n"
-    return atomic_write(out / "report.md", lambda p: p.write_text(text))

@@ -1,0 +1,119 @@
+"""Paper 002's Theorems 1-2 and Algorithm 1 for the runs of a scenario (docs/paper-002.md, "Certificates").
+
+The theorems are about the composition *distributed formation law (18) + geometric attitude law (17)
+on the rigid body*; :func:`certify` evaluates them for the gains of every run of such a scenario
+(with each run's initial attitude errors ``Psi_i(0)`` from the controller at t = 0, for (28)).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..control.gains import check_theorem1, check_theorem2, format_certificate, select_gains
+from ..errors import ConfigError
+from ..planning.polynomial import PiecewisePolynomial
+
+__all__ = ["certify", "certificate_text", "initial_psi", "thrust_bound", "require_certifiable", "certifiable"]
+
+
+def certifiable(s) -> bool:
+    """Whether ``s`` (one run's scenario) is the composition the theorems are about."""
+    return s.position_law.law == "distributed-formation" and s.attitude_law.law == "se3" and \
+        s.vehicle.model == "rigid-body"
+
+
+def require_certifiable(s) -> None:
+    """ConfigError unless ``s`` is the composition the theorems are about."""
+    if s.position_law.law != "distributed-formation" or s.attitude_law.law != "se3" or s.vehicle.model != "rigid-body":
+        raise ConfigError("position_law.law", "paper 002's certificates need position_law 'distributed-formation', "
+                          f"attitude_law 'se3' and vehicle 'rigid-body' (got {s.position_law.law!r}, "
+                          f"{s.attitude_law.law!r}, {s.vehicle.model!r})")
+
+
+def thrust_bound(rs, n_samples: int = 2001) -> np.ndarray:
+    """``D_i = 1.05 max_t ||h_i*'' + p0*'' + g e3||`` per follower (Assumption 5), m/s^2, ``(N,)``."""
+    from ..control.formation import thrust_reference_norm
+    t = np.linspace(0.0, rs.simulation.duration, n_samples)
+    lead_acc = rs.leader(t, order=2)[2]
+    g = rs.runs[0].scenario.vehicle.g
+    out = []
+    for i in range(1, rs.n_agents):
+        h = PiecewisePolynomial(rs.h_breaks, rs.h_coeffs[i])(t, order=2)[2]
+        out.append(1.05 * thrust_reference_norm(lead_acc, h, g).max())
+    return np.asarray(out)
+
+
+def _gains(r) -> tuple[float, float, float, float]:
+    return r.position_law.kp, r.position_law.kv, r.attitude_law.kR, r.attitude_law.kw
+
+
+def initial_psi(rs, run: int = 0) -> np.ndarray:
+    """``Psi(R_i(0), R_i*(0))`` of the followers: the attitude error the controller commands at t = 0."""
+    from ..control.flatness import N_FLAT
+    from ..control.formation import C_PSI, N_CTRL, formation_control_agent
+    from ..vehicles.models import inertia_matrix
+    r = rs.runs[run].scenario
+    lead = rs.leader(0.0, order=4)
+    href = np.stack([rs.formation(i)(0.0, order=4) for i in range(rs.n_agents)])
+    indptr, indices, weights = rs.topology.csr()
+    work = np.empty(N_FLAT + 40)
+    out = np.empty(N_CTRL)
+    jm = np.ascontiguousarray(inertia_matrix(r.vehicle).ravel())
+    gains = np.asarray(_gains(r), float)
+    psi = []
+    for i in range(1, rs.n_agents):
+        formation_control_agent(i, np.ascontiguousarray(rs.x0[run]), 0, 3, 6, 15, href, lead,
+                                np.ascontiguousarray(rs.yaw[run, i]), indptr, indices, weights, gains, r.vehicle.g,
+                                jm, 0, work, out)
+        psi.append(out[C_PSI])
+    return np.asarray(psi)
+
+
+def certify(s, batch=None, *, select: bool = False) -> dict[str, Any]:
+    """Theorem 1-2 certificates for the gains of every run of ``s``.
+
+    Returns ``{"D": (N,), "Omega1": float, "runs": {label: {"theorem1": ..., "theorem2": ...}},
+    "selected": select_gains result (if ``select``)}``; a run's label is its ``preset`` (or ``run<k>``).
+    """
+    from ..scenarios.build import build_run_set
+    from ..vehicles.models import inertia_matrix
+    batch = batch or build_run_set(s)
+    groups = [g for g in batch.groups if certifiable(g.runs[0].scenario)]
+    if not groups:
+        require_certifiable(s)
+        raise ConfigError("position_law.law", "no run of the batch has the certified composition")
+    rs = groups[0]
+    n = s.topology.followers
+    jl = [inertia_matrix(s.vehicle)] * n
+    s = rs.runs[0].scenario
+    d = np.full(n, s.certificates.D) if s.certificates.D is not None else thrust_bound(rs)
+    om = s.certificates.Omega1
+    out: dict[str, Any] = {"D": d, "Omega1": om, "runs": {}}
+    for g in groups:
+        for k, spec in enumerate(g.runs):
+            r = spec.scenario
+            kp, kv, kR, kw = _gains(r)
+            label = spec.labels.get("preset") or f"run{int(g.run_index[k])}"
+            t1 = check_theorem1(kR, kw, jl)
+            t2 = check_theorem2(g.topology, jl, d, om, kp, kv, kR, kw, v_sign=s.certificates.v_sign,
+                                Psi0=initial_psi(g, k))
+            out["runs"][label] = {"theorem1": t1, "theorem2": t2}
+    if select:
+        r0 = rs.runs[0].scenario
+        out["selected"] = select_gains(rs.topology, jl, d, Omega1=om, kp=r0.position_law.kp, kv=r0.position_law.kv)
+    return out
+
+
+def certificate_text(cert: dict[str, Any]) -> str:
+    """Plain-text certificate report for every run (and the selected gains, if any)."""
+    parts = [f"D_i = {np.array2string(np.asarray(cert['D']), precision=3)} m/s^2, Omega1 = {cert['Omega1']:g}"]
+    for name, c in cert["runs"].items():
+        parts.append(format_certificate(c["theorem2"], label=f"preset {name}"))
+        t1 = c["theorem1"]
+        parts.append(f"Theorem 1 (attitude subsystem) for preset {name}: {'holds' if t1['ok'] else 'FAILS'}; "
+                     f"b-window (27) = (0, {t1['b_upper']:.4g})")
+    if "selected" in cert:
+        parts.append(format_certificate(cert["selected"]["check"], label="selected gains (Algorithm 1)"))
+    return "\n\n".join(parts)

@@ -1,0 +1,253 @@
+"""Stage components: the contract every protocol, controller, actuator and vehicle fulfils.
+
+A closed loop is a *composition*: one component per stage of the pipeline
+
+    plan -> coordinate -> position -> attitude -> actuate -> vehicle -> integrate -> record
+
+(``docs/architecture.md``, "Stages and signals").  ``plan`` components are Python-side (they
+build the leader's piecewise-polynomial reference before the simulation); the other five
+supply one compiled *lane function* with the same signature for every stage::
+
+    fn(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk) -> None
+
+=========  ============  ===================================================================
+argument   shape         meaning
+=========  ============  ===================================================================
+i          int           agent (0 = leader, 1..N followers)
+t          float, s      time of this evaluation (an RK4 stage time)
+x          (N+1, S)      every agent's state in this run (read only)
+dx         (N+1, S)      time derivative: the component writes ``dx[i, s0:s0+width]``
+sg         (N+1, G)      signal bus (:mod:`quadswarm.signals`): reads its inputs, writes outputs
+par        (P,)          the component's parameter row for this run
+s0         int           first state column of the component's own state (see ``state``)
+indptr..   CSR           neighbour lists of the graph (``weights[k] = a_ij``); a coupling law
+                         reads only rows ``j`` in ``indices[indptr[i]:indptr[i+1]]`` (locality)
+vp         (V,)          the vehicle's parameter row; columns 0, 1 are mass (kg) and g (m/s^2)
+wk         (W,)          scratch (:data:`N_WORK` floats), for intermediate vectors
+=========  ============  ===================================================================
+
+Optional hooks (compiled, same conventions):
+
+* coordinate/actuate ``prescribe(i, t, x, sg, par, s0, vp, wk)``: set the component's state of an
+  agent whose motion is prescribed (the leader in ``mode: prescribed``) from the plan signals;
+* vehicle ``prescribe(i, t, x, sg, par, s0, vp, wk)``: set the vehicle state from the plan signals
+  (differential flatness for the rigid body) and write the flat wrench into
+  ``actuator.thrust/torque`` (the actuator's ``prescribe`` reads it);
+* vehicle ``post(i, x, par)``: algebraic constraints after a step (re-orthonormalise R, floor);
+* vehicle ``check(i, x, par, limits) -> int``: a run status code (:mod:`quadswarm.sim.status`);
+* position ``leader_fn``: the single-agent law a *tracked* leader runs (same signature).
+
+A component declares what it reads and writes (signal names of :mod:`quadswarm.signals`), its
+state blocks (record channel names with units), the record channels it exposes from the bus,
+the vehicle capabilities it needs (``requires``) or provides (``provides``), its parameter
+block (a pydantic model whose discriminator field carries the component's name) and a builder
+of its parameter row.  :func:`register` adds it to the registry; the scenario schema, the
+compatibility checks and the composed kernel are all derived from the registry, so a
+component defined outside the package (``docs/architecture.md``, "Adding a protocol") is a
+first-class citizen.  ``tests/contracts/test_components.py`` checks every registered component
+against this contract.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import inspect
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .signals import SIGNALS
+
+__all__ = ["STAGES", "DISCRIMINATORS", "StateBlock", "Component", "register", "lookup", "components",
+           "registry_version", "component_hash"]
+
+#: floats of the scratch vector ``wk`` every lane function may use
+N_WORK = 64
+#: stages with components, in pipeline order
+STAGES = ("plan", "coordinate", "position", "attitude", "actuate", "vehicle")
+#: the field of a stage's scenario section that names its component
+DISCRIMINATORS = {"plan": "kind", "coordinate": "protocol", "position": "law", "attitude": "law",
+                  "actuate": "model", "vehicle": "model"}
+#: the scenario section of each stage
+SECTIONS = {"plan": "leader", "coordinate": "coordination", "position": "position_law",
+            "attitude": "attitude_law", "actuate": "actuation", "vehicle": "vehicle"}
+
+
+@dataclass(frozen=True)
+class StateBlock:
+    """A block of a component's state columns, recorded as channel ``name``.
+
+    Attributes
+    ----------
+    name
+        Record channel name (e.g. ``virtual_position``).
+    width
+        Columns (3, 4 or 9 get the ``axis``, ``rotor``, ``(row, col)`` dimensions in results).
+    unit
+        SI unit.
+    doc
+        Meaning.
+    """
+
+    name: str
+    width: int
+    unit: str
+    doc: str = ""
+
+
+@dataclass(frozen=True)
+class Component:
+    """One stage component (see the module docstring for the lane-function contract).
+
+    Attributes
+    ----------
+    stage
+        One of :data:`STAGES`.
+    name
+        The value of the stage section's discriminator that selects it (``fixed-time``).
+    config
+        Pydantic model of the parameter block (its discriminator field is a ``Literal[name]``).
+    row
+        ``row(cfg, ctx) -> (P,) float``: the parameter row of one run (``ctx`` is a
+        :class:`quadswarm.scenarios.build.BuildContext`).
+    fn
+        Compiled lane function (``None`` for ``plan`` components, whose work is ``plan``).
+    reads, writes
+        Signal names read and written (:data:`quadswarm.signals.SIGNALS`).
+    state
+        State blocks owned by the component, in column order.
+    channels
+        Record channels exposed from the bus: ``{channel name: signal name}``.
+    requires, provides
+        Vehicle capabilities needed / offered (``"euler"``: Euler angles and rates at columns
+        6:12; ``"rotation"``: R row-major at 6:15 and body rates at 15:18; ``"wrench"``: a body
+        thrust + torque input in N, N m; ``"euler-torque"``: the torques of paper 000 eq. (4)).
+    equations
+        The equations it implements, e.g. ``"paper 000 eq. (8)"``.
+    init
+        ``init(cfg, ctx, x0)``: writes the component's initial state into ``x0 (N+1, S)``
+        given its column offset in ``ctx.offsets[stage]`` (default: zeros).
+    prescribe, post, check, leader_fn
+        Optional compiled hooks (module docstring).
+    plan
+        ``plan(cfg, ctx) -> PiecewisePolynomial``: the leader reference (plan stage only).
+    kernel_key
+        Components with the same key share compiled code (e.g. the consensus protocols, one
+        function with the protocol in the parameter row); default: the component's name.
+    channel_units, axis_labels
+        Unit overrides and component labels of record channels (e.g. ``"roll phi"``).
+    """
+
+    stage: str
+    name: str
+    config: type
+    row: Callable[[Any, Any], np.ndarray]
+    fn: Any = None
+    reads: tuple[str, ...] = ()
+    writes: tuple[str, ...] = ()
+    state: tuple[StateBlock, ...] = ()
+    channels: dict[str, str] = field(default_factory=dict)
+    requires: tuple[str, ...] = ()
+    provides: tuple[str, ...] = ()
+    equations: str = ""
+    init: Callable[[Any, Any, np.ndarray], None] | None = None
+    prescribe: Any = None
+    post: Any = None
+    check: Any = None
+    leader_fn: Any = None
+    plan: Callable[[Any, Any], Any] | None = None
+    kernel_key: str | None = None
+    channel_units: dict[str, str] = field(default_factory=dict)
+    axis_labels: dict[str, tuple[str, ...]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if self.stage not in STAGES:
+            raise ValueError(f"component {self.name!r}: stage must be one of {STAGES}, got {self.stage!r}")
+        for s in (*self.reads, *self.writes, *self.channels.values()):
+            if s not in SIGNALS:
+                raise ValueError(f"component {self.name!r}: unknown signal {s!r}")
+        for c, s in self.channels.items():
+            if s not in self.writes:
+                raise ValueError(f"component {self.name!r}: channel {c!r} exposes {s!r}, which it does not write")
+        disc = DISCRIMINATORS[self.stage]
+        fields = getattr(self.config, "model_fields", {})
+        if disc not in fields:
+            raise ValueError(f"component {self.name!r}: its config needs the discriminator field {disc!r}")
+        if self.stage == "plan":
+            if self.plan is None:
+                raise ValueError(f"plan component {self.name!r} needs a plan() function")
+        elif self.fn is None:
+            raise ValueError(f"component {self.name!r} needs a compiled lane function fn")
+
+    @property
+    def n_state(self) -> int:
+        """Number of state columns the component owns."""
+        return sum(b.width for b in self.state)
+
+    @property
+    def key(self) -> str:
+        """Identity of the compiled code (see ``kernel_key``)."""
+        return self.kernel_key or f"{self.stage}:{self.name}"
+
+
+_REGISTRY: dict[str, dict[str, Component]] = {s: {} for s in STAGES}
+_VERSION = [0]
+
+
+def register(component: Component, *, replace: bool = False) -> Component:
+    """Add ``component`` to the registry (``replace=True`` to redefine a name) and return it."""
+    reg = _REGISTRY[component.stage]
+    if component.name in reg and not replace and reg[component.name] is not component:
+        raise ValueError(f"a {component.stage} component named {component.name!r} is already registered "
+                         f"(pass replace=True to redefine it)")
+    reg[component.name] = component
+    _VERSION[0] += 1
+    return component
+
+
+def _ensure_builtins() -> None:
+    from . import builtin_components  # noqa: F401  (registers the package's own components)
+
+
+def lookup(stage: str, name: str) -> Component:
+    """The registered component ``name`` of ``stage`` (KeyError lists the known names)."""
+    _ensure_builtins()
+    try:
+        return _REGISTRY[stage][name]
+    except KeyError:
+        raise KeyError(f"no {stage} component named {name!r}; known: {sorted(_REGISTRY[stage])}") from None
+
+
+def components(stage: str) -> dict[str, Component]:
+    """Every registered component of ``stage``, by name (registration order)."""
+    _ensure_builtins()
+    return dict(_REGISTRY[stage])
+
+
+def registry_version() -> int:
+    """Counter bumped on every registration (schemas built from the registry are cached by it)."""
+    _ensure_builtins()
+    return _VERSION[0]
+
+
+def _fn_source(f: Any) -> str:
+    py = getattr(f, "py_func", f)
+    try:
+        return inspect.getsource(py)
+    except (OSError, TypeError):
+        return repr(py)
+
+
+def component_hash(c: Component) -> str:
+    """Hash of a component's compiled code (its functions' sources): part of a kernel's cache key.
+
+    The package's own sources already key the cache directory (:mod:`quadswarm._jit`); this makes a
+    component defined outside the package recompile when its source changes.
+    """
+    h = hashlib.sha256(c.key.encode())
+    for f in (c.fn, c.prescribe, c.post, c.check, c.leader_fn):
+        if f is not None:
+            h.update(_fn_source(f).encode())
+    return h.hexdigest()[:12]

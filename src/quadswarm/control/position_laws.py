@@ -1,0 +1,173 @@
+"""Position-stage components: reference -> desired thrust vector ``A`` (m/s^2, mass-normalised).
+
+* ``pid`` -- paper 000 eqs. (9)-(10): the position PID on the reference (the virtual state when a
+  consensus layer runs), ``U = kp e + ki int e + kd e_dot + ff v_hat_dot`` with ``e = p_ref - p``,
+  then ``A = U + (K/m) v + g e3`` with the safeguards (thrust floor, tilt cone, integrator clamp;
+  RECONSTRUCTED, docs/paper-000.md).  The drag compensation ``K/m`` is the Euler-angle vehicle's
+  (zero on a vehicle without linear drag).  Presets ``repro`` and ``paper-literal``.
+* ``distributed-formation`` -- paper 002 eq. (18): ``A_i = -kp e_pi - kv e_vi + c_i*`` from the
+  neighbours' errors (CSR, the leader with ``h_0* = 0`` and its actual state).
+* ``se3-tracking`` -- the single-agent law of the same form on the agent's own reference,
+  ``A = -kp (p - p_ref) - kv (v - v_ref) + a_ref + g e3`` (the leader's law in paper 002; with a
+  consensus layer in front it tracks the virtual state).
+
+A tracked leader runs each law's ``leader_fn``: the single-agent form on its plan.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field
+
+from .._jit import njit
+from ..components import Component, StateBlock, register
+from ..config import NonNegFloat, PositiveFloat, Strict
+from ..signals import CMD_A, CMD_ACC, CMD_EP, CMD_EV, PLAN_OFF, PLAN_OFF_VEL, REF_ACC, REF_POS, REF_VEL
+from .formation import formation_thrust_vector
+from .pid import TRACKING_PRESETS, TrackingGains, pid_position, thrust_vector
+
+__all__ = ["PidPosition", "FormationPosition", "Se3Position", "pid_gains", "pid_row", "N_PID"]
+
+# columns of the pid parameter row
+Q_KP, Q_KI, Q_KD, Q_FF, Q_TILT, Q_UZ_MIN, Q_CLAMP, Q_TAN_TILT, Q_K1D, Q_K2D, Q_K3D = range(11)
+N_PID = 11
+
+
+class PidPosition(Strict):
+    """Position PID (9)-(10): a named preset plus optional overrides.
+
+    A field left out (or ``null``) keeps the preset's value.  The safeguards are switched off
+    with ``tilt_limit_enabled: false``, ``thrust_floor_enabled: false`` and
+    ``integrator_clamp_enabled: false``.
+    """
+
+    law: Literal["pid"] = "pid"
+    preset: Literal["repro", "paper-literal"] = "repro"
+    kp: PositiveFloat | None = None
+    ki: NonNegFloat | None = None
+    kd: NonNegFloat | None = None
+    feedforward: bool | None = None
+    tilt_max_deg: Annotated[float, Field(gt=0, lt=90)] | None = None
+    tilt_limit_enabled: bool | None = None
+    uz_min_g: Annotated[float, Field(gt=0, lt=1)] | None = None
+    thrust_floor_enabled: bool | None = None
+    integrator_clamp: PositiveFloat | None = None
+    integrator_clamp_enabled: bool | None = None
+
+
+class FormationPosition(Strict):
+    """Distributed formation law (18): gains ``kp`` (1/s^2) and ``kv`` (1/s)."""
+
+    law: Literal["distributed-formation"] = "distributed-formation"
+    kp: PositiveFloat = 2.0
+    kv: PositiveFloat = 1.8
+
+
+class Se3Position(Strict):
+    """Single-agent tracking law with flatness feed-forward: gains ``kp`` (1/s^2), ``kv`` (1/s)."""
+
+    law: Literal["se3-tracking"] = "se3-tracking"
+    kp: PositiveFloat = 2.0
+    kv: PositiveFloat = 1.8
+
+
+def pid_gains(cfg: PidPosition) -> TrackingGains:
+    """Resolve the preset plus explicit overrides (``*_enabled: false`` disables a safeguard)."""
+    base = TRACKING_PRESETS[cfg.preset]
+    over = {}
+    for name in ("kp", "ki", "kd", "feedforward", "tilt_max_deg", "uz_min_g", "integrator_clamp"):
+        v = getattr(cfg, name)
+        if v is not None:
+            over[name] = v
+    for flag, name in (("tilt_limit_enabled", "tilt_max_deg"), ("thrust_floor_enabled", "uz_min_g"),
+                       ("integrator_clamp_enabled", "integrator_clamp")):
+        if getattr(cfg, flag) is False:
+            over[name] = None
+    return replace(base, **over)
+
+
+def pid_row(cfg: PidPosition, ctx) -> np.ndarray:
+    """Parameter row ``(N_PID,)``: gains, safeguards (rad, m/s^2, m s) and the drag compensation ``K/m`` (1/s)."""
+    tg = pid_gains(cfg)
+    v = ctx.scenario.vehicle
+    g = v.g
+    drag = getattr(v, "drag_translational", (0.0, 0.0, 0.0))
+    return np.array([
+        tg.kp, tg.ki, tg.kd, 1.0 if tg.feedforward else 0.0,
+        math.radians(tg.tilt_max_deg) if tg.tilt_max_deg else 0.0,
+        tg.uz_min_g * g if tg.uz_min_g is not None else -np.inf,
+        tg.integrator_clamp if tg.integrator_clamp is not None else np.inf,
+        math.tan(math.radians(tg.tilt_max_deg)) if tg.tilt_max_deg else np.inf,
+        drag[0] / v.mass, drag[1] / v.mass, drag[2] / v.mass,
+    ])
+
+
+@njit
+def pid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
+    """Eqs. (9)-(10) of agent ``i``: ``U`` (command.acceleration), ``A`` (command.thrust_vector), integrator rates."""
+    xi = x[i]
+    si = sg[i]
+    u = si[CMD_ACC:CMD_ACC + 3]
+    pid_position(xi, si[REF_POS:REF_POS + 3], si[REF_VEL:REF_VEL + 3], si[REF_ACC:REF_ACC + 3], s0, par[Q_KP],
+                 par[Q_KI], par[Q_KD], par[Q_FF], par[Q_CLAMP], u, dx[i])
+    bx, by, bz = thrust_vector(u[0], u[1], u[2], xi[3], xi[4], xi[5], par[Q_K1D], par[Q_K2D], par[Q_K3D], vp[1],
+                               par[Q_UZ_MIN], par[Q_TILT] > 0.0, par[Q_TAN_TILT])
+    si[CMD_A] = bx
+    si[CMD_A + 1] = by
+    si[CMD_A + 2] = bz
+
+
+@njit
+def formation_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
+    """Eq. (18) of agent ``i`` (follower: neighbour errors; leader: its own tracking error)."""
+    si = sg[i]
+    formation_thrust_vector(i, x, 0, 3, sg[:, PLAN_OFF:PLAN_OFF + 3], sg[:, PLAN_OFF_VEL:PLAN_OFF_VEL + 3],
+                            si[REF_POS:REF_POS + 3], si[REF_VEL:REF_VEL + 3], si[REF_ACC:REF_ACC + 3], indptr,
+                            indices, weights, par[0], par[1], vp[1], si, CMD_EP, CMD_EV, CMD_A)
+    for k in range(3):
+        si[CMD_ACC + k] = si[CMD_A + k] - (vp[1] if k == 2 else 0.0)
+
+
+@njit
+def se3_tracking_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
+    """``A = -kp (p - p_ref) - kv (v - v_ref) + a_ref + g e3`` of agent ``i`` (the leader branch of (18))."""
+    si = sg[i]
+    formation_thrust_vector(0, x[i:i + 1], 0, 3, sg[:1, PLAN_OFF:PLAN_OFF + 3], sg[:1, PLAN_OFF_VEL:PLAN_OFF_VEL + 3],
+                            si[REF_POS:REF_POS + 3], si[REF_VEL:REF_VEL + 3], si[REF_ACC:REF_ACC + 3], indptr,
+                            indices, weights, par[0], par[1], vp[1], si, CMD_EP, CMD_EV, CMD_A)
+    for k in range(3):
+        si[CMD_ACC + k] = si[CMD_A + k] - (vp[1] if k == 2 else 0.0)
+
+
+_REF = ("reference.position", "reference.velocity", "reference.acceleration")
+_OUT = ("command.acceleration", "command.thrust_vector", "command.position_error", "command.velocity_error")
+
+
+def _kp_kv(cfg, ctx) -> np.ndarray:
+    return np.array([cfg.kp, cfg.kv])
+
+
+register(Component(
+    stage="position", name="pid", config=PidPosition, row=pid_row, fn=pid_lane, leader_fn=pid_lane,
+    reads=_REF, writes=("command.acceleration", "command.thrust_vector"),
+    state=(StateBlock("position_integral", 3, "m s", "integral of p_ref - p"),),
+    channels={"virtual_input": "command.acceleration"},
+    equations="paper 000 eqs. (9)-(10)"))
+
+register(Component(
+    stage="position", name="distributed-formation", config=FormationPosition, row=_kp_kv, fn=formation_lane,
+    leader_fn=se3_tracking_lane, reads=_REF + ("plan.offset", "plan.offset_velocity"), writes=_OUT,
+    channels={"position_error_local": "command.position_error", "velocity_error_local": "command.velocity_error",
+              "thrust_vector": "command.thrust_vector"},
+    equations="paper 002 eq. (18)"))
+
+register(Component(
+    stage="position", name="se3-tracking", config=Se3Position, row=_kp_kv, fn=se3_tracking_lane,
+    leader_fn=se3_tracking_lane, reads=_REF, writes=_OUT,
+    channels={"position_error_local": "command.position_error", "velocity_error_local": "command.velocity_error",
+              "thrust_vector": "command.thrust_vector"},
+    equations="paper 002 eq. (18), leader branch (single-agent tracking, Lee et al. 2010)"))

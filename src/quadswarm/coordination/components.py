@@ -1,0 +1,200 @@
+"""Coordinate-stage components: the consensus protocols of paper 000 and the plain plan reference.
+
+* ``fixed-time`` -- eq. (8) (eq. (7) with zero offsets), ``finite-time`` -- eq. (34) or (34-B),
+  ``linear`` -- the linear consensus baseline: one compiled law
+  (:func:`quadswarm.coordination.protocols.coordinate_agent`, the protocol in the parameter row),
+  state ``(p_hat, v_hat)`` per agent.  The reference the position law tracks is the virtual
+  state: ``reference.position = p_hat``, ``reference.velocity = v_hat``,
+  ``reference.acceleration = v_hat_dot``.  Jerk and snap of the reference (the feed-forward of
+  a geometric attitude law) are ``feedforward_derivatives: zero`` (default) or ``leader``: the
+  formation target's ``p0*''' + h_i*'''`` and ``p0*'''' + h_i*''''``, which the virtual state
+  converges to (the analytic derivative of ``v_hat_dot`` is unbounded at consensus because
+  ``sig^mu`` with ``mu < 1`` is not Lipschitz; docs/architecture.md measures both choices).
+* ``none`` -- no coordinating layer: the reference is the formation target of the plan,
+  ``p0*(t) + h_i*(t)`` with all its derivatives (paper 002, and single-agent tracking).
+
+Moving formations (``formation.transition``) enter the consensus laws through the offsets'
+derivatives (``coordinate_agent``, RECONSTRUCTED extension, exact for constant offsets).
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import numpy as np
+from pydantic import field_validator, model_validator
+
+from .._jit import njit
+from ..components import Component, StateBlock, register
+from ..config import PositiveFloat, Strict, UnitInterval
+from ..signals import (
+    PLAN_ACC,
+    PLAN_JERK,
+    PLAN_OFF,
+    PLAN_POS,
+    PLAN_SNAP,
+    PLAN_VEL,
+    REF_ACC,
+    REF_JERK,
+    REF_POS,
+    REF_SNAP,
+    REF_VEL,
+)
+from . import protocols as P
+
+__all__ = ["FixedTimeCoordination", "FiniteTimeCoordination", "LinearCoordination", "PlanReference",
+           "consensus_row", "C_JERK_MODE", "N_CONSENSUS"]
+
+C_JERK_MODE = P.N_COORD      # 0: reference jerk/snap zero, 1: the formation target's
+N_CONSENSUS = P.N_COORD + 1
+_REF_SIGNALS = ("reference.position", "reference.velocity", "reference.acceleration", "reference.jerk",
+                "reference.snap")
+_PLAN_READS = ("plan.position", "plan.velocity", "plan.acceleration", "plan.offset", "plan.offset_velocity",
+               "plan.offset_accel")
+
+
+class _Consensus(Strict):
+    leader_accel_feedforward: bool = False     # every follower adds the leader's acceleration a_0 to v_hat_dot
+    feedforward_derivatives: Literal["zero", "leader"] = "zero"   # reference jerk and snap (see module)
+
+
+class FixedTimeCoordination(_Consensus):
+    """Protocol (8): gains and the exponents ``1 -/+ p/q`` (p even, q odd, p < q)."""
+
+    protocol: Literal["fixed-time"] = "fixed-time"
+    alpha1: PositiveFloat = 3.0
+    beta1: PositiveFloat = 0.6
+    alpha2: PositiveFloat = 3.5
+    beta2: PositiveFloat = 0.7
+    p: int = 4
+    q: int = 5
+    mapping: Literal["M1", "M3"] = "M1"
+
+    @field_validator("p")
+    @classmethod
+    def _p_even(cls, v: int) -> int:
+        if v <= 0 or v % 2:
+            raise ValueError(f"must be a positive even integer, got {v}")
+        return v
+
+    @field_validator("q")
+    @classmethod
+    def _q_odd(cls, v: int) -> int:
+        if v <= 0 or v % 2 == 0:
+            raise ValueError(f"must be a positive odd integer, got {v}")
+        return v
+
+    @model_validator(mode="after")
+    def _p_less_q(self) -> FixedTimeCoordination:
+        if self.p >= self.q:
+            raise ValueError(f"p must be < q (got p={self.p}, q={self.q})")
+        return self
+
+
+class FiniteTimeCoordination(_Consensus):
+    """Protocol (34) (``variant: "34"``) or its cascade alternative (``"34-B"``)."""
+
+    protocol: Literal["finite-time"] = "finite-time"
+    variant: Literal["34", "34-B"] = "34"
+    k1: PositiveFloat = 3.0
+    k2: PositiveFloat = 3.0
+    gamma1: UnitInterval = 0.5
+    gamma2: UnitInterval | None = None  # default 2 gamma1 / (1 + gamma1)
+
+
+class LinearCoordination(_Consensus):
+    """Linear consensus baseline: the cascade of (8) with ``sig^1`` terms (the project's own baseline)."""
+
+    protocol: Literal["linear"] = "linear"
+    kv: PositiveFloat = 3.6   # velocity layer gain (default alpha1 + beta1)
+    kp: PositiveFloat = 4.2   # position layer gain (default alpha2 + beta2)
+
+
+class PlanReference(Strict):
+    """No coordinating layer: every agent tracks its formation target ``p0*(t) + h_i*(t)``."""
+
+    protocol: Literal["none"] = "none"
+
+
+def consensus_row(c: FixedTimeCoordination | FiniteTimeCoordination | LinearCoordination, ctx=None) -> np.ndarray:
+    """Parameter row ``(N_CONSENSUS,)``: the coordination row of :mod:`.protocols` plus the jerk mode."""
+    cp = np.zeros(N_CONSENSUS)
+    if c.protocol == "fixed-time":
+        cp[P.C_PROTOCOL] = P.FIXED_TIME
+        if c.mapping == "M1":
+            cp[P.C_GV_MU], cp[P.C_GV_NU], cp[P.C_GP_MU], cp[P.C_GP_NU] = c.alpha1, c.beta1, c.alpha2, c.beta2
+        else:
+            cp[P.C_GV_MU], cp[P.C_GV_NU], cp[P.C_GP_MU], cp[P.C_GP_NU] = c.beta1, c.alpha1, c.beta2, c.alpha2
+        cp[P.C_MU] = 1.0 - c.p / c.q
+    elif c.protocol == "finite-time":
+        cp[P.C_PROTOCOL] = P.FINITE_TIME if c.variant == "34" else P.FINITE_TIME_B
+        cp[P.C_K1], cp[P.C_K2] = c.k1, c.k2
+        cp[P.C_GAMMA1] = c.gamma1
+        cp[P.C_GAMMA2] = c.gamma2 if c.gamma2 is not None else 2.0 * c.gamma1 / (1.0 + c.gamma1)
+    elif c.protocol == "linear":
+        cp[P.C_PROTOCOL] = P.LINEAR
+        cp[P.C_GV_MU], cp[P.C_GP_MU] = c.kv, c.kp
+        cp[P.C_MU] = 1.0
+    else:  # pragma: no cover - guarded by the discriminated union
+        raise ValueError(c.protocol)
+    cp[P.C_LEADER_FF] = 1.0 if c.leader_accel_feedforward else 0.0
+    cp[C_JERK_MODE] = 1.0 if c.feedforward_derivatives == "leader" else 0.0
+    return cp
+
+
+@njit
+def consensus_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
+    """Virtual layer of follower ``i``, eqs. (7)/(8)/(34)/(34-B)/linear: ``dx`` of ``(p_hat, v_hat)``
+    and the reference signals (see the module docstring)."""
+    phat = x[:, s0:s0 + 3]
+    vhat = x[:, s0 + 3:s0 + 6]
+    out = dx[i, s0:s0 + 6]
+    P.coordinate_agent(i, phat, vhat, sg[:, PLAN_OFF:PLAN_OFF + 9], sg[0, PLAN_POS:PLAN_POS + 3],
+                       sg[0, PLAN_VEL:PLAN_VEL + 3], sg[0, PLAN_ACC:PLAN_ACC + 3], indptr, indices, weights, par,
+                       out)
+    jm = par[C_JERK_MODE]
+    for k in range(3):
+        sg[i, REF_POS + k] = phat[i, k]
+        sg[i, REF_VEL + k] = vhat[i, k]
+        sg[i, REF_ACC + k] = out[3 + k]
+        sg[i, REF_JERK + k] = jm * sg[i, PLAN_JERK + k]
+        sg[i, REF_SNAP + k] = jm * sg[i, PLAN_SNAP + k]
+
+
+@njit
+def consensus_prescribe(i, t, x, sg, par, s0, vp, wk):
+    """A prescribed agent's virtual state is its plan: ``p_hat = p0* + h*``, ``v_hat`` its derivative."""
+    for k in range(3):
+        x[i, s0 + k] = sg[i, PLAN_POS + k]
+        x[i, s0 + 3 + k] = sg[i, PLAN_VEL + k]
+
+
+@njit
+def plan_reference_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
+    """The reference is the formation target: ``reference.* = plan.*`` (position .. snap)."""
+    for k in range(15):
+        sg[i, REF_POS + k] = sg[i, PLAN_POS + k]
+
+
+def _init_virtual(cfg, ctx, x0: np.ndarray) -> None:
+    """Virtual states start at the real ones (paper 000, Sec. 5.4 reading)."""
+    s0 = ctx.offsets["coordinate"]
+    x0[:, s0:s0 + 6] = x0[:, 0:6]
+
+
+_VIRTUAL_STATE = (StateBlock("virtual_position", 3, "m", "virtual position p_hat"),
+                  StateBlock("virtual_velocity", 3, "m/s", "virtual velocity v_hat"))
+
+for _name, _cfg, _eq in (("fixed-time", FixedTimeCoordination, "paper 000 eqs. (7)-(8)"),
+                         ("finite-time", FiniteTimeCoordination, "paper 000 eq. (34) / (34-B)"),
+                         ("linear", LinearCoordination, "linear consensus (the cascade of (8) with sig^1)")):
+    register(Component(
+        stage="coordinate", name=_name, config=_cfg, row=consensus_row, fn=consensus_lane,
+        reads=_PLAN_READS + ("plan.jerk", "plan.snap"), writes=_REF_SIGNALS, state=_VIRTUAL_STATE,
+        channels={"virtual_acceleration": "reference.acceleration"}, equations=_eq, init=_init_virtual,
+        prescribe=consensus_prescribe, kernel_key="coordinate:consensus"))
+
+register(Component(
+    stage="coordinate", name="none", config=PlanReference, row=lambda cfg, ctx: np.zeros(1),
+    fn=plan_reference_lane, reads=("plan.position", "plan.velocity", "plan.acceleration", "plan.jerk", "plan.snap"),
+    writes=_REF_SIGNALS, equations="paper 002 eq. (8): p_i* = p0* + h_i*"))

@@ -1,0 +1,218 @@
+"""The composed closed loop: one compiled right-hand side per composition of stage components.
+
+For a :class:`~quadswarm.scenarios.build.Composition` this module binds the components' lane
+functions into the named slots of one template (:func:`_rhs`, :func:`_post_step`) and compiles
+it with the RK4 engine (:func:`quadswarm.sim.engine.make_integrator`).  Every RK4 stage runs,
+per run::
+
+    PLAN        p0*(t) and h_i*(t) (piecewise polynomials, derivatives 0..4) -> plan.* signals
+    leader      prescribed: its state from the plan (VEH_PRESCRIBE, COORD_PRESCRIBE, ACT_PRESCRIBE)
+    for agent i (a tracked leader: reference = plan, POSITION_LEADER):
+        COORDINATE  reference.*  (+ d/dt of its state)
+        POSITION    command.thrust_vector, command.acceleration
+        ATTITUDE    command.thrust, command.torque        (held between ticks when control_rate_hz is set)
+        ACTUATE     actuator.thrust, actuator.torque      (+ d/dt of e.g. rotor speeds)
+        VEHICLE     d/dt of the vehicle state
+
+and after every step ``POST`` (constraints such as re-orthonormalising R), the prescribed
+leader and ``CHECK`` (a run status).  The signals live in the per-run bus ``sg (N+1, N_BUS)``
+(:mod:`quadswarm.signals`), which is also the engine's diagnostics array, so every signal a
+component exposes can be recorded.  Slots are module globals that the template reads; a copy of
+the template's code is bound to each composition's functions under a name derived from the
+composition's code hash (:attr:`Composition.key`), so every composition has its own on-disk
+cache entry and a component's source change recompiles it.
+
+This is the reference backend: any composition, one run per thread, the stage functions as
+written (branches allowed).  The paper-000 composition also has run-vectorised kernels
+(:mod:`quadswarm.sim.paper000_kernels`); tests check that they agree.
+"""
+
+from __future__ import annotations
+
+import types
+
+from .._jit import njit
+from ..components import N_WORK
+from ..coordination.components import plan_reference_lane
+from ..planning.polynomial import pp_eval
+from ..signals import (
+    CMD_THRUST,
+    CMD_TORQUE,
+    N_BUS,
+    PLAN_LEAD_VEL,
+    PLAN_OFF,
+    PLAN_OFF_ACC,
+    PLAN_OFF_VEL,
+    PLAN_POS,
+    PLAN_YAW,
+)
+from .engine import make_integrator
+from .status import RUNNING
+
+__all__ = ["compiled_model", "N_HELD", "work_size"]
+
+N_HELD = 4          # thrust + 3 torques (the zero-order hold of the commands)
+W_LEAD = 0          # work: leader plan (5, 3)
+W_H = 15            # work: one agent's formation plan (5, 3)
+W_WK = 30           # work: the stage functions' scratch (N_WORK)
+W_BUS1 = W_WK + N_WORK  # work: a one-row bus for the leader in POST
+N_WORK_TOTAL = W_BUS1 + N_BUS
+
+
+def work_size(n_agents: int) -> int:
+    """Scratch floats per run."""
+    return N_WORK_TOTAL
+
+
+@njit
+def _noop_hook(i, t, x, sg, par, s0, vp, wk):
+    return
+
+
+@njit
+def _noop_post(i, x, par):
+    return
+
+
+@njit
+def _noop_check(i, x, par, lim):
+    return RUNNING
+
+
+@njit
+def plan_row(t, row, i, lead, h_b, h_c, yaw_r, h):
+    """Write agent ``i``'s plan signals into the bus row ``row`` (``lead (5, 3)`` already evaluated)."""
+    pp_eval(h_b, h_c[i], t, 4, h)
+    for d in range(5):
+        for k in range(3):
+            row[PLAN_POS + 3 * d + k] = lead[d, k] + h[d, k]
+    for k in range(3):
+        row[PLAN_OFF + k] = h[0, k]
+        row[PLAN_OFF_VEL + k] = h[1, k]
+        row[PLAN_OFF_ACC + k] = h[2, k]
+        row[PLAN_YAW + k] = yaw_r[i, k]
+        row[PLAN_LEAD_VEL + k] = lead[1, k]
+
+
+# slots, bound per composition (see module docstring)
+COORDINATE = None
+COORD_PRESCRIBE = None
+POSITION = None
+POSITION_LEADER = None
+ATTITUDE = None
+ACTUATE = None
+ACT_PRESCRIBE = None
+VEHICLE = None
+VEH_PRESCRIBE = None
+VEH_POST = None
+VEH_CHECK = None
+LEADER_PRESCRIBED = True
+
+
+def _rhs(t, x, dx, sg, held, mode, work, r, model):
+    """Closed-loop right-hand side of run ``r`` (see :mod:`quadswarm.sim.engine` and the module docstring).
+
+    ``model = (lead_breaks, lead_coeffs, h_breaks, h_coeffs (N+1, K, 3, D+1), yaw (R, N+1, 3), indptr, indices,
+    weights, coordinate (R, Pc), position (R, Pp), attitude (R, Pa), actuate (R, Pu), vehicle (R, Pv),
+    state offsets (4,) int, limits (R, L))``.
+    """
+    lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim = model
+    lead = work[W_LEAD:W_LEAD + 15].reshape((5, 3))
+    h = work[W_H:W_H + 15].reshape((5, 3))
+    wk = work[W_WK:W_WK + N_WORK]
+    pp_eval(lead_b, lead_c, t, 4, lead)
+    n = x.shape[0]
+    yr = yaw[r]
+    for i in range(n):
+        plan_row(t, sg[i], i, lead, h_b, h_c, yr, h)
+    cpar, ppar, apar, upar, vpar = pc[r], pp[r], pa[r], pu[r], pv[r]
+    sc, sp, sa, su = lay[0], lay[1], lay[2], lay[3]
+    first = 0
+    if LEADER_PRESCRIBED:
+        VEH_PRESCRIBE(0, t, x, sg, vpar, 0, vpar, wk)
+        COORD_PRESCRIBE(0, t, x, sg, cpar, sc, vpar, wk)
+        ACT_PRESCRIBE(0, t, x, sg, upar, su, vpar, wk)
+        for c in range(x.shape[1]):
+            dx[0, c] = 0.0
+        first = 1
+    for i in range(first, n):
+        if i == 0:   # a tracked leader: its reference is its plan, its law the single-agent one
+            for c in range(x.shape[1]):
+                dx[0, c] = 0.0
+            plan_reference_lane(0, t, x, dx, sg, cpar, sc, indptr, indices, weights, vpar, wk)
+            COORD_PRESCRIBE(0, t, x, sg, cpar, sc, vpar, wk)
+            POSITION_LEADER(0, t, x, dx, sg, ppar, sp, indptr, indices, weights, vpar, wk)
+        else:
+            COORDINATE(i, t, x, dx, sg, cpar, sc, indptr, indices, weights, vpar, wk)
+            POSITION(i, t, x, dx, sg, ppar, sp, indptr, indices, weights, vpar, wk)
+        ATTITUDE(i, t, x, dx, sg, apar, sa, indptr, indices, weights, vpar, wk)
+        si = sg[i]
+        if mode == 1:
+            held[i, 0] = si[CMD_THRUST]
+            for k in range(3):
+                held[i, 1 + k] = si[CMD_TORQUE + k]
+        elif mode == 2:
+            si[CMD_THRUST] = held[i, 0]
+            for k in range(3):
+                si[CMD_TORQUE + k] = held[i, 1 + k]
+        ACTUATE(i, t, x, dx, sg, upar, su, indptr, indices, weights, vpar, wk)
+        VEHICLE(i, t, x, dx, sg, vpar, 0, indptr, indices, weights, vpar, wk)
+
+
+def _post_step(t, x, work, r, model):
+    """After a step: the vehicle's constraints, the prescribed leader, the run status."""
+    lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim = model
+    vpar = pv[r]
+    n = x.shape[0]
+    for i in range(n):
+        VEH_POST(i, x, vpar)
+    first = 0
+    if LEADER_PRESCRIBED:
+        lead = work[W_LEAD:W_LEAD + 15].reshape((5, 3))
+        h = work[W_H:W_H + 15].reshape((5, 3))
+        wk = work[W_WK:W_WK + N_WORK]
+        bus = work[W_BUS1:W_BUS1 + N_BUS].reshape((1, N_BUS))
+        pp_eval(lead_b, lead_c, t, 4, lead)
+        plan_row(t, bus[0], 0, lead, h_b, h_c, yaw[r], h)
+        VEH_PRESCRIBE(0, t, x, bus, vpar, 0, vpar, wk)
+        COORD_PRESCRIBE(0, t, x, bus, pc[r], lay[0], vpar, wk)
+        ACT_PRESCRIBE(0, t, x, bus, pu[r], lay[3], vpar, wk)
+        first = 1
+    limr = lim[r]
+    for i in range(first, n):
+        code = VEH_CHECK(i, x, vpar, limr)
+        if code != RUNNING:
+            return code, i
+    return RUNNING, -1
+
+
+def _bind(fn, g: dict, name: str):
+    f = types.FunctionType(fn.__code__, g, name, fn.__defaults__)
+    f.__qualname__ = name
+    f.__doc__ = fn.__doc__
+    return njit(f)
+
+
+_KERNELS: dict[str, object] = {}
+
+
+def _compiled(key: str, comp):
+    c = comp.components
+    g = dict(_rhs.__globals__)
+    g.update(COORDINATE=c["coordinate"].fn, COORD_PRESCRIBE=c["coordinate"].prescribe or _noop_hook,
+             POSITION=c["position"].fn, POSITION_LEADER=c["position"].leader_fn or c["position"].fn,
+             ATTITUDE=c["attitude"].fn, ACTUATE=c["actuate"].fn, ACT_PRESCRIBE=c["actuate"].prescribe or _noop_hook,
+             VEHICLE=c["vehicle"].fn, VEH_PRESCRIBE=c["vehicle"].prescribe or _noop_hook,
+             VEH_POST=c["vehicle"].post or _noop_post, VEH_CHECK=c["vehicle"].check or _noop_check,
+             LEADER_PRESCRIBED=comp.leader_mode == "prescribed")
+    rhs = _bind(_rhs, g, f"rhs_{key}")
+    post = _bind(_post_step, g, f"post_step_{key}")
+    return make_integrator(rhs, post, f"composed_{key}")
+
+
+def compiled_model(comp):
+    """The compiled RK4 integrator of composition ``comp`` (cached per process and on disk)."""
+    key = comp.key
+    if key not in _KERNELS:
+        _KERNELS[key] = _compiled(key, comp)
+    return _KERNELS[key]

@@ -1,0 +1,206 @@
+"""Vehicle-stage components: the two quadrotor models, from the wrench acting on the body.
+
+* ``euler-drag`` -- paper 000 eqs. (3)-(4) (:mod:`quadswarm.vehicles.euler_drag`): state p, v,
+  Euler angles (Z-Y-X) and their rates; input the thrust ``u`` (N) and the torques of eq. (4).
+  Divergence: ``|phi|`` or ``|theta|`` beyond ``simulation.attitude_limit_deg``, or ``|p|`` beyond
+  ``simulation.position_bound_m``.
+* ``rigid-body`` -- paper 002 eq. (3) (:mod:`quadswarm.vehicles.rigid_body`): state p, v, R
+  (row-major, body to world), body rates; input the body wrench (N, N m).  ``R`` is re-projected
+  onto SO(3) after every step; options: quadratic drag, a floor at z = 0.  A prescribed agent
+  follows its plan through the flatness map (eqs. 8-11).  Divergence: ``|p|`` beyond the bound.
+
+Every vehicle's state starts with position (m) at columns 0:3 and velocity (m/s) at 3:6, and its
+parameter row with mass (kg) and g (m/s^2): the contract the position laws rely on.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Literal
+
+import numpy as np
+from pydantic import field_validator
+
+from .._jit import njit
+from ..components import Component, StateBlock, register
+from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict
+from ..control.flatness import F_C, F_M, F_OMEGA, F_R, YAW_EXACT, YAW_MELLINGER, flat_agent
+from ..signals import ACT_THRUST, ACT_TORQUE, PLAN_ACC, PLAN_JERK, PLAN_POS, PLAN_SNAP, PLAN_VEL, PLAN_YAW
+from ..sim.status import DIVERGED_ATTITUDE, DIVERGED_BOUND, RUNNING
+from . import euler_drag as E
+from . import rigid_body as B
+from .motors import RotorParams
+
+__all__ = ["EulerDragVehicle", "RigidBodyVehicle", "euler_drag_params", "rigid_body_params", "inertia_matrix"]
+
+# columns of the per-run limits row every check reads
+L_ATTITUDE = 0   # rad
+L_POSITION = 1   # m
+N_LIMITS = 2
+
+
+class EulerDragVehicle(Strict):
+    """Euler-angle quadrotor with drag, paper 000 eqs. (3)-(4) (its Sec. 5 values)."""
+
+    model: Literal["euler-drag"] = "euler-drag"
+    mass: PositiveFloat = 2.0                                    # kg
+    g: PositiveFloat = 9.8                                       # m/s^2
+    inertia: tuple[PositiveFloat, PositiveFloat, PositiveFloat] = (1.25, 1.25, 2.5)  # kg m^2
+    drag_translational: tuple[NonNegFloat, NonNegFloat, NonNegFloat] = (0.01, 0.01, 0.01)  # K1..K3, N s/m
+    drag_rotational: tuple[NonNegFloat, NonNegFloat, NonNegFloat] = (0.012, 0.012, 0.012)  # K4..K6, N s/rad
+    arm_length: PositiveFloat = 0.2                              # l, m
+    yaw_torque_coefficient: PositiveFloat = 1.0                  # c
+
+
+class RigidBodyVehicle(Strict):
+    """Rigid body on SO(3), paper 002 eq. (3) (its Sec. 5 values; J from the so3 simulator)."""
+
+    model: Literal["rigid-body"] = "rigid-body"
+    mass: PositiveFloat = 0.98                                  # kg
+    g: PositiveFloat = 9.81                                     # m/s^2
+    inertia: list[FiniteFloat] | list[list[FiniteFloat]] = [2.64e-3, 2.64e-3, 4.96e-3]  # diag or 3x3, kg m^2
+    arm_length: PositiveFloat = 0.2                             # d, m
+    drag: bool = False
+    floor: bool = False
+
+    @field_validator("inertia")
+    @classmethod
+    def _inertia(cls, v):
+        j = np.asarray(v, float)
+        if j.shape == (3,):
+            j = np.diag(j)
+        if j.shape != (3, 3):
+            raise ValueError("must be 3 diagonal entries or a 3x3 matrix")
+        if not np.allclose(j, j.T) or np.linalg.eigvalsh((j + j.T) / 2)[0] <= 0:
+            raise ValueError("must be symmetric positive definite (all principal moments > 0)")
+        return v
+
+
+def inertia_matrix(v: RigidBodyVehicle) -> np.ndarray:
+    """The 3x3 inertia (kg m^2) of a rigid-body block."""
+    j = np.asarray(v.inertia, float)
+    return np.diag(j) if j.shape == (3,) else j
+
+
+def euler_drag_params(v: EulerDragVehicle) -> E.EulerDragParams:
+    return E.EulerDragParams(mass=v.mass, g=v.g, inertia=tuple(v.inertia),
+                             drag_translational=tuple(v.drag_translational),
+                             drag_rotational=tuple(v.drag_rotational), arm_length=v.arm_length,
+                             yaw_torque_coefficient=v.yaw_torque_coefficient)
+
+
+def rigid_body_params(s) -> B.RigidBodyParams:
+    """:class:`RigidBodyParams` of a scenario with a rigid-body vehicle (its actuation's rotor block)."""
+    v = s.vehicle
+    a = s.actuation
+    motors = a.model == "rotors"
+    rotor = RotorParams(kF=a.kF, kM=a.kM, arm_length=v.arm_length, time_constant=a.motor_time_constant,
+                        rpm_min=a.rpm_min, rpm_max=a.rpm_max) if motors else RotorParams(arm_length=v.arm_length)
+    att = s.attitude_law
+    yaw = YAW_MELLINGER if getattr(att, "yaw_rate_mode", "exact") == "mellinger" else YAW_EXACT
+    return B.RigidBodyParams(mass=v.mass, g=v.g, inertia=tuple(map(tuple, inertia_matrix(v))), drag=v.drag,
+                             floor=v.floor, motors=motors, rotor=rotor, yaw_mode=yaw)
+
+
+# --------------------------------------------------------------------------- euler-drag
+@njit
+def euler_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
+    """Eqs. (3)-(4) under ``actuator.thrust`` (N) and ``actuator.torque`` (eq. (4) units)."""
+    si = sg[i]
+    E.derivative(x[i], si[ACT_THRUST], si[ACT_TORQUE], si[ACT_TORQUE + 1], si[ACT_TORQUE + 2], par, dx[i])
+
+
+@njit
+def euler_prescribe(i, t, x, sg, par, s0, vp, wk):
+    """A prescribed agent's position and velocity are its plan (its attitude is left as it is)."""
+    for k in range(3):
+        x[i, k] = sg[i, PLAN_POS + k]
+        x[i, 3 + k] = sg[i, PLAN_VEL + k]
+
+
+@njit
+def euler_check(i, x, par, lim):
+    """``DIVERGED_ATTITUDE`` when ``|phi|`` or ``|theta|`` exceeds ``lim[L_ATTITUDE]``, ``DIVERGED_BOUND``
+    when ``|p|`` exceeds ``lim[L_POSITION]``, else ``RUNNING``."""
+    a = lim[L_ATTITUDE]
+    if abs(x[i, 6]) > a or abs(x[i, 7]) > a:
+        return DIVERGED_ATTITUDE
+    if math.sqrt(x[i, 0] ** 2 + x[i, 1] ** 2 + x[i, 2] ** 2) > lim[L_POSITION]:
+        return DIVERGED_BOUND
+    return RUNNING
+
+
+@njit
+def no_post(i, x, par):
+    """No algebraic constraint."""
+    return
+
+
+# --------------------------------------------------------------------------- rigid-body
+@njit
+def rigid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
+    """Eq. (3) under the body wrench ``actuator.thrust`` (N), ``actuator.torque`` (N m)."""
+    si = sg[i]
+    B.body_derivative(x[i], si[ACT_THRUST], si[ACT_TORQUE], si[ACT_TORQUE + 1], si[ACT_TORQUE + 2], par[B.B_ARM], par,
+                      dx[i])
+
+
+@njit
+def rigid_post(i, x, par):
+    """Re-orthonormalise R; the floor option."""
+    B.orthonormalize_inplace(x[i])
+    if par[B.B_FLOOR] != 0.0:
+        B.apply_floor(x[i])
+
+
+@njit
+def rigid_check(i, x, par, lim):
+    """``DIVERGED_BOUND`` when ``|p|`` exceeds ``lim[L_POSITION]``, else ``RUNNING``."""
+    if math.sqrt(x[i, 0] ** 2 + x[i, 1] ** 2 + x[i, 2] ** 2) > lim[L_POSITION]:
+        return DIVERGED_BOUND
+    return RUNNING
+
+
+@njit
+def rigid_prescribe(i, t, x, sg, par, s0, vp, wk):
+    """Flatness map (eqs. 8-11) of the plan: p, v, R, omega of agent ``i``, and its flat wrench
+    ``(m c, M)`` into ``actuator.thrust/torque`` (for the actuator's prescribe hook)."""
+    si = sg[i]
+    ff = wk[0:19]
+    flat_agent(si[PLAN_ACC:PLAN_ACC + 3], si[PLAN_JERK:PLAN_JERK + 3], si[PLAN_SNAP:PLAN_SNAP + 3], si[PLAN_YAW],
+               si[PLAN_YAW + 1], si[PLAN_YAW + 2], par[B.B_G], par[B.B_J:B.B_J + 9], int(par[B.B_YAW_MODE]), ff)
+    for k in range(3):
+        x[i, k] = si[PLAN_POS + k]
+        x[i, 3 + k] = si[PLAN_VEL + k]
+        x[i, 15 + k] = ff[F_OMEGA + k]
+    for k in range(9):
+        x[i, 6 + k] = ff[F_R + k]
+    si[ACT_THRUST] = par[B.B_MASS] * ff[F_C]
+    for k in range(3):
+        si[ACT_TORQUE + k] = ff[F_M + k]
+
+
+def _rigid_init(cfg, ctx, x0: np.ndarray) -> None:
+    """Level attitude with the heading of the yaw reference."""
+    yaw = ctx.scenario.formation.yaw
+    c, s = math.cos(yaw), math.sin(yaw)
+    x0[:, 6:15] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]).ravel()
+
+
+register(Component(
+    stage="vehicle", name="euler-drag", config=EulerDragVehicle, row=lambda cfg, ctx: euler_drag_params(cfg).row(),
+    fn=euler_lane, reads=("actuator.thrust", "actuator.torque"),
+    state=(StateBlock("position", 3, "m"), StateBlock("velocity", 3, "m/s"), StateBlock("attitude", 3, "rad"),
+           StateBlock("attitude_rate", 3, "rad/s")),
+    provides=("euler", "euler-torque"), equations="paper 000 eqs. (3)-(4)", prescribe=euler_prescribe,
+    post=no_post, check=euler_check,
+    axis_labels={"attitude": ("roll phi", "pitch theta", "yaw psi"), "attitude_rate": ("phi_dot", "theta_dot", "psi_dot")}))
+
+register(Component(
+    stage="vehicle", name="rigid-body", config=RigidBodyVehicle,
+    row=lambda cfg, ctx: rigid_body_params(ctx.scenario).row(), fn=rigid_lane,
+    reads=("actuator.thrust", "actuator.torque"),
+    state=(StateBlock("position", 3, "m"), StateBlock("velocity", 3, "m/s"),
+           StateBlock("rotation", 9, "1 (body to world)"), StateBlock("angular_velocity", 3, "rad/s")),
+    provides=("rotation", "wrench"), equations="paper 002 eq. (3)", init=_rigid_init, prescribe=rigid_prescribe,
+    post=rigid_post, check=rigid_check))
