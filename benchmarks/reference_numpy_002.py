@@ -50,19 +50,24 @@ def _flat(acc, jerk, snap, psi, dpsi, ddpsi, g, J):
 
 
 def simulate_reference_002(rs, steps: int, dt: float) -> np.ndarray:
-    """Integrate ``steps`` RK4 steps of a RunSet002; returns the final state ``(R, N+1, 22)``."""
+    """Integrate ``steps`` RK4 steps of a run set of the paper-002 composition (distributed law, SE(3),
+    rotors, rigid body; ``quadswarm.scenarios.build.RunSet``); returns the final state ``(R, N+1, 22)``."""
+    from quadswarm.vehicles.models import rigid_body_params
     x = rs.x0.copy()
     n1 = x.shape[1]
     a = rs.topology.adjacency
-    g = rs.params.g
-    m = rs.params.mass
-    J = np.asarray(rs.params.inertia, float)
+    params = rigid_body_params(rs.runs[0].scenario)
+    g = params.g
+    m = params.mass
+    J = np.asarray(params.inertia, float)
     Ji = np.linalg.inv(J)
-    rp = rs.params.rotor
+    rp = params.rotor
     kF, kM, d, tau = rp.kF, rp.kM, rp.arm_length, rp.time_constant
-    kp, kv, kR, kw = (rs.gains[:, k][:, None, None] for k in range(4))
+    gains = np.array([[r.scenario.position_law.kp, r.scenario.position_law.kv, r.scenario.attitude_law.kR,
+                       r.scenario.attitude_law.kw] for r in rs.runs])
+    kp, kv, kR, kw = (gains[:, k][:, None, None] for k in range(4))
     hpp = [PiecewisePolynomial(rs.h_breaks, rs.h_coeffs[i]) for i in range(n1)]
-    psi = rs.psi_ref
+    psi = rs.yaw[0]
 
     def refs(t):
         lead = rs.leader(t, order=4)                                    # (5, 3)

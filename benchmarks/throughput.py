@@ -32,17 +32,19 @@ import argparse
 import json
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numba
 import numpy as np
 
-from quadswarm.scenarios.builder import build_runs
+from quadswarm.scenarios import build_run_set
+from quadswarm.scenarios.batching import restrict
 from quadswarm.scenarios.loader import load_scenario, with_overrides
+from quadswarm.sim.paper000_kernels import view
 from quadswarm.sim.runner import simulate
 
 sys.path.insert(0, str(Path(__file__).parent))
-from quadswarm.scenarios.builder002 import build_runs_002  # noqa: E402
 from reference_numpy import simulate_reference  # noqa: E402
 from reference_numpy_002 import simulate_reference_002  # noqa: E402
 
@@ -56,20 +58,19 @@ def _formation_002(n_agents: int):
     offs = [[float(a), float(b), 0.0] for a, b in cells[:nf]]
     rng = np.random.default_rng(3)
     start = np.array([-15.0, 0.0, 1.0])
-    pos = [start.tolist()] + [(start + o + rng.uniform(-0.3, 0.3, 3) * [1, 1, 0]).tolist() for o in offs]
+    pos = [(start + o + rng.uniform(-0.3, 0.3, 3) * [1, 1, 0]).tolist() for o in offs]
     edges = [[i, i + 1] for i in range(1, nf)]
     over = {"topology.followers": max(nf, 1), "topology.edges": edges,
             "topology.leader_links": [[i, 1.0] for i in range(1, nf + 1)], "formation.offsets": offs or [[1, 0, 0]],
-            "initial.positions": pos if nf else [start.tolist(), (start + [1, 0, 0]).tolist()],
-            "controller.run_presets": ["hummingbird"], "simulation.record": ["position"]}
-    return with_overrides(s, over)
+            "initial.positions": pos if nf else [(start + [1, 0, 0]).tolist()], "simulation.record": ["position"]}
+    return restrict(with_overrides(s, over), preset=["hummingbird"])
 
 
 def _time_002(n_agents: int, steps: int, with_ref: bool) -> dict:
     s = _formation_002(n_agents)
     dt = s.simulation.dt
     s = with_overrides(s, {"simulation.duration": steps * dt, "simulation.record_rate_hz": 1.0 / (steps * dt)})
-    rs = build_runs_002(s)
+    rs = build_run_set(s).groups[0]
     first, best = _first_and_best(lambda: simulate(rs, chunks=1))
     row = {"scenario": "paper-002-formation", "agents": rs.n_agents, "runs": 1, "steps": steps,
            "agent_steps_per_s": rs.n_agents * steps / best, "closed_loop_steps_per_s": steps / best,
@@ -88,17 +89,13 @@ def _runs_for(total_agents: int):
     s = load_scenario("paper-000-feasibility")
     n_runs = max(1, total_agents // 5)
     s = with_overrides(s, {"simulation.record": ["position"], "simulation.record_rate_hz": 1.0})
-    rs = build_runs(s)
+    rs = build_run_set(s).groups[0]
     if n_runs > 1:
         rng = np.random.default_rng(0)
-        x0 = np.repeat(rs.x0, n_runs, axis=0)
+        rs = rs.subset(np.zeros(n_runs, dtype=int))
         jitter = rng.uniform(-0.5, 0.5, (n_runs, 4, 2))
-        x0[:, 1:, 0:2] += jitter
-        x0[:, 1:, 12:14] = x0[:, 1:, 0:2]
-        rs = type(rs)(**{**rs.__dict__, "x0": x0,
-                         **{k: np.repeat(getattr(rs, k), n_runs, axis=0)
-                            for k in ("offsets", "coord", "track", "vehicle", "limits", "protocol", "preset",
-                                      "range", "draw")}})
+        rs.x0[:, 1:, 0:2] += jitter
+        rs.x0[:, 1:, 12:14] = rs.x0[:, 1:, 0:2]
     return s, rs
 
 
@@ -114,7 +111,7 @@ def _ring_runs(n_followers: int):
                            "formation.offsets": offs.tolist(), "formation.adjacent_pairs": [],
                            "initial.positions": pos.tolist(), "simulation.record": ["position"],
                            "simulation.record_rate_hz": 1.0})
-    return s, build_runs(s)
+    return s, build_run_set(s).groups[0]
 
 
 CASES = ("paper-000-batch", "paper-000-ring", "paper-002-formation")
@@ -123,7 +120,7 @@ MIN_STEPS = 200   # steps of a timed paper-000 call (see the module docstring)
 
 def _sampled(rs):
     """The same run set with the sampled digital controller."""
-    return type(rs)(**{**rs.__dict__, "scenario": with_overrides(rs.scenario, {"simulation.controller": "sampled"})})
+    return replace(rs, simulation=rs.simulation.model_copy(update={"controller": "sampled"}))
 
 
 def _first_and_best(fn, repeat: int = 5) -> tuple[float, float]:
@@ -142,10 +139,8 @@ def _first_and_best(fn, repeat: int = 5) -> tuple[float, float]:
 
 def _time_kernel(rs, steps: int, dt: float = 0.002) -> tuple[float, float]:
     """Seconds for ``steps`` steps (best of 5) and the first call's time (compile or cache load)."""
-    s = rs.scenario
-    s2 = with_overrides(s, {"simulation.duration": steps * dt, "simulation.dt": dt,
-                            "simulation.record_rate_hz": 1.0 / (steps * dt)})
-    rs2 = type(rs)(**{**rs.__dict__, "scenario": s2})
+    sim = rs.simulation.model_copy(update={"duration": steps * dt, "dt": dt, "record_rate_hz": 1.0 / (steps * dt)})
+    rs2 = replace(rs, simulation=sim)
     first, best = _first_and_best(lambda: simulate(rs2, chunks=1))
     return best, first
 
@@ -176,7 +171,7 @@ def main() -> None:
         if agents * runs <= 10000:
             ref_steps = max(20, min(400, int(2e5 / (agents * runs))))
             t0 = time.perf_counter()
-            simulate_reference(rs, ref_steps, 0.002)
+            simulate_reference(view(rs), ref_steps, 0.002)
             ref = (time.perf_counter() - t0) / ref_steps
             row["numpy_reference_agent_steps_per_s"] = agents * runs / ref
             row["speedup_vs_numpy"] = row["agent_steps_per_s"] / row["numpy_reference_agent_steps_per_s"]

@@ -25,9 +25,11 @@ def test_list_and_show(capsys):
     assert main(["list"]) == 0
     out = capsys.readouterr().out
     assert "paper-000-feasibility" in out and "paper-000-comparison" in out
+    assert "paper reproduction:" in out and "methods-on-rigid-body" in out
+    assert out.index("paper reproduction:") < out.index("paper-000-feasibility")
     assert main(["show", "paper-000-feasibility"]) == 0
     shown = yaml.safe_load(capsys.readouterr().out)
-    assert shown["coordination"]["fixed_time"]["p"] == 4
+    assert shown["coordination"]["p"] == 4
 
 
 def _mutate(path, value):
@@ -45,9 +47,12 @@ def _mutate(path, value):
 
 BAD = [
     (_mutate(["coordination", "protocol"], "super-time"), "coordination.protocol"),
-    (_mutate(["coordination", "fixed_time", "p"], 3), "coordination.fixed_time.p"),
-    (_mutate(["coordination", "fixed_time", "p"], 6), "coordination.fixed_time"),   # p >= q
-    (_mutate(["coordination", "fixed_time", "q"], 6), "coordination.fixed_time.q"),
+    (_mutate(["coordination", "p"], 3), "coordination.p"),
+    (_mutate(["coordination", "p"], 6), "coordination"),   # p >= q
+    (_mutate(["coordination", "q"], 6), "coordination.q"),
+    (_mutate(["coordination", "alpha1"], float("nan")), "coordination.alpha1"),
+    (_mutate(["attitude_law"], {"law": "se3"}), "attitude_law.law"),           # se3 needs the rigid body
+    (_mutate(["actuation", "model"], "rotors"), "actuation.model"),          # rotors need a body wrench
     (_mutate(["vehicle", "mass"], -1.0), "vehicle.mass"),
     (_mutate(["topology", "edges"], [[1, 2], [2, 3]]), "topology.edges"),              # 4 unreachable
     (_mutate(["topology", "followers"], KeyError), "topology.followers"),              # missing field
@@ -110,12 +115,12 @@ def test_run_writes_result_and_metrics_then_plot_rereads_it(tmp_path, capsys):
 
 def test_console_script_exit_code_without_traceback(tmp_path):
     d = base()
-    d["coordination"]["fixed_time"]["p"] = 5
+    d["coordination"]["p"] = 5
     p = write(tmp_path, d)
     r = subprocess.run([sys.executable, "-m", "quadswarm.cli", "run", str(p), "--out", str(tmp_path / "o")],
                        capture_output=True, text=True)
     assert r.returncode == 2
-    assert r.stderr.strip().count("\n") == 0 and "coordination.fixed_time.p" in r.stderr
+    assert r.stderr.strip().count("\n") == 0 and "coordination.p" in r.stderr
 
 
 @pytest.mark.parametrize("override,field", [
@@ -136,8 +141,8 @@ def test_more_bad_input_exits_2(tmp_path, capsys, override, field):
 def test_comparison_with_another_primary_epsilon(tmp_path):
     out = tmp_path / "c"
     assert main(["run", "paper-000-comparison", "--out", str(out), "--quiet", "--no-figures",
-                 "--set", "comparison.presets=[repro]", "--set", "comparison.protocols=[fixed-time]",
-                 "--set", "comparison.monte_carlo.draws=0", "--set", "simulation.duration=2.0",
+                 "--only", "preset=repro", "--only", "protocol=fixed-time", "--draws", "0",
+                 "--set", "simulation.duration=2.0",
                  "--set", "metrics.epsilons=[0.1]"]) == 0
     import json
     m = json.loads((out / "metrics.json").read_text())

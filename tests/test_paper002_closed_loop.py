@@ -9,9 +9,10 @@ import json
 import numpy as np
 import pytest
 
-from quadswarm.analysis.metrics002 import formation_error_002, preset_metrics
+from quadswarm import pipeline
+from quadswarm.analysis.metrics import formation_error
 from quadswarm.cli import main
-from quadswarm.scenarios.builder002 import build_runs_002
+from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.loader import load_scenario
 from quadswarm.sim.runner import simulate
 
@@ -19,7 +20,7 @@ from quadswarm.sim.runner import simulate
 @pytest.fixture(scope="module")
 def open_run():
     s = load_scenario("paper-002-open")
-    ds = simulate(build_runs_002(s))
+    ds = simulate(build_run_set(s))
     return s, ds
 
 
@@ -28,7 +29,7 @@ def test_check16_paper_preset_converges_slowly(open_run):
     s, ds = open_run
     r = list(ds.preset.values).index("paper")
     t = ds.time.values
-    fe = formation_error_002(ds)[:, r]
+    fe = formation_error(ds.position, ds.reference_position)[:, r]
     assert fe[(t >= 30) & (t <= 35)].mean() <= 0.3
     assert fe[t >= 25].max() <= 0.15 * fe[t <= 5].max()
     assert np.linalg.norm(ds.position.values[-1, r, 0] - np.asarray(s.leader.goal)) <= 0.3   # check 17 (open)
@@ -39,7 +40,7 @@ def test_check20_hummingbird_preset_converges_within_5s(open_run):
     _, ds = open_run
     r = list(ds.preset.values).index("hummingbird")
     t = ds.time.values
-    fe = formation_error_002(ds)[:, r]
+    fe = formation_error(ds.position, ds.reference_position)[:, r]
     assert fe[t >= 10].max() <= 0.05
     assert fe[(t >= 30) & (t <= 35)].max() <= 0.02
 
@@ -52,7 +53,7 @@ def test_check21_no_nan_assumption4_and_saturation_reported(open_run):
         assert np.all(np.isfinite(ds[v].values)), v
     # Assumption 4: ||A_i|| > 0.05 g always
     assert np.linalg.norm(ds.thrust_vector.values, axis=-1).min() > 0.05 * 9.81
-    pm = preset_metrics(ds, rpm_min=s.vehicle.rpm_min, rpm_max=s.vehicle.rpm_max)
+    pm = {m["preset"]: m for m in pipeline.analyse(ds, s)["runs"]}
     for m in pm.values():
         assert 0.0 <= m["motor_saturation_fraction_after_3s"] < 0.01
     # check 19 (report, not assert a value): the paper preset passes close to another agent
@@ -65,13 +66,15 @@ def test_run_writes_metrics_json_per_preset(tmp_path):
     assert main(["run", "paper-002-open", "--out", str(out), "--quiet", "--no-figures",
                  "--set", "simulation.duration=6.0"]) == 0
     m = json.loads((out / "metrics.json").read_text())
-    assert set(m["presets"]) == {"paper", "hummingbird"}
+    runs = {r["preset"]: r for r in m["runs"]}
+    assert set(runs) == {"paper", "hummingbird"}
     keys = {"final_formation_error_m", "max_formation_error_m", "min_pairwise_distance_m",
-            "formation_settle_time_s", "motor_saturation_fraction"}
-    for p in m["presets"].values():
+            "formation_time_s@0.05", "motor_saturation_fraction"}
+    for p in runs.values():
         assert keys <= set(p)
-    assert m["presets"]["paper"]["formation_settle_time_s"] is None            # not within 6 s
-    assert m["presets"]["hummingbird"]["formation_settle_time_s"] < 6.0
+    assert runs["paper"]["formation_time_s@0.05"] is None            # not within 6 s (inf, written as null)
+    assert runs["hummingbird"]["formation_time_s@0.05"] < 6.0
+    assert set(m["certificates"]) == {"paper", "hummingbird"}
 
 
 def test_gains_command_reports_failed_conditions(capsys):
@@ -85,11 +88,11 @@ def test_gains_command_reports_failed_conditions(capsys):
 
 @pytest.mark.parametrize("overrides,field", [
     (["vehicle.inertia=[0.001, -0.002, 0.003]"], "vehicle.inertia"),
-    (["controller.presets.paper.kp=0"], "controller.presets.paper.kp"),
-    (["controller.presets.paper.kw=-1"], "controller.presets.paper.kw"),
+    (["position_law.kp=0"], "position_law.kp"),
+    (["attitude_law.kw=-1"], "attitude_law.kw"),
     (["topology.leader_links=[[1, 1.0]]", "topology.edges=[[1, 2]]"], "topology.edges"),  # 3 unreachable
     (["initial.positions=[[0, 0, 1]]"], "initial.positions"),
-    (["controller.run_presets=[fast]"], "controller"),
+    (["attitude_law.law=euler-pid"], "attitude_law.law"),      # needs the Euler-angle vehicle
 ])
 def test_invalid_paper002_input_names_the_field(capsys, tmp_path, overrides, field):
     args = ["run", "paper-002-open", "--out", str(tmp_path / "x"), "--quiet", "--no-figures",
@@ -115,5 +118,5 @@ def test_non_symmetric_follower_block_is_refused(capsys, tmp_path):
 
 def test_motor_time_constant_shorter_than_dt_is_refused(tmp_path, capsys):
     code = main(["run", "paper-002-open", "--out", str(tmp_path / "m"), "--quiet", "--no-figures",
-                 "--set", "vehicle.motor_time_constant=1e-6"])
-    assert code == 2 and capsys.readouterr().err.startswith("error: vehicle.motor_time_constant")
+                 "--set", "actuation.motor_time_constant=1e-6"])
+    assert code == 2 and capsys.readouterr().err.startswith("error: actuation.motor_time_constant")

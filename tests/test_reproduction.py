@@ -21,7 +21,8 @@ from quadswarm.analysis.table2 import (
     table2_csv,
     table2_rows,
 )
-from quadswarm.scenarios.builder import build_runs
+from quadswarm.scenarios import build_run_set as build_runs
+from quadswarm.scenarios.batching import restrict, with_draws
 from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.sim.runner import simulate
 
@@ -31,9 +32,9 @@ SPEC_MC20 = {"fixed-time": [0.89, 1.70, 2.71, 3.66], "finite-time": [3.62, 6.23,
 
 @pytest.fixture(scope="module")
 def comparison():
-    s = load_scenario("paper-000-comparison")
-    s = with_overrides(s, {"comparison.presets": ["repro"], "comparison.protocols": ["fixed-time", "finite-time"],
-                           "comparison.monte_carlo.draws": 20, "simulation.record": ["position"]})
+    s = restrict(with_draws(load_scenario("paper-000-comparison"), 20), preset=["repro"],
+                 protocol=["fixed-time", "finite-time"])
+    s = with_overrides(s, {"simulation.record": ["position"]})
     ds = simulate(build_runs(s))
     m = run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance)
     return ds, m

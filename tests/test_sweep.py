@@ -6,29 +6,32 @@ import numpy as np
 import pytest
 
 from quadswarm.cli import main
+from quadswarm.scenarios.batching import restrict, with_draws
 from quadswarm.scenarios.loader import load_scenario, with_overrides
-from quadswarm.sweep import build_run_set, fingerprint, run_sweep, slice_runs
+from quadswarm.sweep import build_run_set, fingerprint, n_runs_of, run_sweep
 
 
-def small_comparison(**over):
-    s = load_scenario("paper-000-comparison")
-    return with_overrides(s, {"comparison.presets": ["repro"], "comparison.protocols": ["fixed-time", "finite-time"],
-                              "comparison.ranges": [[0, 2], [3, 5]], "comparison.special_sets": {},
-                              "comparison.monte_carlo.draws": 3, "simulation.duration": 4.0,
+def small_comparison(draws: int = 3, **over):
+    s = restrict(with_draws(load_scenario("paper-000-comparison"), draws), preset=["repro"],
+                 protocol=["fixed-time", "finite-time"], range=["(0,2)", "(3,5)"])
+    return with_overrides(s, {"initial.special_sets": {}, "simulation.duration": 4.0,
                               "simulation.record": ["position", "virtual_velocity"], **over})
 
 
-def test_slice_keeps_the_runs_and_their_labels():
-    rs = build_run_set(small_comparison())
-    sub = slice_runs(rs, np.array([1, 5]))
+def test_a_selection_keeps_the_runs_and_their_labels():
+    full = build_run_set(small_comparison()).groups[0]
+    sub = build_run_set(small_comparison(), select=np.array([1, 5])).groups[0]
     assert sub.x0.shape[0] == 2
-    np.testing.assert_array_equal(sub.x0, rs.x0[[1, 5]])
-    assert list(sub.protocol) == list(rs.protocol[[1, 5]]) and list(sub.draw) == list(rs.draw[[1, 5]])
+    np.testing.assert_array_equal(sub.x0, full.x0[[1, 5]])
+    np.testing.assert_array_equal(sub.run_index, [1, 5])
+    for k in ("protocol", "range", "draw"):
+        assert list(sub.labels()[k]) == list(full.labels()[k][[1, 5]])
 
 
 def test_interrupted_sweep_resumes_without_recomputing_finished_chunks(tmp_path):
     s = small_comparison()
-    n = build_run_set(s).x0.shape[0]  # 2 protocols x 2 ranges x (1 + 3 draws) = 16
+    n = n_runs_of(s)  # 2 protocols x 2 ranges x (1 + 3 draws) = 16
+    assert n == 16
     ref = run_sweep(s, tmp_path / "ref", chunk_runs=5)
     assert ref["chunks"] == 4 and len(ref["runs"]) == n
     # an interruption: stop after two chunks
@@ -54,7 +57,7 @@ def test_interrupted_sweep_resumes_without_recomputing_finished_chunks(tmp_path)
 def test_a_changed_scenario_does_not_reuse_stale_chunks(tmp_path):
     s = small_comparison()
     run_sweep(s, tmp_path, chunk_runs=8)
-    s2 = small_comparison(**{"coordination.fixed_time.alpha1": 2.0})
+    s2 = small_comparison(**{"simulation.attitude_limit_deg": 100.0})
     assert fingerprint(s2) != fingerprint(s)
     res = run_sweep(s2, tmp_path, chunk_runs=8)
     assert res["reused"] == [] and len(res["computed"]) == 2
@@ -62,7 +65,7 @@ def test_a_changed_scenario_does_not_reuse_stale_chunks(tmp_path):
 
 @pytest.mark.slow
 def test_process_and_dask_executors_agree_with_local(tmp_path):
-    s = small_comparison(**{"comparison.monte_carlo.draws": 1})
+    s = small_comparison(draws=1)
     local = run_sweep(s, tmp_path / "l", chunk_runs=4)
     procs = run_sweep(s, tmp_path / "p", chunk_runs=4, executor="processes", workers=2)
     dask = run_sweep(s, tmp_path / "d", chunk_runs=4, executor="dask", workers=1)
@@ -74,8 +77,8 @@ def test_process_and_dask_executors_agree_with_local(tmp_path):
 def test_sweep_cli_writes_merged_metrics_and_table2(tmp_path, capsys):
     out = tmp_path / "cli"
     args = ["sweep", "paper-000-comparison", "--out", str(out), "--chunk-runs", "6", "--quiet",
-            "--set", "comparison.presets=[repro]", "--set", "comparison.protocols=[fixed-time]",
-            "--set", "comparison.monte_carlo.draws=2", "--set", "simulation.duration=3.0"]
+            "--only", "preset=repro", "--only", "protocol=fixed-time", "--draws", "2",
+            "--set", "simulation.duration=3.0"]
     assert main(args) == 0
     m = json.loads((out / "metrics.json").read_text())
     assert len(m["runs"]) == 4 * 3 and (out / "table2.csv").is_file()

@@ -40,19 +40,35 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _load(args: argparse.Namespace):
+    from .scenarios.batching import restrict, with_draws
     from .scenarios.loader import load_scenario, parse_override, with_overrides
     s = load_scenario(args.scenario)
     sets = getattr(args, "set", None) or []
     if sets:
         s = with_overrides(s, dict(parse_override(t) for t in sets))
+    if getattr(args, "draws", None) is not None:
+        if args.draws < 0:
+            raise ConfigError("--draws", f"must be >= 0, got {args.draws}")
+        s = with_draws(s, args.draws)
+    only: dict[str, list[str]] = {}
+    for t in getattr(args, "only", None) or []:
+        if "=" not in t:
+            raise ConfigError("--only", f"expected AXIS=LABEL[,LABEL...], got {t!r}")
+        k, v = t.split("=", 1)
+        only.setdefault(k.strip(), []).extend(x.strip() for x in v.split(","))
+    if only:
+        s = restrict(s, **only)
     return s
 
 
 def _run_label(ds, r: int) -> str:
     parts = []
-    for c in ("protocol", "preset", "range"):
-        if c in ds.coords and str(ds[c].values[r]):
-            parts.append(str(ds[c].values[r]))
+    skip = ("run", "draw", "composition", "kernel")
+    extra = [k for k, c in ds.coords.items() if c.dims == ("run",) and k not in skip]
+    for c in extra:
+        v = str(ds[c].values[r])
+        if v and v not in parts:
+            parts.append(v)
     if "draw" in ds.coords and int(ds.draw.values[r]) >= 0:
         parts.append(f"draw {int(ds.draw.values[r])}")
     return ", ".join(parts) or "-"
@@ -184,6 +200,9 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("scenario")
     sp.add_argument("--out", required=True, help="output directory")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. simulation.duration=5")
+    sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]",
+                    help="keep only these values of a batch axis, e.g. protocol=fixed-time")
+    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
     sp.add_argument("--no-figures", action="store_true")
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.set_defaults(fn=_cmd_run)
@@ -201,6 +220,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--workers", type=int, default=1)
     sp.add_argument("--scheduler", default=None, help="Dask scheduler address (default: a local cluster)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
+    sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]", help="keep only these values of an axis")
+    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_sweep)
     sp = sub.add_parser("bounds", help="settling-time bounds of Theorems 1-2 for a scenario")

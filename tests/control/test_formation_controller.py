@@ -19,7 +19,7 @@ from quadswarm.control.formation import (
 )
 from quadswarm.control.geometric import attitude_errors, desired_attitude
 from quadswarm.graph import Topology
-from quadswarm.scenarios.builder002 import build_runs_002
+from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.vehicles.rigid_body import S_OMEGA, S_POS, S_ROT, S_VEL
 
@@ -31,23 +31,29 @@ def _plans(t):
     s = load_scenario("paper-002-open")
     s = with_overrides(s, {"formation.transition": {"start": 5.0, "end": 12.0,
                                                      "to": [[-0.5, 0, 0.2], [0.25, 0.433, 0], [0.25, -0.433, -0.1]]},
-                           "controller.yaw": 0.4})
-    rs = build_runs_002(s)
+                           "formation.yaw": 0.4})
+    rs = build_run_set(s).groups[0]
     lead = rs.leader(t, order=4)
     from quadswarm.planning.polynomial import PiecewisePolynomial
     href = np.stack([PiecewisePolynomial(rs.h_breaks, rs.h_coeffs[i])(t, order=4) for i in range(4)])
     return rs, lead, href
 
 
+def _gains(rs):
+    """``kp, kv, kR, kw`` of the first run."""
+    r = rs.runs[0].scenario
+    return np.array([r.position_law.kp, r.position_law.kv, r.attitude_law.kR, r.attitude_law.kw])
+
+
 def _reference_state(rs, lead, href):
     """The exact reference state of spec 002 Sec. 6 for every agent, and its flat outputs."""
-    jm = rs.params.row()[2:11]
+    jm = rs.params["vehicle"][0, 2:11]
     x = np.zeros((4, 22))
     flats = []
     for i in range(4):
         out = np.empty(N_FLAT)
-        assert flat_agent(lead[2] + href[i, 2], lead[3] + href[i, 3], lead[4] + href[i, 4], rs.psi_ref[i, 0],
-                          rs.psi_ref[i, 1], rs.psi_ref[i, 2], G, jm, 0, out)
+        assert flat_agent(lead[2] + href[i, 2], lead[3] + href[i, 3], lead[4] + href[i, 4], rs.yaw[0, i, 0],
+                          rs.yaw[0, i, 1], rs.yaw[0, i, 2], G, jm, 0, out)
         x[i, S_POS:S_POS + 3] = lead[0] + href[i, 0]
         x[i, S_VEL:S_VEL + 3] = lead[1] + href[i, 1]
         x[i, S_ROT:S_ROT + 9] = out[F_R:F_R + 9]
@@ -64,8 +70,8 @@ def test_at_the_reference_state_errors_vanish_and_torque_is_the_flat_torque(t):
     work = np.empty(N_FLAT + 40)
     for i in range(4):
         out = np.empty(N_CTRL)
-        formation_control_agent(i, x, S_POS, S_VEL, S_ROT, S_OMEGA, href, lead, rs.psi_ref[i], indptr, indices,
-                                weights, rs.gains[0], G, jm, 0, work, out)
+        formation_control_agent(i, x, S_POS, S_VEL, S_ROT, S_OMEGA, href, lead, rs.yaw[0, i], indptr, indices,
+                                weights, _gains(rs), G, jm, 0, work, out)
         # 1e-10: the reference state is built from the same map; differences are rounding only
         for k in (C_EP, C_EV, C_ER, C_EW):
             np.testing.assert_allclose(out[k:k + 3], 0.0, atol=1e-10)
@@ -83,11 +89,11 @@ def test_errors_are_local_a_follower_ignores_non_neighbours():
     out = np.empty(N_CTRL)
     x2 = x.copy()
     x2[3, S_POS] += 1.0  # move follower 3, not a neighbour of follower 1
-    formation_control_agent(1, x2, S_POS, S_VEL, S_ROT, S_OMEGA, href, lead, rs.psi_ref[1], indptr, indices,
-                            weights, rs.gains[0], G, jm, 0, work, out)
+    formation_control_agent(1, x2, S_POS, S_VEL, S_ROT, S_OMEGA, href, lead, rs.yaw[0, 1], indptr, indices,
+                            weights, _gains(rs), G, jm, 0, work, out)
     np.testing.assert_allclose(out[C_EP:C_EP + 3], 0.0, atol=1e-10)
-    formation_control_agent(2, x2, S_POS, S_VEL, S_ROT, S_OMEGA, href, lead, rs.psi_ref[2], indptr, indices,
-                            weights, rs.gains[0], G, jm, 0, work, out)
+    formation_control_agent(2, x2, S_POS, S_VEL, S_ROT, S_OMEGA, href, lead, rs.yaw[0, 2], indptr, indices,
+                            weights, _gains(rs), G, jm, 0, work, out)
     np.testing.assert_allclose(out[C_EP:C_EP + 3], [-1.0, 0, 0], atol=1e-10)  # e_p2 = a_23 (p2 - p3 ...)
 
 

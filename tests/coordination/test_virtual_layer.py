@@ -6,10 +6,14 @@ from hypothesis import strategies as st
 
 from quadswarm.coordination import protocols as P
 from quadswarm.coordination.bounds import fixed_time_bounds
+from quadswarm.coordination.components import (
+    FiniteTimeCoordination,
+    FixedTimeCoordination,
+    LinearCoordination,
+    consensus_row,
+)
 from quadswarm.graph import Topology
 from quadswarm.planning.polynomial import piecewise_constant_acceleration
-from quadswarm.scenarios.builder import coordination_row
-from quadswarm.scenarios.models import CoordinationConfig
 from quadswarm.sim.virtual_layer import bound_study, settling_times, simulate_virtual
 
 RING = Topology.from_edges(4, [(1, 2), (2, 3), (3, 4), (4, 1)], [(1, 1.0)])
@@ -38,7 +42,7 @@ def test_fixed_time_settles_before_the_theorem_bound_for_any_spread(seed):
     rng = np.random.default_rng(seed)
     spread = 10.0 ** rng.uniform(-3, 3, 8)
     p, v = draw_states(rng, spread, 8)
-    row = coordination_row(CoordinationConfig(), "fixed-time")
+    row = consensus_row(FixedTimeCoordination())[:11]
     t, x, status = simulate_virtual(RING, LEADER, np.tile(row, (8, 1)), p, v, OFFSETS, dt=DT,
                                     duration=HORIZON, record_every=10)
     assert np.all(status == 0)
@@ -53,8 +57,8 @@ def test_fixed_time_settling_is_bounded_while_finite_time_grows_with_spread():
     base_p = rng.uniform(-1, 1, (1, 4, 3))
     p = base_p * spreads[:, None, None]
     v = np.zeros_like(p)
-    fixed = np.tile(coordination_row(CoordinationConfig(), "fixed-time"), (3, 1))
-    finite = np.tile(coordination_row(CoordinationConfig(), "finite-time"), (3, 1))
+    fixed = np.tile(consensus_row(FixedTimeCoordination())[:11], (3, 1))
+    finite = np.tile(consensus_row(FiniteTimeCoordination())[:11], (3, 1))
     t, xf, _ = simulate_virtual(RING, LEADER, fixed, p, v, OFFSETS, dt=DT, duration=HORIZON, record_every=10)
     t2, xn, _ = simulate_virtual(RING, LEADER, finite, p, v, OFFSETS, dt=DT, duration=60.0, record_every=10)
     tf, tn = settle(t, xf), settle(t2, xn)
@@ -69,7 +73,7 @@ def test_eq7_rendezvous_and_eq8_formation():
     rng = np.random.default_rng(3)
     p = rng.uniform(-3, 3, (1, 4, 3))
     v = np.zeros_like(p)
-    row = np.tile(coordination_row(CoordinationConfig(), "fixed-time"), (1, 1))
+    row = np.tile(consensus_row(FixedTimeCoordination())[:11], (1, 1))
     t, x, _ = simulate_virtual(RING, LEADER, row, p, v, np.zeros((4, 3)), dt=DT, duration=10.0, record_every=100)
     np.testing.assert_allclose(x[-1, 0, 1:, 0:3], np.broadcast_to(x[-1, 0, 0, 0:3], (4, 3)), atol=2e-3)
     t, x, _ = simulate_virtual(RING, LEADER, row, p, v, OFFSETS, dt=DT, duration=10.0, record_every=100)
@@ -77,7 +81,7 @@ def test_eq7_rendezvous_and_eq8_formation():
 
 
 def test_linear_protocol_converges_exponentially():
-    row = coordination_row(CoordinationConfig(), "linear")
+    row = consensus_row(LinearCoordination())[:11]
     assert row[P.C_PROTOCOL] == P.LINEAR
     p = np.full((1, 4, 3), 1.0)
     t, x, _ = simulate_virtual(RING, LEADER, row[None], p, np.zeros_like(p), OFFSETS, dt=DT, duration=30.0,
@@ -95,7 +99,7 @@ def test_paper_style_bound_15prime_is_exceeded_for_large_spreads():
     assert not paper.is_guarantee
     rng = np.random.default_rng(11)
     p, v = draw_states(rng, np.array([100.0, 300.0]), 2)
-    row = coordination_row(CoordinationConfig(), "fixed-time")
+    row = consensus_row(FixedTimeCoordination())[:11]
     t, x, _ = simulate_virtual(RING, LEADER, np.tile(row, (2, 1)), p, v, OFFSETS, dt=DT, duration=HORIZON,
                                record_every=10)
     ts = settle(t, x)
@@ -104,7 +108,7 @@ def test_paper_style_bound_15prime_is_exceeded_for_large_spreads():
 
 
 def test_bound_study_reports_every_draw_below_the_rigorous_bound():
-    row = coordination_row(CoordinationConfig(), "fixed-time")
+    row = consensus_row(FixedTimeCoordination())[:11]
     res = bound_study(RING, row, OFFSETS, draws=6, spread_range=(1e-2, 1e2), seed=5)
     assert res["spread"].shape == (6,) and np.all(np.isfinite(res["settling_s"]))
     assert np.all(res["settling_s"] < BOUND.total_tight_s)

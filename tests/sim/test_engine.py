@@ -6,7 +6,7 @@ import numba
 import numpy as np
 import pytest
 
-from quadswarm.scenarios.builder import build_runs
+from quadswarm.scenarios import build_run_set as build_runs
 from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.sim import engine
 from quadswarm.sim.runner import simulate

@@ -5,6 +5,7 @@ import pytest
 
 from quadswarm.analysis.metrics import run_metrics
 from quadswarm.scenarios import build_run_set, load_scenario, with_overrides
+from quadswarm.scenarios.batching import restrict, with_draws
 from quadswarm.sim.runner import simulate
 
 # Tolerances (positions, m, over 4 s): both kernels run the same RK4 on the same equations;
@@ -18,12 +19,11 @@ TOL = {"linear": 1e-11, "finite-time": 1e-9, "fixed-time": 1e-5}
 
 @pytest.fixture(scope="module", params=list(TOL))
 def pair(request):
-    s = load_scenario("paper-000-comparison")
-    s = with_overrides(s, {"comparison.monte_carlo.draws": 4, "simulation.duration": 4.0,
-                           "simulation.record": "all", "simulation.record_dtype": "float64",
-                           "simulation.record_rate_hz": 100.0, "comparison.protocols": [request.param]})
+    s = restrict(with_draws(load_scenario("paper-000-comparison"), 4), protocol=[request.param])
+    s = with_overrides(s, {"simulation.duration": 4.0, "simulation.record": "all", "simulation.record_dtype": "float64",
+                           "simulation.record_rate_hz": 100.0})
     rs = build_run_set(s)
-    return request.param, s, simulate(rs, lanes_min_runs=10**9), simulate(rs, lanes_min_runs=1)
+    return request.param, s, simulate(rs, kernel="hierarchical"), simulate(rs, kernel="lanes")
 
 
 def test_states_agree_with_the_per_run_kernel(pair):
@@ -47,14 +47,12 @@ def test_settling_times_are_identical(pair):
 
 
 def test_lanes_report_divergence_like_the_per_run_kernel():
-    s = load_scenario("paper-000-comparison")
-    s = with_overrides(s, {"comparison.monte_carlo.draws": 3, "comparison.presets": ["repro"],
-                           "comparison.protocols": ["linear"], "simulation.duration": 1.0,
-                           "simulation.attitude_limit_deg": 30.0, "simulation.record": ["position"],
-                           "simulation.record_dtype": "float64"})
+    s = restrict(with_draws(load_scenario("paper-000-comparison"), 3), preset=["repro"], protocol=["linear"])
+    s = with_overrides(s, {"simulation.duration": 1.0, "simulation.attitude_limit_deg": 30.0,
+                           "simulation.record": ["position"], "simulation.record_dtype": "float64"})
     rs = build_run_set(s)
-    a = simulate(rs, lanes_min_runs=10**9)
-    b = simulate(rs, lanes_min_runs=1)
+    a = simulate(rs, kernel="hierarchical")
+    b = simulate(rs, kernel="lanes")
     assert np.any(a.status.values != 0)
     np.testing.assert_array_equal(a.status.values, b.status.values)
     np.testing.assert_array_equal(a.status_agent.values, b.status_agent.values)

@@ -1,11 +1,11 @@
-"""The paper-002 kernel against an independent numpy implementation of the same closed loop."""
+"""The composed kernel (paper 002's composition) against an independent numpy implementation of the same closed loop."""
 
 import sys
 from pathlib import Path
 
 import numpy as np
 
-from quadswarm.scenarios.builder002 import build_runs_002
+from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.sim.runner import simulate
 
@@ -15,8 +15,8 @@ from reference_numpy_002 import simulate_reference_002  # noqa: E402
 
 def test_kernel_matches_numpy_reference_002():
     s = with_overrides(load_scenario("paper-002-open"), {"simulation.duration": 1.0, "simulation.record_rate_hz": 1.0,
-                                                          "controller.yaw": 0.3})
-    rs = build_runs_002(s)
+                                                          "formation.yaw": 0.3})
+    rs = build_run_set(s).groups[0]
     ds = simulate(rs)
     ref = simulate_reference_002(rs, 1000, s.simulation.dt)
     got = np.concatenate([ds.position.values[-1], ds.velocity.values[-1],

@@ -6,8 +6,10 @@ import pytest
 from quadswarm.analysis.metrics import run_metrics
 from quadswarm.errors import ConfigError
 from quadswarm.scenarios import build_run_set, load_scenario, with_overrides
+from quadswarm.scenarios.batching import restrict, with_draws
 from quadswarm.scenarios.loader import parse_scenario
 from quadswarm.sim.hierarchical_sampled import protocol_coefficients
+from quadswarm.sim.paper000_kernels import view
 from quadswarm.sim.runner import simulate
 
 
@@ -42,8 +44,8 @@ def test_hover_is_an_equilibrium_of_the_sampled_loop():
     s = _feasibility(**{"simulation.controller": "sampled", "simulation.duration": 2.0,
                         "leader.segments": [{"start": 0.0, "acceleration": [0.0, 0.0, 0.0]}],
                         "leader.velocity": [0.0, 0.0, 0.0]})
-    rs = build_run_set(s)
-    rs.x0[:, 1:, 0:3] = rs.x0[:, :1, 0:3] + rs.offsets[:, 1:]
+    rs = build_run_set(s).groups[0]
+    rs.x0[:, 1:, 0:3] = rs.x0[:, :1, 0:3] + rs.h_coeffs[1:, 0, :, 0]
     rs.x0[:, 1:, 12:15] = rs.x0[:, 1:, 0:3]
     rs.x0[:, 1:, 3:12] = 0.0
     rs.x0[:, 1:, 15:24] = 0.0
@@ -56,13 +58,12 @@ def test_hover_is_an_equilibrium_of_the_sampled_loop():
 
 def test_a_split_simulation_equals_one_call_and_batches_do_not_mix():
     """The held commands persist across kernel calls; a run's result does not depend on its batch."""
-    s = load_scenario("paper-000-comparison")
-    s = with_overrides(s, {"comparison.monte_carlo.draws": 2, "simulation.duration": 2.0,
-                           "comparison.protocols": ["fixed-time", "finite-time", "linear"],
+    s = with_draws(load_scenario("paper-000-comparison"), 2)
+    s = with_overrides(s, {"simulation.duration": 2.0,
                            "simulation.controller": "sampled", "simulation.control_rate_hz": 250.0,
                            "simulation.record": ["position", "virtual_acceleration"],
                            "simulation.record_dtype": "float64"})
-    rs = build_run_set(s)
+    rs = build_run_set(s).groups[0]
     one = simulate(rs, chunks=1)
     split = simulate(rs, chunks=7)
     np.testing.assert_array_equal(one.position.values, split.position.values)
@@ -72,9 +73,7 @@ def test_a_split_simulation_equals_one_call_and_batches_do_not_mix():
     # with 512-bit ones (a lone run's 4 lanes go through the loops' 256-bit remainder code, whose
     # instruction selection differs; observed max 2.2e-16 m)
     for r in (0, rs.n_runs // 2, rs.n_runs - 1):
-        alone = type(rs)(**{**rs.__dict__, **{k: getattr(rs, k)[r:r + 1] for k in
-                                               ("x0", "offsets", "coord", "track", "vehicle", "limits", "protocol",
-                                                "preset", "range", "draw")}})
+        alone = rs.subset([r])
         np.testing.assert_allclose(simulate(alone).position.values[:, 0], one.position.values[:, r],
                                    rtol=0, atol=1e-13)
 
@@ -89,9 +88,9 @@ def test_sampled_settling_times_match_the_continuous_loop():
     preset is far more sensitive (its settling is set by slow PID tails at the threshold) and is
     reported, not asserted, in docs/architecture.md.
     """
-    s = load_scenario("paper-000-comparison")
-    s = with_overrides(s, {"comparison.monte_carlo.draws": 0, "simulation.record": ["position"],
-                           "comparison.protocols": ["fixed-time", "finite-time"], "comparison.presets": ["repro"]})
+    s = restrict(with_draws(load_scenario("paper-000-comparison"), 0), protocol=["fixed-time", "finite-time"],
+                 preset=["repro"])
+    s = with_overrides(s, {"simulation.record": ["position"]})
     a = simulate(build_run_set(s))
     b = simulate(build_run_set(with_overrides(s, {"simulation.controller": "sampled", "simulation.dt": 0.001})))
     ma = run_metrics(a, pairs=s.formation.adjacent_pairs, d_star=1.0)
@@ -103,11 +102,9 @@ def test_sampled_settling_times_match_the_continuous_loop():
 
 
 def test_sampled_kernel_reports_divergence_per_run():
-    s = load_scenario("paper-000-comparison")
-    s = with_overrides(s, {"comparison.monte_carlo.draws": 3, "comparison.presets": ["repro"],
-                           "comparison.protocols": ["linear"], "simulation.duration": 1.0,
-                           "simulation.attitude_limit_deg": 60.0, "simulation.record": ["position"],
-                           "simulation.controller": "sampled"})
+    s = restrict(with_draws(load_scenario("paper-000-comparison"), 3), preset=["repro"], protocol=["linear"])
+    s = with_overrides(s, {"simulation.duration": 1.0, "simulation.attitude_limit_deg": 60.0,
+                           "simulation.record": ["position"], "simulation.controller": "sampled"})
     out = simulate(build_run_set(s))
     bad = out.status.values != 0
     assert bad.any() and not bad.all()
@@ -171,10 +168,10 @@ def _graph_runs(directed: bool, protocol: str):
                            "formation.offsets": rng.uniform(-2, 2, (6, 3)).tolist(), "formation.adjacent_pairs": [],
                            "initial.positions": rng.uniform(-5, 5, (6, 3)).tolist(),
                            "coordination.protocol": protocol, "simulation.controller": "sampled"})
-    return build_run_set(s)
+    return view(build_run_set(s).groups[0])
 
 
-_PER_RUN = ("x0", "offsets", "coord", "track", "vehicle", "limits", "protocol", "preset", "range", "draw")
+_PER_RUN = ("x0", "offsets", "coord", "track", "vehicle", "limits")
 
 
 @pytest.mark.parametrize("runs", [1, 6])
@@ -190,7 +187,8 @@ def test_edge_coordination_equals_the_per_agent_protocol(directed, protocol, run
     from quadswarm.sim import hierarchical_sampled as S
     rs = _graph_runs(directed, protocol)
     rng = np.random.default_rng(11)
-    rs = type(rs)(**{**rs.__dict__, **{k: np.repeat(getattr(rs, k), runs, axis=0) for k in _PER_RUN}})
+    for k in _PER_RUN:
+        setattr(rs, k, np.repeat(getattr(rs, k), runs, axis=0))
     rs.offsets[:, 1:] += rng.uniform(-1, 1, rs.offsets[:, 1:].shape) * (np.arange(runs) > 0)[:, None, None]
     lay = S.lane_layout(rs)
     assert (lay["group_block"] > 0).all() == (runs >= S.W)

@@ -265,14 +265,13 @@ def test_save_synthetic_file_names(tmp_path, monkeypatch):
 
 @pytest.fixture(scope="module")
 def simulated():
-    from quadswarm.scenarios.builder import build_runs
+    from quadswarm.scenarios import build_run_set as build_runs
+    from quadswarm.scenarios.batching import restrict, with_draws
     from quadswarm.scenarios.loader import load_scenario, parse_scenario
     from quadswarm.sim.runner import simulate
 
-    c = load_scenario("paper-000-comparison").model_dump()
+    c = restrict(with_draws(load_scenario("paper-000-comparison"), 2), preset=["repro"]).model_dump()
     c["simulation"]["duration"] = 0.5
-    c["comparison"]["monte_carlo"]["draws"] = 2
-    c["comparison"]["presets"] = ["repro"]
     f = load_scenario("paper-000-feasibility").model_dump()
     f["simulation"]["duration"] = 0.5
     f["simulation"]["record_dtype"] = "float32"  # same kernel signature as the comparison: one compile

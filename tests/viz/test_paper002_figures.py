@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from quadswarm.analysis.metrics002 import formation_error_002
+from quadswarm.analysis.metrics import formation_error
 from quadswarm.viz import paper002 as P
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
@@ -21,12 +21,12 @@ PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 @pytest.fixture(scope="module")
 def ds():
-    from quadswarm.scenarios.builder002 import build_runs_002
+    from quadswarm.scenarios import build_run_set
     from quadswarm.scenarios.loader import load_scenario, with_overrides
     from quadswarm.sim.runner import simulate
 
     s = with_overrides(load_scenario("paper-002-open"), {"simulation.duration": 1.0})
-    return simulate(build_runs_002(s))
+    return simulate(build_run_set(s))
 
 
 @pytest.fixture(scope="module")
@@ -109,7 +109,7 @@ def test_paper_colours():
 
 def test_formation_error_line_equals_metric(ds, presets):
     fig = P.fig_formation_error(ds)
-    fe = formation_error_002(ds)
+    fe = formation_error(ds.position, ds.reference_position)
     lines = _lines_by_gid(fig, "formation_error:")
     assert [ln.get_gid() for ln in lines] == [f"formation_error:{p}" for p in presets]
     for r, ln in enumerate(lines):
@@ -135,7 +135,7 @@ def test_min_distance_line(ds):
 
 
 def test_rotor_limits_at_scenario_values(ds):
-    veh = json.loads(ds.attrs["scenario"])["vehicle"]
+    veh = json.loads(ds.attrs["scenario"])["actuation"]
     fig = P.fig_rotors(ds, 0)
     agent_axes = [ax for ax in fig.axes if ax.get_lines()]
     assert len(agent_axes) == ds.sizes["agent"]
@@ -203,16 +203,16 @@ def test_forest_figures_draw_obstacles_corridor_and_clearance(tmp_path):
     """Fig. 2 with the map: obstacles and corridor patches come from the result's attributes."""
     import json as _json
 
-    from quadswarm.scenarios.builder002 import build_runs_002
+    from quadswarm.scenarios import build_run_set
+    from quadswarm.scenarios.batching import restrict
     from quadswarm.scenarios.loader import load_scenario, with_overrides
     from quadswarm.sim.runner import simulate
     from quadswarm.viz.paper002 import fig_clearance, fig_paths_xy, save_paper002_figures
 
-    s = with_overrides(load_scenario("paper-002-forest"),
-                       {"simulation.duration": 1.0, "simulation.extend_to_plan_s": None,
-                        "controller.run_presets": ["hummingbird"], "obstacles.count": 20,
-                        "leader.corridor.resolution": 0.25})
-    ds = simulate(build_runs_002(s))
+    s = restrict(with_overrides(load_scenario("paper-002-forest"),
+                                {"simulation.duration": 1.0, "simulation.extend_to_plan_s": None, "obstacles.count": 20,
+                                 "leader.corridor.resolution": 0.25}), preset=["hummingbird"])
+    ds = simulate(build_run_set(s))
     n_obs = len(_json.loads(ds.attrs["obstacles"]))
     n_poly = len(_json.loads(ds.attrs["corridor_polytopes"]))
     fig = fig_paths_xy(ds, 0)

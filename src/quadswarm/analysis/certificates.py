@@ -95,7 +95,8 @@ def certify(s, batch=None, *, select: bool = False) -> dict[str, Any]:
         for k, spec in enumerate(g.runs):
             r = spec.scenario
             kp, kv, kR, kw = _gains(r)
-            label = spec.labels.get("preset") or f"run{int(g.run_index[k])}"
+            axes = [v for n, v in spec.labels.items() if n not in ("protocol", "preset", "range") and v]
+            label = spec.labels.get("preset") or ", ".join(axes) or f"run{int(g.run_index[k])}"
             t1 = check_theorem1(kR, kw, jl)
             t2 = check_theorem2(g.topology, jl, d, om, kp, kv, kR, kw, v_sign=s.certificates.v_sign,
                                 Psi0=initial_psi(g, k))

@@ -1,4 +1,6 @@
-"""Metrics of results: one settling rule, one formation error, for every composition (docs/paper-000.md, docs/paper-002.md).
+"""Metrics of results: one settling rule, one formation error, for every composition.
+
+Definitions: docs/paper-000.md ("Metrics") and docs/paper-002.md ("Metrics").
 
 All functions take recorded arrays (numpy or xarray) with the layout of
 :func:`quadswarm.sim.runner.simulate` and work on every run at once.
@@ -113,13 +115,6 @@ def tilt(attitude: xr.DataArray) -> np.ndarray:
 def tilt_from_rotation(rotation: xr.DataArray) -> np.ndarray:
     """Tilt ``acos(R_33)`` (the body z axis from vertical), ``(T, R, N+1)``, rad."""
     return np.arccos(np.clip(rotation.values[..., 2, 2], -1.0, 1.0))
-
-
-def _first(ds: xr.Dataset, name: str, r: int, default=None):
-    if name in ds.variables and ds[name].dims == ("run",):
-        v = ds[name].values[r]
-        return v.item() if hasattr(v, "item") else v
-    return default
 
 
 def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star: float | None = None,

@@ -10,8 +10,6 @@
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 import time
 from pathlib import Path
@@ -22,11 +20,11 @@ import numpy as np
 from .. import pipeline
 from ..analysis.table2 import (
     PAPER_TABLE2,
-    csv_text,
-    monte_carlo_csv,
     RANGES,
     criteria_comparison,
     criterion_feasibility,
+    csv_text,
+    monte_carlo_csv,
     monte_carlo_stats,
     primary_key,
     table2_csv,
@@ -34,9 +32,10 @@ from ..analysis.table2 import (
 )
 from ..coordination.bounds import fixed_time_bounds, format_bounds
 from ..io.results import atomic_write
+from ..scenarios.batching import deterministic_only, with_draws
 from ..scenarios.loader import topology_of, with_overrides
 
-__all__ = ["reproduce_paper000", "with_draws", "deterministic_only", "sampled_table2"]
+__all__ = ["reproduce_paper000", "sampled_table2"]
 
 
 def _log(msg: str, quiet: bool) -> None:
@@ -44,25 +43,10 @@ def _log(msg: str, quiet: bool) -> None:
         print(msg, flush=True)
 
 
-def with_draws(s, draws: int):
-    """The comparison scenario with ``draws`` Monte-Carlo draws per range (in every block that has draws)."""
-    blocks = [b.model_dump(mode="json") for b in (s.batch or [])]
-    for b in blocks:
-        if b.get("draws") is not None:
-            b["draws"]["count"] = int(draws)
-    return with_overrides(s, {"batch": blocks})
-
-
-def deterministic_only(s):
-    """The comparison scenario without its Monte-Carlo blocks."""
-    blocks = [b.model_dump(mode="json") for b in (s.batch or []) if b.draws is None]
-    return with_overrides(s, {"batch": blocks})
-
-
 SAMPLED_RATES_HZ = (1000.0, 250.0)
 
 
-def sampled_table2(cmp_s: Scenario, rates_hz=SAMPLED_RATES_HZ, dt: float = 0.001) -> list[dict]:
+def sampled_table2(cmp_s, rates_hz=SAMPLED_RATES_HZ, dt: float = 0.001) -> list[dict]:
     """Table 2 (deterministic sets) with the sampled digital controller at each rate (dt = 1 ms).
 
     Returns rows ``{range, protocol, preset, control_rate_hz, convergence_time_s}``.

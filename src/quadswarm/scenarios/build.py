@@ -278,7 +278,7 @@ class RunSet:
     run_index: np.ndarray          # (R,) position of each run in the whole batch
     simulation: Any                # the group's simulation settings (shared)
 
-    #: fields with one entry per run (sliced by sweeps)
+    #: array fields with one entry per run (see :meth:`subset`)
     PER_RUN = ("yaw", "x0", "limits", "run_index")
 
     @property
@@ -297,6 +297,15 @@ class RunSet:
     def labels(self) -> dict[str, np.ndarray]:
         """Per-run coordinates of the result."""
         return dict(self.labels_)
+
+    def subset(self, idx) -> RunSet:
+        """The run set of the runs ``idx`` (positions in this run set) only."""
+        from dataclasses import replace
+        idx = np.atleast_1d(np.asarray(idx, dtype=np.int64))
+        return replace(self, **{k: getattr(self, k)[idx].copy() for k in self.PER_RUN},
+                       params={k: v[idx].copy() for k, v in self.params.items()},
+                       labels_={k: v[idx].copy() for k, v in self.labels_.items()},
+                       runs=tuple(self.runs[int(i)] for i in idx))
 
     def formation(self, i: int) -> PiecewisePolynomial:
         """Formation reference ``h_i*(t)`` of agent ``i``."""

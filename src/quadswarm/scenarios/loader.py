@@ -114,6 +114,15 @@ def check_composition(s) -> None:
             raise ConfigError(f"{SECTIONS[st]}.{DISCRIMINATORS[st]}",
                               f"{c.name!r} reads {', '.join(missing)}, which no earlier stage writes")
         have.update(c.writes)
+    rec = s.simulation.record
+    if rec != "all":
+        names = [c[0] for c in comp.channels()]
+        for k, n in enumerate(rec):
+            if n not in names:
+                raise ConfigError(f"simulation.record[{k}]", f"{n!r} is not a channel of this composition; "
+                                  f"available: {', '.join(names)}")
+        if not rec:
+            raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
     if s.simulation.controller == "sampled":
         from ..sim.paper000_kernels import eligible
         why = eligible(comp, s)

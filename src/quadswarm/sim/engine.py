@@ -28,7 +28,6 @@ import numpy as np
 from numba import prange
 
 from .._jit import njit, njit_parallel
-
 from .status import DIVERGED_ATTITUDE, DIVERGED_BOUND, DIVERGED_NONFINITE, RUNNING, STATUS_NAMES  # noqa: F401
 
 

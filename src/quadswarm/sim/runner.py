@@ -129,7 +129,10 @@ def _compiling_note(kernel: str, progress: bool) -> None:
         print(f"(compiling the {kernel} kernel on first use; cached afterwards)", file=sys.stderr, flush=True)
 
 
-def _simulate_group(rs, *, progress: bool, chunks: int) -> xr.Dataset:
+KERNELS = ("sampled", "lanes", "hierarchical", "composed")
+
+
+def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = None) -> xr.Dataset:
     sim = rs.simulation
     dt = sim.dt
     n_total, rec_every = steps(sim.duration, dt, sim.record_rate_hz)
@@ -137,7 +140,15 @@ def _simulate_group(rs, *, progress: bool, chunks: int) -> xr.Dataset:
     if ctrl_every > n_total:
         raise ConfigError("simulation.control_rate_hz", f"the controller period {ctrl_every * dt:g} s exceeds the "
                           f"duration {sim.duration:g} s")
-    kernel = kernel_of(rs)
+    auto = kernel_of(rs)
+    if kernel is None:
+        kernel = auto
+    elif kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+    elif kernel != "composed" and auto == "composed":
+        raise ValueError(f"kernel {kernel!r} cannot run this composition (only 'composed' can)")
+    elif (kernel == "sampled") != (auto == "sampled"):
+        raise ValueError("the sampled controller runs on the 'sampled' kernel only, and only it runs the sampled one")
     layout, derived = _channels(rs, kernel)
     chan_idx = (np.concatenate([np.arange(c, c + w) for _, c, w, _, _ in layout]).astype(np.int64) if layout
                 else np.zeros(0, np.int64))
@@ -326,7 +337,7 @@ def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
     return xr.concat(filled, dim="run", join="outer").sortby("run")
 
 
-def simulate(runs, *, progress: bool = False, chunks: int = 50) -> xr.Dataset:
+def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | None = None) -> xr.Dataset:
     """Simulate every run of a batch (or of one run set) and return the labelled recording.
 
     Parameters
@@ -338,6 +349,9 @@ def simulate(runs, *, progress: bool = False, chunks: int = 50) -> xr.Dataset:
         Show a progress bar (tqdm) over the time horizon.
     chunks
         Number of kernel calls the horizon is split into (only affects the progress bar).
+    kernel
+        Force a kernel (``"lanes"``, ``"hierarchical"``, ``"composed"``) instead of :func:`kernel_of`'s
+        choice, for agreement tests and benchmarks.
 
     Returns
     -------
@@ -352,7 +366,7 @@ def simulate(runs, *, progress: bool = False, chunks: int = 50) -> xr.Dataset:
     from ..scenarios.build import Batch
     batch = runs if isinstance(runs, Batch) else Batch(scenario=runs.scenario, groups=(runs,), runs=runs.runs)
     s = batch.scenario
-    parts = [_simulate_group(g, progress=progress, chunks=chunks) for g in batch.groups]
+    parts = [_simulate_group(g, progress=progress, chunks=chunks, kernel=kernel) for g in batch.groups]
     ds = _concat(parts)   # groups with different horizons: the shorter ones are NaN at the end
     vars_, attrs = _plan_vars_attrs(batch)
     for k, v in vars_.items():

@@ -7,7 +7,8 @@
 * ``rigid-body`` -- paper 002 eq. (3) (:mod:`quadswarm.vehicles.rigid_body`): state p, v, R
   (row-major, body to world), body rates; input the body wrench (N, N m).  ``R`` is re-projected
   onto SO(3) after every step; options: quadratic drag, a floor at z = 0.  A prescribed agent
-  follows its plan through the flatness map (eqs. 8-11).  Divergence: ``|p|`` beyond the bound.
+  follows its plan through the flatness map (eqs. 8-11).  Divergence: the body z axis tilted
+  beyond ``simulation.attitude_limit_deg`` from vertical (flipped), or ``|p|`` beyond the bound.
 
 Every vehicle's state starts with position (m) at columns 0:3 and velocity (m/s) at 3:6, and its
 parameter row with mass (kg) and g (m/s^2): the contract the position laws rely on.
@@ -155,7 +156,11 @@ def rigid_post(i, x, par):
 
 @njit
 def rigid_check(i, x, par, lim):
-    """``DIVERGED_BOUND`` when ``|p|`` exceeds ``lim[L_POSITION]``, else ``RUNNING``."""
+    """``DIVERGED_ATTITUDE`` when the body z axis tilts beyond ``lim[L_ATTITUDE]`` from vertical
+    (``R_33 < cos(limit)``: the vehicle has flipped), ``DIVERGED_BOUND`` when ``|p|`` exceeds
+    ``lim[L_POSITION]``, else ``RUNNING``."""
+    if x[i, 14] < math.cos(lim[L_ATTITUDE]):
+        return DIVERGED_ATTITUDE
     if math.sqrt(x[i, 0] ** 2 + x[i, 1] ** 2 + x[i, 2] ** 2) > lim[L_POSITION]:
         return DIVERGED_BOUND
     return RUNNING
@@ -194,7 +199,8 @@ register(Component(
            StateBlock("attitude_rate", 3, "rad/s")),
     provides=("euler", "euler-torque"), equations="paper 000 eqs. (3)-(4)", prescribe=euler_prescribe,
     post=no_post, check=euler_check,
-    axis_labels={"attitude": ("roll phi", "pitch theta", "yaw psi"), "attitude_rate": ("phi_dot", "theta_dot", "psi_dot")}))
+    axis_labels={"attitude": ("roll phi", "pitch theta", "yaw psi"),
+                 "attitude_rate": ("phi_dot", "theta_dot", "psi_dot")}))
 
 register(Component(
     stage="vehicle", name="rigid-body", config=RigidBodyVehicle,
