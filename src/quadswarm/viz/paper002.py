@@ -107,12 +107,18 @@ def _scenario(ds: xr.Dataset) -> dict:
 
 
 def run_labels(ds: xr.Dataset) -> list[str]:
-    """One label per run: the ``preset`` coordinate (``run<k>`` without it), made unique."""
+    """One label per run, made unique: the ``preset`` coordinate, or else the first other batch label
+    that names the runs (``method``, ...), or ``run<k>``."""
     n = ds.sizes["run"]
-    if "preset" in ds.coords or "preset" in ds:
-        raw = [str(v) for v in np.asarray(ds["preset"].values).reshape(-1)]
-    else:
-        raw = [f"run{k}" for k in range(n)]
+    skip = ("run", "draw", "composition", "kernel", "range")
+    cands = ["preset"] + [k for k, c in ds.coords.items() if c.dims == ("run",) and k not in skip + ("preset",)]
+    raw = [f"run{k}" for k in range(n)]
+    for c in cands:
+        if c in ds.coords:
+            vals = [str(v) for v in np.asarray(ds[c].values).reshape(-1)]
+            if all(vals):
+                raw = vals
+                break
     out = []
     for k, lab in enumerate(raw):
         lab = lab or f"run{k}"
