@@ -24,8 +24,9 @@ try:
 except PackageNotFoundError:  # pragma: no cover - running from a source tree without install
     __version__ = "0.0.0+unknown"
 
+from ._jit import njit  # noqa: E402
 from .components import Component, StateBlock, register  # noqa: E402
 from .pipeline import analyse, build, load, present, run, save, simulate  # noqa: E402
 
 __all__ = ["__version__", "load", "build", "simulate", "analyse", "save", "present", "run", "register", "Component",
-           "StateBlock"]
+           "StateBlock", "njit"]

@@ -90,24 +90,28 @@ def cache_dir() -> Path:
 _CACHE_DIR = str(cache_dir())
 
 
-def _compile(fn, **kw):
+def _compile(fn, cache: bool = True, **kw):
     """``numba.njit`` with our settings and our cache directory (set only while decorating)."""
     old = _nb_config.CACHE_DIR
     _nb_config.CACHE_DIR = _CACHE_DIR
     try:
-        return numba.njit(cache=True, fastmath=FASTMATH, error_model="numpy", **kw)(fn)
+        return numba.njit(cache=cache, fastmath=FASTMATH, error_model="numpy", **kw)(fn)
     finally:
         _nb_config.CACHE_DIR = old
 
 
-def njit(fn):
-    """Compile a per-agent function or kernel (cached, fast math that keeps NaN/Inf)."""
-    return _compile(fn)
+def njit(fn=None, *, cache: bool = True):
+    """Compile a per-agent function or kernel (cached on disk unless ``cache=False``; fast math that
+    keeps NaN/Inf).  Components defined outside the package use it too: ``@quadswarm.njit``, or
+    ``@quadswarm.njit(cache=False)`` for code without a source file (a notebook cell, ``exec``)."""
+    if fn is None:
+        return lambda f: _compile(f, cache=cache)
+    return _compile(fn, cache=cache)
 
 
-def njit_parallel(fn):
+def njit_parallel(fn, *, cache: bool = True):
     """Compile a kernel that loops over runs with ``numba.prange``."""
-    return _compile(fn, parallel=True)
+    return _compile(fn, cache=cache, parallel=True)
 
 
 def njit_inline(fn):

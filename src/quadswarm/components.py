@@ -236,8 +236,9 @@ def _fn_source(f: Any) -> str:
     py = getattr(f, "py_func", f)
     try:
         return inspect.getsource(py)
-    except (OSError, TypeError):
-        return repr(py)
+    except (OSError, TypeError):   # no source file (exec, a notebook): its bytecode and constants
+        code = getattr(py, "__code__", None)
+        return repr(py) if code is None else repr((code.co_code, code.co_consts, code.co_names))
 
 
 def component_hash(c: Component) -> str:

@@ -43,6 +43,7 @@ from ..signals import (
 from . import protocols as P
 
 __all__ = ["FixedTimeCoordination", "FiniteTimeCoordination", "LinearCoordination", "PlanReference",
+           "init_virtual_state", "consensus_prescribe", "VIRTUAL_STATE",
            "consensus_row", "C_JERK_MODE", "N_CONSENSUS"]
 
 C_JERK_MODE = P.N_COORD      # 0: reference jerk/snap zero, 1: the formation target's
@@ -176,13 +177,13 @@ def plan_reference_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, 
         sg[i, REF_POS + k] = sg[i, PLAN_POS + k]
 
 
-def _init_virtual(cfg, ctx, x0: np.ndarray) -> None:
+def init_virtual_state(cfg, ctx, x0: np.ndarray) -> None:
     """Virtual states start at the real ones (paper 000, Sec. 5.4 reading)."""
     s0 = ctx.offsets["coordinate"]
     x0[:, s0:s0 + 6] = x0[:, 0:6]
 
 
-_VIRTUAL_STATE = (StateBlock("virtual_position", 3, "m", "virtual position p_hat"),
+VIRTUAL_STATE = (StateBlock("virtual_position", 3, "m", "virtual position p_hat"),
                   StateBlock("virtual_velocity", 3, "m/s", "virtual velocity v_hat"))
 
 for _name, _cfg, _eq in (("fixed-time", FixedTimeCoordination, "paper 000 eqs. (7)-(8)"),
@@ -190,8 +191,8 @@ for _name, _cfg, _eq in (("fixed-time", FixedTimeCoordination, "paper 000 eqs. (
                          ("linear", LinearCoordination, "linear consensus (the cascade of (8) with sig^1)")):
     register(Component(
         stage="coordinate", name=_name, config=_cfg, row=consensus_row, fn=consensus_lane,
-        reads=_PLAN_READS + ("plan.jerk", "plan.snap"), writes=_REF_SIGNALS, state=_VIRTUAL_STATE,
-        channels={"virtual_acceleration": "reference.acceleration"}, equations=_eq, init=_init_virtual,
+        reads=_PLAN_READS + ("plan.jerk", "plan.snap"), writes=_REF_SIGNALS, state=VIRTUAL_STATE,
+        channels={"virtual_acceleration": "reference.acceleration"}, equations=_eq, init=init_virtual_state,
         prescribe=consensus_prescribe, kernel_key="coordinate:consensus"))
 
 register(Component(

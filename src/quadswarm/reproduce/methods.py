@@ -91,8 +91,8 @@ def reproduce_methods(out: Path, *, progress: bool = True, quiet: bool = False) 
               f"{_f(z.get('final_formation_error_m'), 5)} | {_f(z.get('max_attitude_error_psi'), 4)} |",
               f"| leader | {_f(ld.get('formation_time_s@0.05'), 2)} | {_f(ld.get('max_formation_error_m'))} | "
               f"{_f(ld.get('final_formation_error_m'), 5)} | {_f(ld.get('max_attitude_error_psi'), 4)} |", "",
-              f"The two runs' positions differ by at most {ff_diff:.2e} m: behind this smooth reference (a 30 s "
-              "minimum-jerk line, jerk below 0.07 m/s^3) the choice costs nothing measurable; references with "
-              "larger jerk are not measured here.", "",
+              f"The two runs' positions differ by at most {ff_diff:.2e} m; behind this smooth reference (a 30 s "
+              "minimum-jerk line, jerk below 0.07 m/s^3) the formation metrics above agree to their printed "
+              "digits. References with larger jerk are not measured here.", "",
               "Data: `methods/comparison/result.nc`, `methods/feedforward/result.nc`.", ""]
     return "\n".join(lines)

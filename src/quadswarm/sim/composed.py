@@ -186,11 +186,15 @@ def _post_step(t, x, work, r, model):
     return RUNNING, -1
 
 
-def _bind(fn, g: dict, name: str):
+def _bind(fn, g: dict, name: str, cache: bool):
     f = types.FunctionType(fn.__code__, g, name, fn.__defaults__)
     f.__qualname__ = name
     f.__doc__ = fn.__doc__
-    return njit(f)
+    return njit(f, cache=cache)
+
+
+def _in_package(f) -> bool:
+    return (getattr(getattr(f, "py_func", f), "__module__", None) or "").startswith("quadswarm.")
 
 
 _KERNELS: dict[str, object] = {}
@@ -205,9 +209,14 @@ def _compiled(key: str, comp):
              VEHICLE=c["vehicle"].fn, VEH_PRESCRIBE=c["vehicle"].prescribe or _noop_hook,
              VEH_POST=c["vehicle"].post or _noop_post, VEH_CHECK=c["vehicle"].check or _noop_check,
              LEADER_PRESCRIBED=comp.leader_mode == "prescribed")
-    rhs = _bind(_rhs, g, f"rhs_{key}")
-    post = _bind(_post_step, g, f"post_step_{key}")
-    return make_integrator(rhs, post, f"composed_{key}")
+    # cached on disk only when every bound function is the package's own (the cache directory is keyed
+    # by the package's sources; a component defined elsewhere is recompiled in every process instead)
+    cache = all(_in_package(g[k]) for k in ("COORDINATE", "COORD_PRESCRIBE", "POSITION", "POSITION_LEADER",
+                                             "ATTITUDE", "ACTUATE", "ACT_PRESCRIBE", "VEHICLE", "VEH_PRESCRIBE",
+                                             "VEH_POST", "VEH_CHECK"))
+    rhs = _bind(_rhs, g, f"rhs_{key}", cache)
+    post = _bind(_post_step, g, f"post_step_{key}", cache)
+    return make_integrator(rhs, post, f"composed_{key}", cache=cache)
 
 
 def compiled_model(comp):

@@ -148,7 +148,7 @@ def _integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total,
             _record(rec, n_total // rec_every, r, xr, diag, chan_idx)
 
 
-def make_integrator(rhs, post_step, name: str):
+def make_integrator(rhs, post_step, name: str, *, cache: bool = True):
     """Compile the RK4 integrator of :func:`_integrate` for one model.
 
     Parameters
@@ -157,6 +157,9 @@ def make_integrator(rhs, post_step, name: str):
         The model's compiled functions (see module docstring).
     name
         Unique model name (the on-disk cache of the integrator is keyed by it).
+    cache
+        Cache the compiled integrator on disk (off for models with functions defined outside the
+        package, whose changes the package-keyed cache directory cannot see).
 
     Returns
     -------
@@ -169,4 +172,4 @@ def make_integrator(rhs, post_step, name: str):
     fn = types.FunctionType(_integrate.__code__, g, f"integrate_{name}", _integrate.__defaults__)
     fn.__qualname__ = f"integrate_{name}"
     fn.__doc__ = _integrate.__doc__
-    return njit_parallel(fn)
+    return njit_parallel(fn, cache=cache)
