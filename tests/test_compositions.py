@@ -122,3 +122,20 @@ def test_a_moving_formation_on_the_consensus_layer():
     assert abs(side[(t > 5.0) & (t < 6.0)].mean() - 1.0) < 0.02
     assert abs(side[t > 12.0].mean() - 0.5) < 0.02
     assert formation_error(ds.position, ds.reference_position)[t > 12.0, 0].max() < 0.05
+
+
+def test_strict_mode_raises_a_divergence_error_and_writes_nothing(tmp_path, capsys):
+    s = restrict(qs.load("methods-on-rigid-body", {"simulation.duration": 1.0}), method=["distributed"])
+    blocks = [b.model_dump(mode="json") for b in s.batch]
+    blocks[0]["axes"][0]["values"]["distributed"]["attitude_law.kw"] = 1e-4
+    bad = qs.load(s, {"batch": blocks})
+    from quadswarm.errors import DivergenceError
+    with pytest.raises(DivergenceError) as e:
+        qs.simulate(qs.build(bad), strict=True)
+    assert e.value.run == 0 and e.value.agent >= 1 and 0.0 < e.value.time < 1.0
+    p = tmp_path / "bad.yaml"
+    p.write_text(yaml.safe_dump(bad.model_dump(mode="json")))
+    assert main(["run", str(p), "--out", str(tmp_path / "o"), "--quiet", "--no-figures", "--strict"]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("error: 1 of 1 runs diverged") and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "o" / "result.nc").exists()

@@ -25,7 +25,7 @@ def example():
 
 
 def test_the_worked_example_runs_a_batch_of_100(example):
-    ds, s, summary = example["ds"], example["s"], example["summary"]
+    ds, summary = example["ds"], example["summary"]
     assert ds.sizes["run"] == 100 and len(summary["runs"]) == 100
     # it ran on the composed engine: the paper-000 kernels, which know only their own protocols, were not used
     assert set(ds.kernel.values) == {"composed"}

@@ -1,6 +1,7 @@
 """Rotation helpers: hat/vee, Euler conventions, SO(3) exp/log round trips."""
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
@@ -70,3 +71,20 @@ def test_attitude_error_and_psi():
     r = rd @ rot.so3_exp(np.array([0, 0, a]))
     assert abs(rot.psi_distance(r, rd) - (1 - np.cos(a))) < 1e-12
     assert abs(np.linalg.norm(rot.attitude_error(r, rd)) - np.sin(a)) < 1e-12
+
+
+def test_the_compiled_face_agrees_with_the_numpy_face():
+    """The kernels' scalar functions on 9-vectors against the vectorised numpy ones (rounding only)."""
+    rng = np.random.default_rng(42)
+    for _ in range(30):
+        a, b = rot.so3_exp(rng.normal(size=3)), rot.so3_exp(rng.normal(size=3))
+        np.testing.assert_allclose(np.array(rot.mat3_tn9(a.ravel(), b.ravel())).reshape(3, 3), a.T @ b, atol=1e-15)
+        drift = a + 1e-6 * rng.normal(size=(3, 3))     # far more than an RK4 step leaves (~1e-12)
+        r9 = drift.ravel().copy()
+        rot.orthonormalize9(r9)
+        np.testing.assert_allclose(r9.reshape(3, 3), rot.orthonormalize(drift), atol=1e-13)
+    ang = rng.uniform(-50.0, 50.0, 200)
+    for x in ang:
+        assert rot.wrap(x) == pytest.approx(float(rot.wrap_angle(x)), abs=1e-12)
+        assert rot.wrap_select(x) == pytest.approx(float(rot.wrap_angle(x)), abs=1e-12)
+    assert rot.wrap(np.pi) == pytest.approx(np.pi) and rot.wrap(-np.pi) == pytest.approx(np.pi)

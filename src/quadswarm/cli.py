@@ -100,7 +100,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from .pipeline import run
     s = _load(args)
     out = Path(args.out)
-    ds, summary = run(s, out, progress=not args.quiet, figures=not args.no_figures)
+    ds, summary = run(s, out, progress=not args.quiet, figures=not args.no_figures, strict=args.strict)
     n_bad = _report_status(ds)
     print(f"wrote {out / 'result.nc'} and {out / 'metrics.json'} ({ds.sizes['run']} run(s), "
           f"{ds.sizes['time']} samples)")
@@ -204,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
                     help="keep only these values of a batch axis, e.g. protocol=fixed-time")
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
     sp.add_argument("--no-figures", action="store_true")
+    sp.add_argument("--strict", action="store_true", help="a diverged run is an error (exit 1), nothing is written")
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.set_defaults(fn=_cmd_run)
     sp = sub.add_parser("reproduce", help="reproduce the papers' experiments into a report")

@@ -1,8 +1,8 @@
 """Error types of quadswarm.
 
 ``ConfigError`` is raised for bad input and always names the offending field, so the
-CLI can print a one-line message and exit with code 2.  ``DivergenceError`` is raised
-when a caller asks for a simulation result that diverged.
+CLI can print a one-line message and exit with code 2.  ``DivergenceError`` is raised by
+``simulate(..., strict=True)`` (``quadswarm run --strict``) when a run diverged.
 """
 
 from __future__ import annotations

@@ -41,10 +41,11 @@ def build(s, *, select: np.ndarray | None = None):
     return build_run_set(s, select=select)
 
 
-def simulate(batch, *, progress: bool = False) -> xr.Dataset:
-    """Simulate a batch (:func:`quadswarm.sim.runner.simulate`)."""
+def simulate(batch, *, progress: bool = False, kernel: str | None = None, strict: bool = False) -> xr.Dataset:
+    """Simulate a batch (:func:`quadswarm.sim.runner.simulate`; ``strict``: a diverged run raises
+    :class:`~quadswarm.errors.DivergenceError`)."""
     from .sim.runner import simulate as _simulate
-    return _simulate(batch, progress=progress)
+    return _simulate(batch, progress=progress, kernel=kernel, strict=strict)
 
 
 def metric_options(s) -> dict[str, Any]:
@@ -114,13 +115,15 @@ def present(ds: xr.Dataset, out: str | Path, *, prefix: str = "", summary: dict 
     return figures_for(ds, Path(out), prefix=prefix, summary=summary)
 
 
-def run(s, out: str | Path, *, progress: bool = False, figures: bool = True) -> tuple[xr.Dataset, dict[str, Any]]:
+def run(s, out: str | Path, *, progress: bool = False, figures: bool = True,
+        strict: bool = False) -> tuple[xr.Dataset, dict[str, Any]]:
     """Simulate ``s`` and write ``out/result.nc``, ``out/metrics.json`` (and the figures).
 
-    Metrics are computed before any file is written, so a failure leaves no file behind.
+    Metrics are computed before any file is written, so a failure leaves no file behind; with
+    ``strict`` a diverged run raises :class:`~quadswarm.errors.DivergenceError` and nothing is written.
     """
     batch = build(s)
-    ds = simulate(batch, progress=progress)
+    ds = simulate(batch, progress=progress, strict=strict)
     summary = analyse(ds, s, batch=batch)
     save(out, ds, summary)
     if figures:

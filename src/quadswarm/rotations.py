@@ -9,11 +9,20 @@ Euler conventions:
 * ``zxy``: ``R = Rz(psi) Rx(phi) Ry(theta)`` -- paper 002 eq. (2) (Mellinger & Kumar 2011).
 
 Angles are ``[..., 3] = (phi, theta, psi)`` = (roll, pitch, yaw) in radians.
+
+Two faces of one set of formulas: numpy functions vectorised over leading axes (analysis, set-up,
+tests) and compiled scalar functions on row-major 9-vectors for the kernels (``R[a, b] = r[3a + b]``):
+:func:`wrap`, :func:`wrap_select`, :func:`mat3_tn9` (``A^T B``), :func:`orthonormalize9`.  The control
+and vehicle modules use these; ``tests/test_rotations.py`` checks the two faces agree.
 """
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+
+from ._jit import njit, njit_inline
 
 __all__ = [
     "hat",
@@ -31,6 +40,12 @@ __all__ = [
     "attitude_error",
     "psi_distance",
     "wrap_angle",
+    "tilt_from_euler_zyx",
+    "tilt_from_matrix",
+    "wrap",
+    "wrap_select",
+    "mat3_tn9",
+    "orthonormalize9",
 ]
 
 
@@ -169,3 +184,69 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
     """Wrap angles to (-pi, pi]."""
     a = np.asarray(a, dtype=float)
     return np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+
+
+def tilt_from_euler_zyx(eta: np.ndarray) -> np.ndarray:
+    """Tilt of the body z axis from vertical, ``acos(cos(phi) cos(theta))`` (Z-Y-X angles), ``(..., 3) -> (...)``."""
+    a = np.asarray(eta, dtype=float)
+    return np.arccos(np.clip(np.cos(a[..., 0]) * np.cos(a[..., 1]), -1.0, 1.0))
+
+
+def tilt_from_matrix(r: np.ndarray) -> np.ndarray:
+    """Tilt of the body z axis from vertical, ``acos(R_33)``, ``(..., 3, 3) -> (...)``."""
+    return np.arccos(np.clip(np.asarray(r, dtype=float)[..., 2, 2], -1.0, 1.0))
+
+
+# --------------------------------------------------------------------------- compiled scalar face
+@njit
+def wrap(a: float) -> float:
+    """Wrap an angle to (-pi, pi] (cheap for angles already near that range); :func:`wrap_angle`."""
+    while a > math.pi:
+        a -= 2.0 * math.pi
+    while a <= -math.pi:
+        a += 2.0 * math.pi
+    return a
+
+
+@njit_inline
+def wrap_select(a: float) -> float:
+    """Wrap an angle to (-pi, pi] with a floor and a select (branch-free form of :func:`wrap`)."""
+    a = a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+    return a + 2.0 * math.pi if a <= -math.pi else a
+
+
+@njit
+def mat3_tn9(a, b):
+    """The 9 entries of ``A^T B`` (row-major) for row-major 9-vectors ``a``, ``b``."""
+    return (a[0] * b[0] + a[3] * b[3] + a[6] * b[6], a[0] * b[1] + a[3] * b[4] + a[6] * b[7],
+            a[0] * b[2] + a[3] * b[5] + a[6] * b[8],
+            a[1] * b[0] + a[4] * b[3] + a[7] * b[6], a[1] * b[1] + a[4] * b[4] + a[7] * b[7],
+            a[1] * b[2] + a[4] * b[5] + a[7] * b[8],
+            a[2] * b[0] + a[5] * b[3] + a[8] * b[6], a[2] * b[1] + a[5] * b[4] + a[8] * b[7],
+            a[2] * b[2] + a[5] * b[5] + a[8] * b[8])
+
+
+@njit
+def orthonormalize9(r):
+    """Project a nearly orthonormal row-major 9-vector onto SO(3), in place: the polar factor ``U V^T``.
+
+    Two Newton-Schulz iterations ``R <- R (3 I - R^T R) / 2`` converge quadratically to the polar
+    factor from the drift an RK4 step leaves (~1e-12), so the result equals :func:`orthonormalize`
+    (the SVD projection) to machine precision without an SVD.
+    """
+    for _ in range(2):
+        # m = R^T R
+        m00 = r[0] * r[0] + r[3] * r[3] + r[6] * r[6]
+        m01 = r[0] * r[1] + r[3] * r[4] + r[6] * r[7]
+        m02 = r[0] * r[2] + r[3] * r[5] + r[6] * r[8]
+        m11 = r[1] * r[1] + r[4] * r[4] + r[7] * r[7]
+        m12 = r[1] * r[2] + r[4] * r[5] + r[7] * r[8]
+        m22 = r[2] * r[2] + r[5] * r[5] + r[8] * r[8]
+        # k = (3 I - m) / 2 (symmetric)
+        k00, k11, k22 = (3.0 - m00) * 0.5, (3.0 - m11) * 0.5, (3.0 - m22) * 0.5
+        k01, k02, k12 = -m01 * 0.5, -m02 * 0.5, -m12 * 0.5
+        for a in range(3):
+            p0, p1, p2 = r[3 * a], r[3 * a + 1], r[3 * a + 2]
+            r[3 * a] = p0 * k00 + p1 * k01 + p2 * k02
+            r[3 * a + 1] = p0 * k01 + p1 * k11 + p2 * k12
+            r[3 * a + 2] = p0 * k02 + p1 * k12 + p2 * k22

@@ -33,16 +33,17 @@ def require_certifiable(s) -> None:
 
 
 def thrust_bound(rs, n_samples: int = 2001) -> np.ndarray:
-    """``D_i = 1.05 max_t ||h_i*'' + p0*'' + g e3||`` per follower (Assumption 5), m/s^2, ``(N,)``."""
-    from ..control.formation import thrust_reference_norm
+    """``D_i = 1.05 max_t c_i*(t)`` per follower (Assumption 5), m/s^2, ``(N,)``: the reference thrust
+    ``c_i* = ||h_i*'' + p0*'' + g e3||`` from the flatness map of the plans (:class:`SwarmFlatness`)."""
+    from ..control.flatness import SwarmFlatness
+    from ..vehicles.models import inertia_matrix
+    r = rs.runs[0].scenario
     t = np.linspace(0.0, rs.simulation.duration, n_samples)
-    lead_acc = rs.leader(t, order=2)[2]
-    g = rs.runs[0].scenario.vehicle.g
-    out = []
-    for i in range(1, rs.n_agents):
-        h = PiecewisePolynomial(rs.h_breaks, rs.h_coeffs[i])(t, order=2)[2]
-        out.append(1.05 * thrust_reference_norm(lead_acc, h, g).max())
-    return np.asarray(out)
+    lead = np.moveaxis(rs.leader(t, order=4), 0, 1)                                   # (T, 5, 3)
+    h = np.stack([np.moveaxis(PiecewisePolynomial(rs.h_breaks, rs.h_coeffs[i])(t, order=4), 0, 1)
+                  for i in range(1, rs.n_agents)], 1)                                  # (T, N, 5, 3)
+    flat = SwarmFlatness(inertia=inertia_matrix(r.vehicle), g=r.vehicle.g).reverse(lead[:, None], h, rs.yaw[0, 1:])
+    return 1.05 * flat["c"].max(axis=0)
 
 
 def _gains(r) -> tuple[float, float, float, float]:

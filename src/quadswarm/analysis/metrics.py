@@ -107,14 +107,15 @@ def min_pairwise_distance(position: np.ndarray) -> np.ndarray:
 
 
 def tilt(attitude: xr.DataArray) -> np.ndarray:
-    """Tilt of the thrust axis from vertical, ``acos(cos(phi) cos(theta))``, ``(T, R, N+1)``, rad (Euler angles)."""
-    a = attitude.values
-    return np.arccos(np.clip(np.cos(a[..., 0]) * np.cos(a[..., 1]), -1.0, 1.0))
+    """Tilt of the thrust axis from vertical (:func:`quadswarm.rotations.tilt_from_euler_zyx`), ``(T, R, N+1)``, rad."""
+    from ..rotations import tilt_from_euler_zyx
+    return tilt_from_euler_zyx(attitude.values)
 
 
 def tilt_from_rotation(rotation: xr.DataArray) -> np.ndarray:
-    """Tilt ``acos(R_33)`` (the body z axis from vertical), ``(T, R, N+1)``, rad."""
-    return np.arccos(np.clip(rotation.values[..., 2, 2], -1.0, 1.0))
+    """Tilt of the body z axis from vertical (:func:`quadswarm.rotations.tilt_from_matrix`), ``(T, R, N+1)``, rad."""
+    from ..rotations import tilt_from_matrix
+    return tilt_from_matrix(rotation.values)
 
 
 def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star: float | None = None,

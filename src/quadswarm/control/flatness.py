@@ -219,9 +219,8 @@ class SwarmFlatness:
         acc = c[..., None] * R[..., :, 2] - np.array([0.0, 0.0, self.g])
         lead = np.stack([p[..., leader_index, :], v[..., leader_index, :], acc[..., leader_index, :]], -2)
         h = np.stack([p, v, acc], -2) - lead[..., None, :, :]
-        psi = np.arctan2(-R[..., 0, 1], R[..., 1, 1])
-        phi = np.arcsin(np.clip(R[..., 2, 1], -1, 1))
-        theta = np.arctan2(-R[..., 2, 0], R[..., 2, 2])
+        from ..rotations import matrix_to_euler_zxy
+        phi, theta, psi = np.moveaxis(matrix_to_euler_zxy(R), -1, 0)
         # Z-X-Y Euler rates: omega = [c_th, 0, -c_phi s_th; 0, 1, s_phi; s_th, 0, c_phi c_th] [phid, thd, psid]
         wx, wz = omega[..., 0], omega[..., 2]
         psid = (wz * np.cos(theta) - wx * np.sin(theta)) / np.cos(phi)

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from .._jit import njit
+from ..rotations import mat3_tn9
 
 
 @njit
@@ -67,15 +68,7 @@ def attitude_errors(r, rd, w, wd, wdd, out):
         Written: ``e_R (3), e_w (3), Psi, q = R^T R* w* (3), s = R^T R* w*_dot (3)``.
     """
     # E = R*^T R
-    e00 = rd[0] * r[0] + rd[3] * r[3] + rd[6] * r[6]
-    e01 = rd[0] * r[1] + rd[3] * r[4] + rd[6] * r[7]
-    e02 = rd[0] * r[2] + rd[3] * r[5] + rd[6] * r[8]
-    e10 = rd[1] * r[0] + rd[4] * r[3] + rd[7] * r[6]
-    e11 = rd[1] * r[1] + rd[4] * r[4] + rd[7] * r[7]
-    e12 = rd[1] * r[2] + rd[4] * r[5] + rd[7] * r[8]
-    e20 = rd[2] * r[0] + rd[5] * r[3] + rd[8] * r[6]
-    e21 = rd[2] * r[1] + rd[5] * r[4] + rd[8] * r[7]
-    e22 = rd[2] * r[2] + rd[5] * r[5] + rd[8] * r[8]
+    e00, e01, e02, e10, e11, e12, e20, e21, e22 = mat3_tn9(rd, r)
     # e_R = 1/2 vee(E - E^T)
     out[0] = 0.5 * (e21 - e12)
     out[1] = 0.5 * (e02 - e20)

@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import _vmath as vm
 from .._jit import njit, njit_inline
+from ..rotations import wrap, wrap_select
 from ..vehicles.euler_drag import (
     V_ARM,
     V_CYAW,
@@ -177,16 +178,6 @@ def torques(u_phi, u_theta, u_psi, p, q, r, vp):
 
 
 @njit
-def wrap(a: float) -> float:
-    """Wrap an angle to (-pi, pi] (cheap for angles already near that range)."""
-    while a > math.pi:
-        a -= 2.0 * math.pi
-    while a <= -math.pi:
-        a += 2.0 * math.pi
-    return a
-
-
-@njit
 def pid_position(x, ref_pos, ref_vel, ref_acc, ip, kp, ki, kd, ff, clamp, u_out, dx):
     """Eq. (9), the position PID on the reference (the virtual state of paper 000).
 
@@ -293,13 +284,6 @@ def scalar_params(tp):
     return (tp[T_KP], tp[T_KI], tp[T_KD], tp[T_FF], tp[T_KP_ATT], tp[T_KI_ATT], tp[T_KD_ATT], tp[T_INT_CLAMP],
             tp[T_ATT_INT_CLAMP], tp[T_UZ_MIN], 1.0 if tp[T_TILT_MAX] > 0.0 else 0.0, tp[T_TAN_TILT],
             tp[T_COS_PSI_D], tp[T_SIN_PSI_D], tp[T_PSI_D])
-
-
-@njit_inline
-def wrap_select(a: float) -> float:
-    """Wrap an angle to (-pi, pi] with a floor and a select (branch-free form of :func:`wrap`)."""
-    a = a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
-    return a + 2.0 * math.pi if a <= -math.pi else a
 
 
 @njit_inline

@@ -133,10 +133,12 @@ def _translate_002(d: dict) -> dict:
 def translate(data: dict) -> dict:
     """The stage-schema mapping of a quadswarm 0.1 scenario mapping (module docstring)."""
     d = copy.deepcopy(data)
-    paper = str(d.pop("paper", "000"))
-    if paper == "002":
-        return _translate_002(d)
-    if paper == "000":
-        return _translate_000(d)
-    from ..errors import ConfigError
-    raise ConfigError("paper", f"must be one of '000', '002' (quadswarm 0.1 files), got {paper!r}")
+    version = str(d.pop("paper", "000"))
+    if version not in _TRANSLATORS:
+        from ..errors import ConfigError
+        raise ConfigError("paper", f"must be one of '000', '002' (quadswarm 0.1 files), got {version!r}")
+    return _TRANSLATORS[version](d)
+
+
+#: quadswarm 0.1 had one file layout per paper, named by its ``paper`` field
+_TRANSLATORS = {"000": _translate_000, "002": _translate_002}

@@ -337,7 +337,8 @@ def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
     return xr.concat(filled, dim="run", join="outer").sortby("run")
 
 
-def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | None = None) -> xr.Dataset:
+def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | None = None,
+             strict: bool = False) -> xr.Dataset:
     """Simulate every run of a batch (or of one run set) and return the labelled recording.
 
     Parameters
@@ -352,6 +353,9 @@ def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | No
     kernel
         Force a kernel (``"lanes"``, ``"hierarchical"``, ``"composed"``) instead of :func:`kernel_of`'s
         choice, for agreement tests and benchmarks.
+    strict
+        Raise :class:`~quadswarm.errors.DivergenceError` (naming the first failed run, its agent and
+        time) instead of returning a result in which some run diverged.
 
     Returns
     -------
@@ -368,6 +372,15 @@ def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | No
     s = batch.scenario
     parts = [_simulate_group(g, progress=progress, chunks=chunks, kernel=kernel) for g in batch.groups]
     ds = _concat(parts)   # groups with different horizons: the shorter ones are NaN at the end
+    if strict and (ds.status.values != 0).any():
+        from ..errors import DivergenceError
+        from .status import status_name
+        k = int(np.flatnonzero(ds.status.values != 0)[0])
+        n_bad = int((ds.status.values != 0).sum())
+        run, agent, when = int(ds.run.values[k]), int(ds.status_agent.values[k]), float(ds.status_time.values[k])
+        raise DivergenceError(f"{n_bad} of {ds.sizes['run']} runs diverged; first: run {run}, "
+                              f"{status_name(int(ds.status.values[k]))} at t = {when:.3f} s, agent {agent}",
+                              run=run, agent=agent, time=when)
     vars_, attrs = _plan_vars_attrs(batch)
     for k, v in vars_.items():
         ds[k] = v

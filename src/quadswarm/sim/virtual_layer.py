@@ -122,15 +122,13 @@ def settling_times(t: np.ndarray, rec: np.ndarray, offsets: np.ndarray, threshol
 
     Returns
     -------
-    (R,) settling time, s (``inf`` if not settled by the end).
+    (R,) settling time, s (``inf`` if not settled by the end): the one settling rule,
+    :func:`quadswarm.analysis.metrics.settling_time`.
     """
+    from ..analysis.metrics import settling_time
     eps = np.abs(rec[:, :, 1:, 0:3] - offsets - rec[:, :, :1, 0:3]).max(axis=(2, 3))
     ev = np.abs(rec[:, :, 1:, 3:6] - rec[:, :, :1, 3:6]).max(axis=(2, 3))
-    bad = ~(np.maximum(eps, ev) <= threshold)
-    n = bad.shape[0]
-    last = n - 1 - np.argmax(bad[::-1], axis=0)
-    out = np.where(bad.any(axis=0), t[np.minimum(last + 1, n - 1)], t[0])
-    return np.where(bad.any(axis=0) & (last == n - 1), np.inf, out)
+    return settling_time(t, np.maximum(eps, ev), threshold)
 
 
 def bound_study(topology: Topology, coord_row: np.ndarray, offsets: np.ndarray, *, draws: int = 120,

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import njit
+from ..rotations import orthonormalize9
 from .motors import M_ARM, M_TAU, RotorParams, rotor_wrench
 
 N_STATE = 22
@@ -161,29 +162,8 @@ def derivative(x, f, mx, my, mz, wc0, wc1, wc2, wc3, bp, rp, out):
 
 @njit
 def orthonormalize_inplace(x):
-    """Project ``R`` (columns 6:15) onto SO(3): the polar factor ``U V^T`` of its SVD.
-
-    Two Newton-Schulz iterations ``R <- R (3 I - R^T R) / 2`` converge quadratically to the
-    polar factor from the nearly orthonormal matrix an RK4 step leaves (drift ~1e-12), so the
-    result equals the SVD projection to machine precision without an SVD per step.
-    """
-    for _ in range(2):
-        r = x[S_ROT:S_ROT + 9]
-        # m = R^T R
-        m00 = r[0] * r[0] + r[3] * r[3] + r[6] * r[6]
-        m01 = r[0] * r[1] + r[3] * r[4] + r[6] * r[7]
-        m02 = r[0] * r[2] + r[3] * r[5] + r[6] * r[8]
-        m11 = r[1] * r[1] + r[4] * r[4] + r[7] * r[7]
-        m12 = r[1] * r[2] + r[4] * r[5] + r[7] * r[8]
-        m22 = r[2] * r[2] + r[5] * r[5] + r[8] * r[8]
-        # k = (3 I - m) / 2 (symmetric)
-        k00, k11, k22 = (3.0 - m00) * 0.5, (3.0 - m11) * 0.5, (3.0 - m22) * 0.5
-        k01, k02, k12 = -m01 * 0.5, -m02 * 0.5, -m12 * 0.5
-        for a in range(3):
-            p0, p1, p2 = r[3 * a], r[3 * a + 1], r[3 * a + 2]
-            r[3 * a] = p0 * k00 + p1 * k01 + p2 * k02
-            r[3 * a + 1] = p0 * k01 + p1 * k11 + p2 * k12
-            r[3 * a + 2] = p0 * k02 + p1 * k12 + p2 * k22
+    """Project ``R`` (columns 6:15) onto SO(3): :func:`quadswarm.rotations.orthonormalize9`."""
+    orthonormalize9(x[S_ROT:S_ROT + 9])
 
 
 @njit
