@@ -25,11 +25,15 @@ def _cmd_list(args: argparse.Namespace) -> int:
     for cat in sorted(groups, key=lambda c: (c != "paper reproduction", c)):
         print(f"{cat}:")
         for s in groups[cat]:
-            desc = " ".join(s.description.split())
             comp = f"{s.coordination.protocol} + {s.position_law.law} + {s.attitude_law.law} on {s.vehicle.model}"
-            print(f"  {s.name:30s} {comp}")
+            if s.batch:
+                axes = sorted({a.name for b in s.batch for a in b.axes} | ({"draw"} if any(b.draws for b in s.batch)
+                                                                           else set()))
+                comp = f"batch over {', '.join(axes)}; base: {comp}"
+            print(f"  {s.name:34s} {comp}")
+            desc = " ".join(s.description.split())
             if desc:
-                print(f"  {'':30s} {desc[:100]}")
+                print(f"  {'':34s} {desc[:100]}")
     return EXIT_OK
 
 
