@@ -54,7 +54,7 @@ def reproduce_methods(out: Path, *, progress: bool = True, quiet: bool = False) 
     if not quiet:
         print("[methods] methods-on-rigid-body: 4 coordination methods on paper 002's rigid body", flush=True)
     ds, summary = pipeline.run(s, root / "comparison", progress=progress, figures=False)
-    from ..viz.paper002 import fig_formation_error
+    from ..viz.flight import fig_formation_error
     from ..viz.style import save_figure
     fig = save_figure(fig_formation_error(ds), root / "methods_formation_error.png")
     ff, ff_diff = _feedforward_study(s, root, progress)

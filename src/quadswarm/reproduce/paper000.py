@@ -162,8 +162,8 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
         "spread_m,settling_s\n" + "".join(f"{a:.6g},{b:.4f}\n" for a, b in zip(study["spread"], study["settling_s"],
                                                                                 strict=True))))
     btxt += "\n\n" + _study_text(study, bounds)
-    from ..viz.paper000 import save_paper000_figures
-    figs = save_paper000_figures(feas["repro"][0], ds_cmp, root, table=rows, metrics=metrics)
+    from ..viz.formation import save_formation_figures
+    figs = save_formation_figures(feas["repro"][0], ds_cmp, root, table=rows, metrics=metrics)
     elapsed = time.perf_counter() - t_start
     return _section000(rows, mc, crit, crit_lit, c4, feas, btxt, figs, root, out, n_runs, t_cmp, elapsed,
                        max((b.draws.count for b in cmp_s.batch or [] if b.draws is not None), default=0), sampled)

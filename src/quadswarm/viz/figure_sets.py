@@ -1,11 +1,11 @@
 """Which figures a result gets: chosen by the channels it holds, not by the paper it came from.
 
 * a result with Euler-angle attitudes and virtual states (a consensus layer on the Euler-angle
-  vehicle): the formation figures of :mod:`quadswarm.viz.paper000` (Fig. 3 panels for one run; the
+  vehicle): the formation figures of :mod:`quadswarm.viz.formation` (Fig. 3 panels for one run; the
   adjacent-distance panels, convergence summary and Monte-Carlo box plots for a batch over initial
   ranges);
 * a result with rotation matrices (the rigid body): the flight figures of
-  :mod:`quadswarm.viz.paper002` (errors, formation error, distances, rotors, attitude error, paths,
+  :mod:`quadswarm.viz.flight` (errors, formation error, distances, rotors, attitude error, paths,
   obstacle clearance when there is a map).
 """
 
@@ -26,12 +26,12 @@ def figures_for(ds: xr.Dataset, out: Path, *, prefix: str = "", summary: dict | 
     """Write the figures that fit ``ds`` into ``out`` and return their paths."""
     out = Path(out)
     if "rotation" in ds:
-        from .paper002 import save_paper002_figures
-        return save_paper002_figures(ds, out, prefix=prefix)
+        from .flight import save_flight_figures
+        return save_flight_figures(ds, out, prefix=prefix)
     if "attitude" in ds:
-        from .paper000 import save_paper000_figures
+        from .formation import save_formation_figures
         metrics = summary.get("runs") if summary else None
         if _is_range_batch(ds):
-            return save_paper000_figures(None, ds, out, metrics=metrics)
-        return save_paper000_figures(ds, None, out)
+            return save_formation_figures(None, ds, out, metrics=metrics)
+        return save_formation_figures(ds, None, out)
     return []

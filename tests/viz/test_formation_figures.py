@@ -16,7 +16,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from quadswarm.viz import paper000 as P
+from quadswarm.viz import formation as P
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 PAIRS = [(1, 2), (2, 3), (3, 4), (4, 1)]
@@ -237,7 +237,7 @@ def test_monte_carlo_without_draws_is_an_empty_note():
 
 
 def test_save_with_no_dataset_writes_nothing(tmp_path):
-    assert P.save_paper000_figures(None, None, tmp_path) == []
+    assert P.save_formation_figures(None, None, tmp_path) == []
 
 
 def test_save_synthetic_file_names(tmp_path, monkeypatch):
@@ -249,7 +249,7 @@ def test_save_synthetic_file_names(tmp_path, monkeypatch):
 
     monkeypatch.setattr(P, "save_figure", fake_save)
     cmp_ = synthetic(presets=("repro", "paper-literal"))
-    paths = P.save_paper000_figures(feasibility_like(), cmp_, tmp_path)
+    paths = P.save_formation_figures(feasibility_like(), cmp_, tmp_path)
     names = {p.name for p in paths}
     assert {f"fig3{c}.png" for c in "abcdef"} <= names
     assert {"fig4_fixed-time.png", "fig5_finite-time.png", "fig_adjacent_linear.png", "fig6.png",
@@ -280,7 +280,7 @@ def simulated():
 
 def test_save_from_a_simulated_result(simulated, tmp_path):
     feas, cmp_ = simulated
-    paths = P.save_paper000_figures(feas, cmp_, tmp_path, dpi=40)
+    paths = P.save_formation_figures(feas, cmp_, tmp_path, dpi=40)
     names = {p.name for p in paths}
     assert {f"fig3{c}.png" for c in "abcdef"} | {
         "fig4_fixed-time.png", "fig5_finite-time.png", "fig_adjacent_linear.png", "fig6.png",

@@ -14,7 +14,7 @@ import pytest
 from matplotlib.figure import Figure
 
 from quadswarm.analysis.metrics import formation_error
-from quadswarm.viz import paper002 as P
+from quadswarm.viz import flight as P
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
@@ -62,7 +62,7 @@ def test_fixture_shape(ds, presets):
 
 
 def test_save_writes_nonempty_pngs_with_preset_names(ds, presets, tmp_path):
-    paths = P.save_paper002_figures(ds, tmp_path / "figs", prefix="open_", dpi=50)
+    paths = P.save_flight_figures(ds, tmp_path / "figs", prefix="open_", dpi=50)
     names = {p.name for p in paths}
     expected = {f"open_{base}_{pr}.png" for base in ("fig3_errors", "fig_rotors", "fig_paths_xy")
                 for pr in presets}
@@ -78,7 +78,7 @@ def test_save_accepts_future_kwargs_and_obstacle_attrs(ds, tmp_path):
     d = ds.copy()
     d.attrs["obstacles"] = json.dumps([[0.0, 0.0, 1.0]])
     with pytest.warns(UserWarning, match="ignoring"):
-        paths = P.save_paper002_figures(d, tmp_path, dpi=40, runs=["hummingbird"], obstacle_style="x")
+        paths = P.save_flight_figures(d, tmp_path, dpi=40, runs=["hummingbird"], obstacle_style="x")
     assert "fig3_errors_hummingbird.png" in {p.name for p in paths}
     assert "fig3_errors_paper.png" not in {p.name for p in paths}
 
@@ -175,7 +175,7 @@ def test_nans_do_not_raise(ds, tmp_path):
     bad = _with_nans(ds)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # numerical warnings from NaN are fine, exceptions are not
-        paths = P.save_paper002_figures(bad, tmp_path, dpi=40)
+        paths = P.save_flight_figures(bad, tmp_path, dpi=40)
     assert len(paths) == 9 and all(p.stat().st_size > 0 for p in paths)
     fig = P.fig_formation_error(bad)
     y = np.asarray(_lines_by_gid(fig, "formation_error:hummingbird")[0].get_ydata())
@@ -188,7 +188,7 @@ def test_fully_nan_dataset_does_not_raise(ds, tmp_path):
     assert np.isnan(bad.position.values).all()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        paths = P.save_paper002_figures(bad, tmp_path, dpi=30)
+        paths = P.save_flight_figures(bad, tmp_path, dpi=30)
     assert all(p.stat().st_size > 0 for p in paths)
 
 
@@ -207,7 +207,7 @@ def test_forest_figures_draw_obstacles_corridor_and_clearance(tmp_path):
     from quadswarm.scenarios.batching import restrict
     from quadswarm.scenarios.loader import load_scenario, with_overrides
     from quadswarm.sim.runner import simulate
-    from quadswarm.viz.paper002 import fig_clearance, fig_paths_xy, save_paper002_figures
+    from quadswarm.viz.flight import fig_clearance, fig_paths_xy, save_flight_figures
 
     s = restrict(with_overrides(load_scenario("paper-002-forest"),
                                 {"simulation.duration": 1.0, "simulation.extend_to_plan_s": None, "obstacles.count": 20,
@@ -222,5 +222,5 @@ def test_forest_figures_draw_obstacles_corridor_and_clearance(tmp_path):
     assert len(circles) == 2 * n_obs and len(polys) == n_poly
     fc = fig_clearance(ds)
     assert len(fc.axes[0].get_lines()) >= 2
-    files = save_paper002_figures(ds, tmp_path)
+    files = save_flight_figures(ds, tmp_path)
     assert (tmp_path / "fig_clearance.png") in files

@@ -1,11 +1,12 @@
-"""Figures of paper 002 (differential-flatness distributed formation control), drawn from results.
+"""Flight figures: tracking errors, formation error, distances, rotors, attitude error, paths and map
+(paper 002's figures), for results with rotation matrices (:mod:`quadswarm.viz.figure_sets`).
 
-Every function reads a result :class:`xarray.Dataset` of the paper-002 model (as returned by
+Every function reads a result :class:`xarray.Dataset` (as returned by
 :func:`quadswarm.io.results.read_result` or :func:`quadswarm.sim.runner.simulate`) and returns
 a :class:`matplotlib.figure.Figure` built without :mod:`matplotlib.pyplot` (no global state;
 PNGs are rendered by Agg, constrained layout). Nothing is re-simulated.
 
-Figures and the files :func:`save_paper002_figures` writes (``<preset>`` is the ``preset``
+Figures and the files :func:`save_flight_figures` writes (``<preset>`` is the ``preset``
 label of each run, ``<prefix>`` the optional file-name prefix):
 
 * :func:`fig3_errors`: Fig. 3, local errors ``e_p`` (a) and ``e_v`` (b) of eq. (17) of each
@@ -60,7 +61,7 @@ __all__ = [
     "fig_rotors",
     "fig_attitude_error",
     "fig_paths_xy",
-    "save_paper002_figures",
+    "save_flight_figures",
 ]
 
 #: The leader in the paper's figures (blue).
@@ -575,7 +576,7 @@ def fig_clearance(ds: xr.Dataset) -> Figure:
 # saving
 # --------------------------------------------------------------------------------------
 
-def save_paper002_figures(ds: xr.Dataset, out_dir: str | Path, *, prefix: str = "", dpi: int = 120,
+def save_flight_figures(ds: xr.Dataset, out_dir: str | Path, *, prefix: str = "", dpi: int = 120,
                           runs: Sequence[int | str] | None = None, **kwargs: Any) -> list[Path]:
     """Write the paper-002 figures of ``ds`` as PNG into ``out_dir`` and return their paths.
 
@@ -588,7 +589,7 @@ def save_paper002_figures(ds: xr.Dataset, out_dir: str | Path, *, prefix: str = 
     ``prefix``.  Further keyword arguments are accepted for forward compatibility and ignored.
     """
     if kwargs:
-        warnings.warn(f"save_paper002_figures: ignoring unsupported options {sorted(kwargs)}",
+        warnings.warn(f"save_flight_figures: ignoring unsupported options {sorted(kwargs)}",
                       stacklevel=2)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)

@@ -1,11 +1,13 @@
-"""Figures of paper 000 (fixed-time hierarchical formation of 4 quadrotors), drawn from results.
+"""Formation figures: geometry, adjacent distances by initial range, convergence tables (paper 000's Figs. 3-6).
+
+Used for results with Euler-angle attitudes and virtual states (:mod:`quadswarm.viz.figure_sets`).
 
 Every function reads a result :class:`xarray.Dataset` (as returned by
 :func:`quadswarm.io.results.read_result`) and returns a :class:`matplotlib.figure.Figure`
 built without :mod:`matplotlib.pyplot` (no global state; PNGs are rendered by Agg). Nothing
 is re-simulated.
 
-Figures and the files :func:`save_paper000_figures` writes:
+Figures and the files :func:`save_formation_figures` writes:
 
 * :func:`fig3_panel` (``"a"`` ... ``"f"``): Fig. 3 (a)-(f), the Sec. 5.1 feasibility run ->
   ``fig3a.png`` ... ``fig3f.png``; :func:`fig3`: the same six panels on one page (not saved);
@@ -67,7 +69,7 @@ __all__ = [
     "convergence_table",
     "fig_convergence_summary",
     "fig_monte_carlo",
-    "save_paper000_figures",
+    "save_formation_figures",
 ]
 
 #: Initial ranges of Table 2, in the paper's order.
@@ -368,7 +370,7 @@ def fig3_panel(ds: xr.Dataset, panel: str, run: int = 0) -> Figure:
 def fig3(ds: xr.Dataset, run: int = 0) -> Figure:
     """Fig. 3, all six panels (a)-(f) on one page (3 x 2 sub-figures, 14 axes).
 
-    :func:`save_paper000_figures` writes the panels as six files ``fig3a.png`` ...
+    :func:`save_formation_figures` writes the panels as six files ``fig3a.png`` ...
     ``fig3f.png`` instead (one :func:`fig3_panel` each), which read better in a report.
     """
     fig = new_figure(15.0, 17.0)
@@ -709,7 +711,7 @@ def _adjacent_name(protocol: str, preset: str) -> str:
     return base + ("" if preset == "repro" else f"_{preset}")
 
 
-def save_paper000_figures(ds_feasibility: xr.Dataset | None, ds_comparison: xr.Dataset | None,
+def save_formation_figures(ds_feasibility: xr.Dataset | None, ds_comparison: xr.Dataset | None,
                           out_dir: str | Path, *, run: int = 0, dpi: int = 120, eps: float = 0.05,
                           table: Sequence[dict] | None = None,
                           metrics: Sequence[dict] | None = None) -> list[Path]:
