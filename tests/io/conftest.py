@@ -82,9 +82,9 @@ def minco_result(tmp_path_factory):
     c, s_ = np.cos(psi), np.sin(psi)
     rot = np.zeros((t.size, 1, n_a, 3, 3))
     rot[..., 0, 0], rot[..., 0, 1], rot[..., 1, 0], rot[..., 1, 1], rot[..., 2, 2] = c, -s_, s_, c, 1.0
-    scenario = {"name": "synthetic-minco", "paper": "002", "vehicle": {"g": 9.81},
+    scenario = {"name": "synthetic-minco", "vehicle": {"g": 9.81},
                 "topology": {"followers": 3, "edges": [[1, 2], [2, 3]], "leader_links": [[1, 1.0], [3, 1.0]]},
-                "formation": {"offsets": [[0, 0, 0]] * 3}, "controller": {"yaw": 0.0},
+                "formation": {"offsets": [[0, 0, 0]] * 3, "yaw": 0.0},
                 "obstacles": {"kind": "cylinders", "height": 2.5}}
     box = [[1, 0, 0, -3.0], [-1, 0, 0, -1.0], [0, 1, 0, -2.0], [0, -1, 0, -1.0], [0, 0, 1, -2.0], [0, 0, -1, 0.0]]
     ds = xr.Dataset(
@@ -100,7 +100,7 @@ def minco_result(tmp_path_factory):
          "formation_coeffs": (("agent", "formation_piece", "axis", "formation_power"), hc)},
         coords={"time": t, "run": [0], "agent": np.arange(n_a), "axis": ["x", "y", "z"], "row": [0, 1, 2],
                 "col": [0, 1, 2], "rotor": [0, 1, 2, 3]},
-        attrs={"scenario": json.dumps(scenario), "scenario_name": "synthetic-minco", "paper": "002",
+        attrs={"scenario": json.dumps(scenario), "scenario_name": "synthetic-minco",
                "record_dt_s": 0.01, "dt_s": 0.001, "obstacles": json.dumps([[0.5, -0.6, 0.2], [1.5, 1.6, 0.3],
                                                                             [3.0, 3.0, 0.25]]),
                "corridor_path": json.dumps([[0.0, 0.0, 1.0], [2.0, 1.0, 1.2]]),

@@ -4,21 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import xarray as xr
 
 from quadswarm.planning.polynomial import PiecewisePolynomial
 from quadswarm.scenarios import build_run_set, load_scenario, with_overrides
-
-
-def _vars(runs) -> xr.Dataset:
-    return xr.Dataset(runs.extra_vars())
+from quadswarm.sim.runner import simulate
 
 
 @pytest.mark.parametrize("name", ["paper-002-open", "paper-000-feasibility"])
 def test_plan_variables_reproduce_the_run_set(name):
     s = with_overrides(load_scenario(name), {"simulation.duration": 4.0})
-    runs = build_run_set(s)
-    ds = _vars(runs)
+    runs = build_run_set(s).groups[0]
+    ds = simulate(runs)
     assert ds.plan_breaks.dims == ("plan_piece_edge",)
     assert ds.plan_coeffs.dims == ("plan_piece", "axis", "plan_power")
     assert ds.formation_breaks.dims == ("formation_piece_edge",)
@@ -31,10 +27,8 @@ def test_plan_variables_reproduce_the_run_set(name):
     fb = ds.formation_breaks.values
     for i in range(runs.n_agents):
         h = PiecewisePolynomial(fb, ds.formation_coeffs.values[i])(t)[0]
-        if hasattr(runs, "h_coeffs"):        # paper 002: the run set's own references
-            want = PiecewisePolynomial(runs.h_breaks, runs.h_coeffs[i])(t)[0]
-        else:                                # paper 000: constant offsets r_i
-            want = np.broadcast_to(runs.offsets[0, i], t.shape + (3,))
-        np.testing.assert_array_equal(h, want)
+        np.testing.assert_array_equal(h, runs.formation(i)(t)[0])   # the references the kernel tracked
+        if i:
+            np.testing.assert_array_equal(h[0], s.formation.offsets[i - 1])
     assert np.any(ds.formation_coeffs.values[1:] != 0.0)   # followers have non-zero offsets
     np.testing.assert_array_equal(ds.formation_coeffs.values[0], 0.0)  # the leader has none

@@ -265,9 +265,10 @@ def formation_plan(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def yaw_reference(ds: xr.Dataset) -> float:
-    """The agents' yaw reference, rad (``controller.yaw`` / ``tracking.psi_d``; 0 if not stated)."""
+    """The agents' yaw reference, rad (``formation.yaw``; quadswarm 0.1 files: ``controller.yaw`` /
+    ``tracking.psi_d``; 0 if not stated)."""
     s = _scenario(ds)
-    for block, key in (("controller", "yaw"), ("tracking", "psi_d")):
+    for block, key in (("formation", "yaw"), ("controller", "yaw"), ("tracking", "psi_d")):
         v = (s.get(block) or {}).get(key)
         if v is not None:
             return float(v)

@@ -13,20 +13,20 @@ import numpy as np
 import pytest
 from matplotlib.figure import Figure
 
-from quadswarm.analysis.metrics002 import formation_error_002
-from quadswarm.viz import paper002 as P
+from quadswarm.analysis.metrics import formation_error
+from quadswarm.viz import flight as P
 
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.fixture(scope="module")
 def ds():
-    from quadswarm.scenarios.builder002 import build_runs_002
+    from quadswarm.scenarios import build_run_set
     from quadswarm.scenarios.loader import load_scenario, with_overrides
     from quadswarm.sim.runner import simulate
 
     s = with_overrides(load_scenario("paper-002-open"), {"simulation.duration": 1.0})
-    return simulate(build_runs_002(s))
+    return simulate(build_run_set(s))
 
 
 @pytest.fixture(scope="module")
@@ -62,7 +62,7 @@ def test_fixture_shape(ds, presets):
 
 
 def test_save_writes_nonempty_pngs_with_preset_names(ds, presets, tmp_path):
-    paths = P.save_paper002_figures(ds, tmp_path / "figs", prefix="open_", dpi=50)
+    paths = P.save_flight_figures(ds, tmp_path / "figs", prefix="open_", dpi=50)
     names = {p.name for p in paths}
     expected = {f"open_{base}_{pr}.png" for base in ("fig3_errors", "fig_rotors", "fig_paths_xy")
                 for pr in presets}
@@ -78,7 +78,7 @@ def test_save_accepts_future_kwargs_and_obstacle_attrs(ds, tmp_path):
     d = ds.copy()
     d.attrs["obstacles"] = json.dumps([[0.0, 0.0, 1.0]])
     with pytest.warns(UserWarning, match="ignoring"):
-        paths = P.save_paper002_figures(d, tmp_path, dpi=40, runs=["hummingbird"], obstacle_style="x")
+        paths = P.save_flight_figures(d, tmp_path, dpi=40, runs=["hummingbird"], obstacle_style="x")
     assert "fig3_errors_hummingbird.png" in {p.name for p in paths}
     assert "fig3_errors_paper.png" not in {p.name for p in paths}
 
@@ -109,7 +109,7 @@ def test_paper_colours():
 
 def test_formation_error_line_equals_metric(ds, presets):
     fig = P.fig_formation_error(ds)
-    fe = formation_error_002(ds)
+    fe = formation_error(ds.position, ds.reference_position)
     lines = _lines_by_gid(fig, "formation_error:")
     assert [ln.get_gid() for ln in lines] == [f"formation_error:{p}" for p in presets]
     for r, ln in enumerate(lines):
@@ -135,7 +135,7 @@ def test_min_distance_line(ds):
 
 
 def test_rotor_limits_at_scenario_values(ds):
-    veh = json.loads(ds.attrs["scenario"])["vehicle"]
+    veh = json.loads(ds.attrs["scenario"])["actuation"]
     fig = P.fig_rotors(ds, 0)
     agent_axes = [ax for ax in fig.axes if ax.get_lines()]
     assert len(agent_axes) == ds.sizes["agent"]
@@ -175,7 +175,7 @@ def test_nans_do_not_raise(ds, tmp_path):
     bad = _with_nans(ds)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # numerical warnings from NaN are fine, exceptions are not
-        paths = P.save_paper002_figures(bad, tmp_path, dpi=40)
+        paths = P.save_flight_figures(bad, tmp_path, dpi=40)
     assert len(paths) == 9 and all(p.stat().st_size > 0 for p in paths)
     fig = P.fig_formation_error(bad)
     y = np.asarray(_lines_by_gid(fig, "formation_error:hummingbird")[0].get_ydata())
@@ -188,7 +188,7 @@ def test_fully_nan_dataset_does_not_raise(ds, tmp_path):
     assert np.isnan(bad.position.values).all()
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        paths = P.save_paper002_figures(bad, tmp_path, dpi=30)
+        paths = P.save_flight_figures(bad, tmp_path, dpi=30)
     assert all(p.stat().st_size > 0 for p in paths)
 
 
@@ -203,16 +203,16 @@ def test_forest_figures_draw_obstacles_corridor_and_clearance(tmp_path):
     """Fig. 2 with the map: obstacles and corridor patches come from the result's attributes."""
     import json as _json
 
-    from quadswarm.scenarios.builder002 import build_runs_002
+    from quadswarm.scenarios import build_run_set
+    from quadswarm.scenarios.batching import restrict
     from quadswarm.scenarios.loader import load_scenario, with_overrides
     from quadswarm.sim.runner import simulate
-    from quadswarm.viz.paper002 import fig_clearance, fig_paths_xy, save_paper002_figures
+    from quadswarm.viz.flight import fig_clearance, fig_paths_xy, save_flight_figures
 
-    s = with_overrides(load_scenario("paper-002-forest"),
-                       {"simulation.duration": 1.0, "simulation.extend_to_plan_s": None,
-                        "controller.run_presets": ["hummingbird"], "obstacles.count": 20,
-                        "leader.corridor.resolution": 0.25})
-    ds = simulate(build_runs_002(s))
+    s = restrict(with_overrides(load_scenario("paper-002-forest"),
+                                {"simulation.duration": 1.0, "simulation.extend_to_plan_s": None, "obstacles.count": 20,
+                                 "leader.corridor.resolution": 0.25}), preset=["hummingbird"])
+    ds = simulate(build_run_set(s))
     n_obs = len(_json.loads(ds.attrs["obstacles"]))
     n_poly = len(_json.loads(ds.attrs["corridor_polytopes"]))
     fig = fig_paths_xy(ds, 0)
@@ -222,5 +222,5 @@ def test_forest_figures_draw_obstacles_corridor_and_clearance(tmp_path):
     assert len(circles) == 2 * n_obs and len(polys) == n_poly
     fc = fig_clearance(ds)
     assert len(fc.axes[0].get_lines()) >= 2
-    files = save_paper002_figures(ds, tmp_path)
+    files = save_flight_figures(ds, tmp_path)
     assert (tmp_path / "fig_clearance.png") in files
