@@ -26,7 +26,9 @@ from quadswarm.scenarios.batching import restrict, with_draws
 from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.sim.runner import simulate
 
-SPEC_DET = {"fixed-time": [0.88, 1.65, 2.645, 3.60], "finite-time": [2.96, 6.17, 9.49, 12.03]}
+# the reference implementations' values at a converged step (0.25 ms; the repro preset runs at 0.5 ms,
+# where the step-size study shows every cell within 0.01 s of its value at 0.25 ms)
+SPEC_DET = {"fixed-time": [0.89, 1.67, 2.67, 3.66], "finite-time": [2.96, 6.17, 9.49, 12.03]}
 SPEC_MC20 = {"fixed-time": [0.89, 1.70, 2.71, 3.66], "finite-time": [3.62, 6.23, 9.46, 12.16]}
 
 

@@ -4,7 +4,7 @@ Node 0 is the (virtual) leader, nodes 1..N are followers.  The weighted adjacenc
 ``A[i, j] = a_ij > 0`` means *agent i receives from agent j* (paper 002, Sec. 1.2;
 for paper 000 the follower block is symmetric and ``a_i0 = b_i``).
 
-Matrices (spec 000 Sec. 3, spec 002 Sec. 1):
+Matrices (docs/paper-000.md, docs/paper-002.md):
 
 * ``L_F``  Laplacian of the follower subgraph, ``D - A_FF``;
 * ``B = diag(b_1..b_N)`` with ``b_i = a_i0`` the leader pinning weights;
@@ -149,7 +149,7 @@ class Topology:
     def H(self, power: float = 1.0) -> np.ndarray:
         """Leader-extended Laplacian ``H^[gamma] = L(A^[gamma]) + diag(b^[gamma])``, ``(N, N)``.
 
-        This is paper 000's ``H = L + B`` (spec Sec. 3) and paper 002's ``L1`` (eq. 1).
+        This is paper 000's ``H = L + B`` (docs/paper-000.md) and paper 002's ``L1`` (eq. 1).
         """
         b = self.pinning
         b = np.where(b > 0, b, 0.0) ** power * (b > 0)

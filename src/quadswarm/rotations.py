@@ -115,7 +115,7 @@ def euler_zxy_to_matrix(eta: np.ndarray) -> np.ndarray:
 
 
 def matrix_to_euler_zxy(r: np.ndarray) -> np.ndarray:
-    """Inverse of :func:`euler_zxy_to_matrix` for ``|phi| < pi/2`` (spec 002 Sec. 2.1)."""
+    """Inverse of :func:`euler_zxy_to_matrix` for ``|phi| < pi/2`` (docs/paper-002.md)."""
     r = np.asarray(r, dtype=float)
     phi = np.arcsin(np.clip(r[..., 2, 1], -1.0, 1.0))
     theta = np.arctan2(-r[..., 2, 0], r[..., 2, 2])

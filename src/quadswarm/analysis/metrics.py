@@ -27,7 +27,7 @@ __all__ = [
 
 
 def settling_time(t: np.ndarray, err: np.ndarray, eps: float) -> np.ndarray:
-    """Settling time ``T_c`` of an error signal on its sample grid (spec 10.4, 13.1 item 10).
+    """Settling time ``T_c`` of an error signal on its sample grid (docs/paper-000.md item 10).
 
     ``T_c = t[k+1]`` where ``k`` is the last sample with ``err > eps`` (0 if none), and
     ``inf`` if the last sample still exceeds ``eps`` (not converged within the horizon).
@@ -67,7 +67,7 @@ def adjacent_distances(position: xr.DataArray, pairs: Sequence[tuple[int, int]])
 
 
 def adjacent_distance_error(position: xr.DataArray, pairs: Sequence[tuple[int, int]], d_star: float) -> np.ndarray:
-    """``e_d(t) = max_pairs | ||p_i - p_j|| - d* |`` of spec 10.4, shape ``(T, R)``, m."""
+    """``e_d(t) = max_pairs | ||p_i - p_j|| - d* |`` of docs/paper-000.md, shape ``(T, R)``, m."""
     return np.abs(adjacent_distances(position, pairs).values - d_star).max(axis=-1)
 
 
@@ -85,7 +85,7 @@ def formation_error(position: xr.DataArray, reference: xr.DataArray) -> np.ndarr
 
 
 def velocity_consensus_error(virtual_velocity: xr.DataArray) -> np.ndarray:
-    """``max_i ||v_hat_i - v_0||_inf`` (spec 13.1 item 11), shape ``(T, R)``, m/s."""
+    """``max_i ||v_hat_i - v_0||_inf`` (docs/paper-000.md), shape ``(T, R)``, m/s."""
     v = virtual_velocity.values
     return np.abs(v[:, :, 1:] - v[:, :, :1]).max(axis=(-1, -2))
 
@@ -121,7 +121,8 @@ def tilt_from_rotation(rotation: xr.DataArray) -> np.ndarray:
 def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star: float | None = None,
                 epsilons: Sequence[float] = (0.05, 0.02), velocity_epsilon: float = 0.05,
                 include_leader: bool = False, goal: np.ndarray | None = None,
-                obstacles: tuple[np.ndarray, float, float] | None = None) -> list[dict]:
+                obstacles: tuple[np.ndarray, float, float] | None = None,
+                arm_length: float | None = None) -> list[dict]:
     """Per-run metrics of a result, a list of dicts (one per run, in run order).
 
     Each metric is computed when its channels were recorded:
@@ -134,7 +135,10 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
     * the formation error (:func:`formation_error`): ``formation_time_s@eps``, final, max, max after
       5 s and the mean over 30-35 s;
     * ``max_tilt_deg`` (Euler attitude or rotation), ``min_z_m``, ``min_pairwise_distance_m`` (among
-      the vehicles: the followers, and the leader when ``include_leader``);
+      the vehicles: the followers, and the leader when ``include_leader``; on the record samples), and
+      ``closest_approach_m`` with its time and pair, between the samples too
+      (:func:`quadswarm.analysis.safety.closest_approach`, when velocities are recorded), and
+      ``closer_than_two_arm_lengths`` when ``arm_length`` (m) is given;
     * rotors: ``motor_saturation_fraction`` (whole run and after 3 s) against the run's rpm limits;
     * ``max_attitude_error_psi``; ``leader_goal_error_m`` when ``goal`` is given; obstacle clearance
       when ``obstacles = (cylinders (K, 3), inflation, height)`` is given.
@@ -205,6 +209,17 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
             for r, m in enumerate(out):
                 m["min_z_m"] = float(np.nanmin(z[:, r]))
                 m["min_pairwise_distance_m"] = float(mpd[r])
+            from .safety import closest_approach
+            agents = np.arange(first, ds.sizes["agent"])
+            vel = ds.velocity.values if "velocity" in have else None
+            ca = closest_approach(t, ds.position.values, vel, agents)
+            for r, m in enumerate(out):
+                m["closest_approach_m"] = float(ca["distance"][r])
+                m["closest_approach_time_s"] = float(ca["time"][r])
+                m["closest_approach_pair"] = [int(a) for a in ca["pair"][r]]
+                m["closest_approach_between_samples"] = vel is not None
+                if arm_length is not None:
+                    m["closer_than_two_arm_lengths"] = bool(ca["distance"][r] < 2.0 * arm_length)
         if "rotor_command_raw" in have and "actuation.rpm_min" in ds:
             from .actuators import motor_saturation_fraction
             lo, hi = ds["actuation.rpm_min"].values, ds["actuation.rpm_max"].values

@@ -1,4 +1,4 @@
-"""Table 2 of paper 000 and the acceptance criteria of spec 000 Sec. 11 / 13.1.
+"""Table 2 of paper 000 and the acceptance criteria of docs/paper-000.md ("Acceptance criteria").
 
 Pure functions of per-run metrics (:func:`quadswarm.analysis.metrics.run_metrics`), so the
 criteria can be tested on synthetic tables as well as on real results.
@@ -103,7 +103,7 @@ def _get(rows: Sequence[dict], protocol: str, preset: str, rng: str, field: str 
 
 def criteria_comparison(rows: Sequence[dict], mc: Sequence[dict], per_draw: Sequence[dict] = (),
                         preset: str = "repro", key: str = KEY) -> list[dict]:
-    """Criteria 1-3 of spec 000 Sec. 11 (with the 13.1 corrections) for one preset.
+    """Criteria 1-3 of docs/paper-000.md ("Acceptance criteria") for one preset.
 
     Evaluated on the deterministic sets and on the Monte-Carlo means; per draw only
     "T_c < 4 s" (criterion 1) and "fixed-time faster than finite-time" (criterion 3).
@@ -160,7 +160,7 @@ def criterion_feasibility(m: dict) -> dict:
     """Criterion 4: virtual-velocity consensus within 2 s and formation within 3 s (Sec. 5.1 run).
 
     The formation time is the settling time of ``max_i ||p_i - p_0 - r_i||`` at 0.05 m
-    (spec 13.1 item 11); the adjacent-distance settling time is reported beside it.
+    (docs/paper-000.md); the adjacent-distance settling time is reported beside it.
     """
     tv = m.get("velocity_consensus_time_s", math.inf)
     tf = m.get("formation_time_s@0.05", math.inf)

@@ -1,4 +1,4 @@
-"""Differential-flatness map of the swarm: paper 002 eqs. (8)-(12) (spec 002 Sec. 5).
+"""Differential-flatness map of the swarm: paper 002 eqs. (8)-(12) (docs/paper-002.md).
 
 Flat outputs: the leader position ``p0`` (derivatives 0..4), the formation vectors ``h_i``
 (derivatives 0..4, ``h_0 = 0``) and the yaws ``psi_i`` (derivatives 0..2).  For agent i

@@ -1,4 +1,4 @@
-"""Distributed formation controller of paper 002, eqs. (13)-(18) (spec 002 Sec. 6), one agent.
+"""Distributed formation controller of paper 002, eqs. (13)-(18) (docs/paper-002.md), one agent.
 
 Follower i uses only its neighbours' states (CSR lists; neighbour 0 is the leader, with
 ``h_0* = 0`` and its *actual* position and velocity):

@@ -1,11 +1,11 @@
-"""Stability certificates of paper 002: Lemma 2, Theorems 1-2 and Algorithm 1 (spec 002 Sec. 7).
+"""Stability certificates of paper 002: Lemma 2, Theorems 1-2 and Algorithm 1 (docs/paper-002.md).
 
 Paper 002 (differential-flatness distributed formation control) proves exponential
 convergence of the leader-follower formation under sufficient conditions on the gains.
 This module evaluates those conditions numerically, reports every failed one with its
 margin, and selects gains that satisfy them (Algorithm 1).
 
-Notation (spec 002 Sec. 1, 7)
+Notation (docs/paper-002.md)
 -----------------------------
 * ``L1`` -- leader-extended Laplacian of the followers (eq. 1), symmetric under
   Assumption 1 (undirected follower graph, every follower reachable from the leader);
@@ -14,7 +14,7 @@ Notation (spec 002 Sec. 1, 7)
 * ``D_i`` -- Assumption 5 bound ``||c_i*|| < D_i`` on the reference thrust acceleration.
 * ``Omega1`` -- admissible initial attitude error ``Psi(R_i(0), R_i*(0)) <= Omega1 < 1`` (28).
 
-Equations (spec 002 Sec. 7, with the reconstructions marked there)
+Equations (docs/paper-002.md, with the reconstructions marked there)
 -----------------------------------------------------------------
 * Lemma 2 / (19), Theorem 1 / (21): ``Psi_i(0) < 2`` and
   ``||e_wi(0)||^2 < (2 / lmin(J_i)) kR (2 - Psi_i(0))``.
@@ -24,8 +24,8 @@ Equations (spec 002 Sec. 7, with the reconstructions marked there)
 * (28): ``Psi_i(0) <= Omega1 < 1``.
 * (29): ``U = lmin(L1) - chi lmax(L1) alpha_max > 0`` with ``alpha_max = sqrt(Omega1 (2 - Omega1))``.
 * (30)-(31): ``0 < a < a_max = min{sqrt(kp lmin(L1)), U kv, 4 kp kv U^2/(4 U kp + kv^2 V^2)}``
-  (the first entry includes ``lmin(L1)``, spec 9.1 row 20; it is ``sqrt(kp)`` when lmin = 1).
-* (32): ``V = lmax(L1) (1 + v_sign chi alpha_max)`` (``v_sign = +1`` by default, spec 9.1 row 14).
+  (the first entry includes ``lmin(L1)``, docs/paper-002.md; it is ``sqrt(kp)`` when lmin = 1).
+* (32): ``V = lmax(L1) (1 + v_sign chi alpha_max)`` (``v_sign = +1`` by default, docs/paper-002.md).
 * (33)-(34): ``kw > 2 Pi + 2 lmin(J)``, ``Pi = ||U12||^2 / (4 lmin(U1))``.
 * (35) (RECONSTRUCTED): ``U1 = [[a kp U, -a kv V/2], [-a kv V/2, kv U - a]]``.
 * (36): ``U12 = [[lmax(L1)(chi kp e_vmax + a sum D_i), 0], [lmax(L1) sum D_i, 0]]``.
@@ -45,7 +45,7 @@ mass) and ``V2`` (energy) without a scale factor, so ``Pi`` and ``U1``, ``U12`` 
 mixed units; ``Pi`` is compared with ``kw`` numerically, as in the paper.
 
 The conditions are sufficient only and extremely conservative: the paper's own gains
-(kR = 1, kw = 0.7, kp = 2, kv = 1.8) fail (38) and (33) (spec 002 Sec. 7, "Finding").
+(kR = 1, kw = 0.7, kp = 2, kv = 1.8) fail (38) and (33) (docs/paper-002.md, "Finding").
 """
 
 from __future__ import annotations

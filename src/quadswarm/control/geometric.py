@@ -20,7 +20,7 @@ from ..rotations import mat3_tn9
 def desired_attitude(ax, ay, az, cps, sps, fbx, fby, fbz, g, out):
     """``R*`` from the thrust vector ``A`` and the yaw (cos, sin), written into ``out`` (9).
 
-    Assumption 4 guards (spec 002 Sec. 6, RECONSTRUCTED as memoryless): when ``|A|`` is
+    Assumption 4 guards (docs/paper-002.md, RECONSTRUCTED as memoryless): when ``|A|`` is
     below ``0.05 g`` (``g`` in m/s^2) the fallback direction ``(fbx, fby, fbz)`` (the reference thrust
     direction) is used; when ``z_B* || x_C`` the y_C construction (Morrell 2018) is used.
 

@@ -1,10 +1,10 @@
-"""PID tracking layer of paper 000: eqs. (9)-(14) (spec 000 Sec. 7).
+"""PID tracking layer of paper 000: eqs. (9)-(14) (docs/paper-000.md).
 
 Per follower: position PID (9) on the virtual state -> virtual input ``U``;
 thrust (11) and desired roll/pitch (12) by inverting the translational model (10);
 attitude PID (13) with derivative on measurement; torques (14) by inverting (4).
 
-Safeguards (RECONSTRUCTED, spec 000 Sec. 7, options): floor ``U_bar_z >= uz_min``,
+Safeguards (RECONSTRUCTED, docs/paper-000.md, options): floor ``U_bar_z >= uz_min``,
 tilt cone ``|phi_d|, |theta_d| <= tilt_max`` applied by scaling ``(U_bar_x, U_bar_y)``,
 conditional-integration clamp ``|int e| <= clamp``.
 """
@@ -56,7 +56,7 @@ N_TRACK = 15
 
 @dataclass(frozen=True)
 class TrackingGains:
-    """Gains and safeguards of the tracking layer (spec 000 Sec. 7, 11)."""
+    """Gains and safeguards of the tracking layer (docs/paper-000.md)."""
 
     kp: float = 49.0
     ki: float = 0.0
@@ -198,8 +198,8 @@ def pid_position(x, ref_pos, ref_vel, ref_acc, ip, kp, ki, kd, ff, clamp, u_out,
         Written: integrator rates at ``ip:ip+3`` (conditional integration when clamped).
     """
     for k in range(3):
-        e = ref_pos[k] - x[k]                 # e = p_hat - p (spec 000 Sec. 12.16)
-        ed = ref_vel[k] - x[3 + k]            # D-reference: v_hat (spec Sec. 7)
+        e = ref_pos[k] - x[k]                 # e = p_hat - p (docs/paper-000.md)
+        ed = ref_vel[k] - x[3 + k]            # D-reference: v_hat (docs/paper-000.md)
         u_out[k] = kp * e + ki * x[ip + k] + kd * ed + ff * ref_acc[k]  # eq. (9)
         dx[ip + k] = clamped_rate(x[ip + k], e, clamp)
 
@@ -231,7 +231,7 @@ def euler_attitude_pid(x, ia, phi_d, theta_d, psi_d, kpa, kia, kda, aclamp, vp, 
     dx[ia] = clamped_rate(x[ia], e0, aclamp)
     dx[ia + 1] = clamped_rate(x[ia + 1], e1, aclamp)
     dx[ia + 2] = clamped_rate(x[ia + 2], e2, aclamp)
-    # eq. (13) with derivative on measurement (spec 000 Sec. 13.1 item 5)
+    # eq. (13) with derivative on measurement (docs/paper-000.md)
     u0 = kpa * e0 + kia * x[ia] - kda * x[9]
     u1 = kpa * e1 + kia * x[ia + 1] - kda * x[10]
     u2 = kpa * e2 + kia * x[ia + 2] - kda * x[11]
@@ -381,10 +381,12 @@ def track_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy,
             clamped_rate(ia0, e0, aclamp), clamped_rate(ia1, e1, aclamp), clamped_rate(ia2, e2, aclamp))
 
 
-#: named tracking presets (spec 000 Sec. 11 and 13.1 item 2)
+#: named tracking presets (docs/paper-000.md, "Tracking gains")
 TRACKING_PRESETS: dict[str, TrackingGains] = {
     # calibrated default: omega_n = 7 rad/s, zeta = 1, v_hat_dot feed-forward
     "repro": TrackingGains(kp=49.0, ki=0.0, kd=14.0, feedforward=True),
-    # Table 1 values 6, 5, 8 read as the position PID (with feed-forward, clamp 0.5, tilt 70 deg)
-    "paper-literal": TrackingGains(kp=6.0, ki=5.0, kd=8.0, feedforward=True),
+    # the paper's law (9) with its Table-1 values 6, 5, 8 read as the position PID: no feed-forward
+    "paper-literal": TrackingGains(kp=6.0, ki=5.0, kd=8.0, feedforward=False),
+    # the same gains with the v_hat_dot feed-forward added to (9) (quadswarm 0.1's "paper-literal")
+    "paper-literal-ff": TrackingGains(kp=6.0, ki=5.0, kd=8.0, feedforward=True),
 }

@@ -46,7 +46,7 @@ class PidPosition(Strict):
     """
 
     law: Literal["pid"] = "pid"
-    preset: Literal["repro", "paper-literal"] = "repro"
+    preset: Literal["repro", "paper-literal", "paper-literal-ff"] = "repro"
     kp: PositiveFloat | None = None
     ki: NonNegFloat | None = None
     kd: NonNegFloat | None = None

@@ -1,4 +1,4 @@
-"""Settling-time bounds of Theorems 1-2 of paper 000 (spec 000 Sec. 4, 6.1-6.3, 13).
+"""Settling-time bounds of Theorems 1-2 of paper 000 (docs/paper-000.md).
 
 Per layer and per axis, protocol (8) gives ``V = 1/2 |x|^2`` with
 
@@ -10,13 +10,13 @@ where ``g_sub`` / ``g_sup`` are the gains of the sub-linear ``sig^mu`` and super
 tight integral then bound the settling time of the layer; the formation settles by
 ``T1 + T2`` (velocity layer, then position layer).
 
-Two forms are reported (spec Sec. 6.2, 12 item 13):
+Two forms are reported (docs/paper-000.md item 13):
 
 * ``"(15)"`` -- rigorous for the leader-following case: ``lambda_a = lambda_min(H^[1/s])``,
   ``lambda_b = lambda_min(H^[1/r])``, ``M = |E| + #{i : b_i > 0}``;
 * ``"(15')"`` -- the paper's figure (leaderless derivation): ``lambda_2`` of the weighted
   follower Laplacians ``L(A^[1/s])``, ``L(A^[1/r])`` and ``M = N (N - 1) / 2``.  It is **not**
-  an upper bound for leader-following (spec Sec. 13 and 13.1 item 8: settling times near
+  an upper bound for leader-following (docs/paper-000.md, "Bound study": settling times near
   10 s against a (15') total of 2.95 s).
 """
 
@@ -53,7 +53,7 @@ def _positive(value: float, field: str) -> float:
 
 
 def lemma2_settling_time(alpha: float, beta: float, a: float, b: float, k: float = 1.0) -> float:
-    """Polyakov's fixed-time bound, Lemma 2 (spec Sec. 4).
+    """Polyakov's fixed-time bound, Lemma 2 (docs/paper-000.md).
 
     If ``dV/dt <= -(alpha V^a + beta V^b)^k`` with ``a k < 1 < b k``, then ``V`` reaches 0
     before ``T_max = 1 / (alpha^k (1 - a k)) + 1 / (beta^k (b k - 1))`` whatever ``V(0)``.
@@ -88,7 +88,7 @@ def lemma2_settling_time(alpha: float, beta: float, a: float, b: float, k: float
 
 
 def tight_settling_time(alpha: float, beta: float, eps: float) -> float:
-    """Tight fixed-time bound for symmetric exponents (spec Sec. 4, Parsegov et al.).
+    """Tight fixed-time bound for symmetric exponents (docs/paper-000.md, Parsegov et al.).
 
     For ``dV/dt <= -(alpha V^(1-eps) + beta V^(1+eps))``,
     ``T_max = int_0^inf dV / (alpha V^(1-eps) + beta V^(1+eps)) = pi / (2 eps sqrt(alpha beta))``.
@@ -184,7 +184,7 @@ class SettlingBounds:
 
     @property
     def is_guarantee(self) -> bool:
-        """True for (15); False for (15'), which is not an upper bound here (spec Sec. 13)."""
+        """True for (15); False for (15'), which is not an upper bound here (docs/paper-000.md)."""
         return self.form == "(15)"
 
 
@@ -306,6 +306,6 @@ def format_bounds(bounds_list: Iterable[SettlingBounds]) -> str:
         "",
         "(15):  rigorous upper bound, lambda_min(H^[.]) and M = |E| + #{b_i > 0}.",
         "(15'): the paper's figure (lambda_2 of the weighted follower Laplacians, M = N(N-1)/2);",
-        "       it is NOT a guarantee: leader-following settling times exceed it (spec 000 Sec. 13).",
+        "       it is NOT a guarantee: leader-following settling times exceed it (docs/paper-000.md).",
     ]
     return "\n".join(lines)

@@ -50,7 +50,7 @@ N_COORD = 11
 
 @njit
 def sig(x: float, gamma: float) -> float:
-    """``sig^gamma(x) = sign(x) |x|^gamma``: odd, and exactly 0 at 0 (spec 000 Sec. 0)."""
+    """``sig^gamma(x) = sign(x) |x|^gamma``: odd, and exactly 0 at 0 (docs/paper-000.md)."""
     return math.copysign(abs(x) ** gamma, x) if x != 0.0 else 0.0
 
 

@@ -1,4 +1,4 @@
-"""Safe flight corridor through a cylinder forest (spec 002 Sec. 3.9, the Python substitute).
+"""Safe flight corridor through a cylinder forest (docs/paper-002.md, the Python substitute).
 
 1. Configuration space: every cylinder radius grows by the formation-aware ``r_inf``.
 2. Path search on an 8-connected occupancy grid at flight altitude (Dijkstra of
@@ -28,7 +28,7 @@ __all__ = ["CorridorSpec", "Corridor", "grid_path", "shortcut", "build_corridor"
 
 @dataclass(frozen=True)
 class CorridorSpec:
-    """Parameters of the corridor (spec 002 Sec. 3.9, 8.5)."""
+    """Parameters of the corridor (docs/paper-002.md)."""
 
     inflation: float = 1.75                       # r_inf, m
     resolution: float = 0.1                       # grid cell, m

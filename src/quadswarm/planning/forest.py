@@ -1,4 +1,4 @@
-"""Obstacle maps: the seeded random cylinder forest of paper 002's Sec. 5 (spec 002 Sec. 8.5).
+"""Obstacle maps: the seeded random cylinder forest of paper 002's Sec. 5 (docs/paper-002.md).
 
 Cylinders are vertical, full height ``[0, height]``, stored as rows ``(x, y, r)`` in m.
 The forest follows the Swarm Playground's ``random_forest_sensing.cpp`` settings:
@@ -19,7 +19,7 @@ __all__ = ["ForestSpec", "random_forest", "clearance_to_cylinders"]
 
 @dataclass(frozen=True)
 class ForestSpec:
-    """Parameters of the random forest (spec 002 Sec. 8.5 defaults)."""
+    """Parameters of the random forest (docs/paper-002.md defaults)."""
 
     count: int = 100
     x_range: tuple[float, float] = (-13.0, 13.0)

@@ -1,4 +1,4 @@
-"""Formation-configuration planning: paper 002 problem (7) and Corollary 1 (spec 002 Sec. 4).
+"""Formation-configuration planning: paper 002 problem (7) and Corollary 1 (docs/paper-002.md).
 
 For follower i, problem (7) is
 
@@ -9,7 +9,7 @@ For follower i, problem (7) is
 By Corollary 1 (from [22, Thm. 2]) the unique minimiser is a piecewise polynomial of degree
 ``2m - 1`` on each ``[t_k, t_{k+1}]`` that meets the boundary and interpolation conditions and is
 ``2m - 2`` times continuously differentiable at the reference points.  Its coefficients solve
-the square, banded, non-singular system of spec Sec. 4, which is the MINCO system of spec 3.2
+the square, banded, non-singular system of Corollary 1, which is the MINCO system
 with ``s = m`` and the fixed durations ``tau_k = t_k - t_{k-1}``; it is solved with
 :func:`scipy.linalg.solve_banded` (bandwidth ``2m``).
 
@@ -34,7 +34,7 @@ __all__ = ["plan_formation", "transition"]
 
 def plan_formation(q0: np.ndarray, qK: np.ndarray, refs: np.ndarray, t_nodes: np.ndarray,
                    m: int = 3, hold_before: bool = True) -> PiecewisePolynomial:
-    """Optimal formation vector ``h*(t)`` of problem (7) by Corollary 1 (spec 002 Sec. 4).
+    """Optimal formation vector ``h*(t)`` of problem (7) by Corollary 1 (docs/paper-002.md).
 
     Parameters
     ----------
@@ -46,9 +46,9 @@ def plan_formation(q0: np.ndarray, qK: np.ndarray, refs: np.ndarray, t_nodes: np
         Strictly increasing node times ``t_0 < t_1 < ... < t_K`` (s).
     m : int, default 3
         Derivative order of the cost (pieces of degree ``2m - 1``).  ``m >= 1`` is accepted;
-        Assumption 2 (C^4 formation vectors) needs ``m >= 3`` (spec Sec. 4), hence the default.
+        Assumption 2 (C^4 formation vectors) needs ``m >= 3`` (docs/paper-002.md), hence the default.
     hold_before : bool, default True
-        Hold ``q0[0]`` with zero derivatives before ``t_0`` (spec Sec. 4, "outside the planning
+        Hold ``q0[0]`` with zero derivatives before ``t_0`` (docs/paper-002.md, "outside the planning
         window hold the boundary value").  :class:`PiecewisePolynomial` returns the *first
         piece's* start state before its first break, whose derivatives of order ``m..2m-1``
         (jerk and snap for m = 3) are in general non-zero; a constant lead-in piece on
@@ -90,7 +90,7 @@ def plan_formation(q0: np.ndarray, qK: np.ndarray, refs: np.ndarray, t_nodes: np
         raise ValueError(f"refs must have shape (K-1, 3) = ({K - 1}, 3), got {refs.shape}")
     if not (np.all(np.isfinite(q0)) and np.all(np.isfinite(qK)) and np.all(np.isfinite(refs))):
         raise ValueError("q0, qK and refs must be finite")
-    c = np.transpose(solve_coefficients(m, q0, qK, refs, tau), (0, 2, 1))  # (K, 3, 2m), spec Sec. 4
+    c = np.transpose(solve_coefficients(m, q0, qK, refs, tau), (0, 2, 1))  # (K, 3, 2m), docs/paper-002.md
     if hold_before:
         lead = np.zeros((1, 3, 2 * m))
         lead[0, :, 0] = q0[0]
@@ -101,7 +101,7 @@ def plan_formation(q0: np.ndarray, qK: np.ndarray, refs: np.ndarray, t_nodes: np
 
 def transition(h_a: np.ndarray, h_b: np.ndarray, t0: float, t1: float,
                hold_before: bool = True) -> PiecewisePolynomial:
-    """Rest-to-rest formation transition (K = 1, m = 3; spec Sec. 4, optional demo).
+    """Rest-to-rest formation transition (K = 1, m = 3; docs/paper-002.md, optional demo).
 
     Equals the closed form ``h(t) = h_a + (h_b - h_a)(10 s^3 - 15 s^4 + 6 s^5)``,
     ``s = (t - t0)/(t1 - t0)``, computed through :func:`plan_formation`.

@@ -1,4 +1,4 @@
-"""Leader trajectory optimisation through a corridor: problem (6) of paper 002 (spec 002 Sec. 3.6-3.8).
+"""Leader trajectory optimisation through a corridor: problem (6) of paper 002 (docs/paper-002.md).
 
 MINCO with s = 3 (quintic pieces, C^4 at the waypoints) parameterised by the interior
 waypoints ``q`` and durations ``T = T(tau)`` (GCOPTER's diffeomorphic time map).  The cost is
@@ -7,7 +7,7 @@ waypoints ``q`` and durations ``T = T(tau)`` (GCOPTER's diffeomorphic time map).
 
 with the smoothed-L1 penalties ``P = sum chi l_mu(g)`` of the violations ``g`` (<= 0 feasible)
 of the corridor polytope of the piece, the speed ``|v|^2 - v_max^2``, the tilt rate
-``|z_B'|^2 - omega_max^2`` (yaw-free substitute for the body-rate bound, spec 3.6), the tilt
+``|z_B'|^2 - omega_max^2`` (yaw-free substitute for the body-rate bound, docs/paper-002.md), the tilt
 ``acos(z_B . e3) - theta_max`` and the thrust ``(f - f_mid)^2 - f_r^2`` with ``f = m |a + g e3|``,
 sampled at ``kappa + 1`` points per piece with trapezoid weights.  All gradients are analytic
 and reach ``(q, T)`` through one adjoint solve; L-BFGS (scipy) minimises over ``(tau, q)`` with
@@ -33,7 +33,7 @@ __all__ = ["PlannerSpec", "PlanResult", "LeaderPlanner", "plan_leader"]
 
 @njit
 def _sl1(x, mu):
-    """Smoothed L1 (spec 3.6), scalar: ``(value, derivative)``."""
+    """Smoothed L1 (docs/paper-002.md), scalar: ``(value, derivative)``."""
     if x < 0.0:
         return 0.0, 0.0
     if x > mu:
@@ -44,7 +44,7 @@ def _sl1(x, mu):
 
 @njit
 def _penalty_kernel(coeffs, T, rows, kappa, par, dc, dT, terms):
-    """Penalty of problem (6) sampled with trapezoid weights, and its partials (spec 3.6).
+    """Penalty of problem (6) sampled with trapezoid weights, and its partials (docs/paper-002.md).
 
     ``coeffs (Np, 6, 3)`` ascending powers; ``rows (Np, K, 4)`` corridor half-spaces of each
     piece; ``par = [v_max, omega_max, theta_max, f_min, f_max, m, g, mu, chi (5)]``.
@@ -161,7 +161,7 @@ def _penalty_kernel(coeffs, T, rows, kappa, par, dc, dT, terms):
 
 @dataclass(frozen=True)
 class PlannerSpec:
-    """Parameters of problem (6) (spec 002 Sec. 3.10)."""
+    """Parameters of problem (6) (docs/paper-002.md)."""
 
     v_max: float = 1.5              # m/s
     omega_max: float = 2.1          # rad/s, tilt-rate bound

@@ -1,4 +1,4 @@
-"""MINCO trajectory class of GCOPTER (spec 002 Sec. 3.2-3.6; Wang et al., T-RO 2022, ref. [22]).
+"""MINCO trajectory class of GCOPTER (docs/paper-002.md; Wang et al., T-RO 2022, ref. [22]).
 
 A MINCO trajectory with ``N_p`` pieces and order ``s`` is the unique minimiser of the control
 effort ``int ||p^(s)||^2 dt`` (paper 002 problem 6 with ``W = I``) among trajectories that start
@@ -7,7 +7,7 @@ interior waypoints ``q_i`` at the junction times ``T_0 + ... + T_i``.  Piece ``i
 
     p_i(t) = sum_{k=0}^{2s-1} c_{i,k} t^k ,   t in [0, T_i]  (local time, ascending powers),
 
-and the coefficients solve the banded linear system ``M(T) c = b(q)`` (spec 3.2) whose rows are
+and the coefficients solve the banded linear system ``M(T) c = b(q)`` (docs/paper-002.md) whose rows are
 ordered exactly as GCOPTER's ``minco.hpp`` (``MINCO_S3NU``, ``MINCO_S4NU``):
 
 1. head, ``s`` rows: ``k! c_{0,k} = head_k``, k = 0..s-1;
@@ -20,11 +20,11 @@ The matrix has lower and upper bandwidth ``2s``.  The head block is diagonal, so
 coefficients are set to ``head_k / k!`` and the remaining rows ``M[s:, s:]`` (same band, same
 row order) are solved with :func:`scipy.linalg.solve_banded`; see :class:`_System` for why this
 matters for the row-wise backward error.  The gradient of any objective ``K(c, T)`` with respect to
-``(q, T)`` follows from one adjoint solve with ``M(T)^T`` (spec 3.4, GCOPTER ``propogateGrad``).
+``(q, T)`` follows from one adjoint solve with ``M(T)^T`` (docs/paper-002.md, GCOPTER ``propogateGrad``).
 
 Units: positions in m, durations in s; the coefficient ``c_{i,k}`` has units m/s^k.  The
 coefficient array layout is ``coeffs[i, k, axis]`` with shape ``(N_p, 2s, 3)``; flattening it
-row-major gives the stacked ``c`` of spec 3.2 (row ``2s i + k`` belongs to piece i, power k).
+row-major gives the stacked ``c`` of docs/paper-002.md (row ``2s i + k`` belongs to piece i, power k).
 """
 
 from __future__ import annotations
@@ -64,7 +64,7 @@ def _falling(n: np.ndarray, k: int) -> np.ndarray:
 
 
 def beta(k: int, t: np.ndarray | float, n: int) -> np.ndarray:
-    """k-th derivative of the monomial basis ``[t^0, ..., t^(n-1)]`` (spec 3.2, ``beta^(k)``).
+    """k-th derivative of the monomial basis ``[t^0, ..., t^(n-1)]`` (docs/paper-002.md, ``beta^(k)``).
 
     Entry ``j`` is ``j!/(j-k)! t^(j-k)`` for ``j >= k`` and 0 otherwise (``0^0 = 1``).
 
@@ -114,7 +114,7 @@ def _beta_all(t: np.ndarray, n: int, kmax: int) -> np.ndarray:
 
 
 def junction_orders(s: int) -> tuple[np.ndarray, np.ndarray]:
-    """Derivative order and kind of the 2s rows of one junction, in GCOPTER's order (spec 3.2).
+    """Derivative order and kind of the 2s rows of one junction, in GCOPTER's order (docs/paper-002.md).
 
     Returns
     -------
@@ -130,7 +130,7 @@ def junction_orders(s: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _entries(s: int, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Non-zero entries ``(row, col, value)`` of ``M(T)`` (spec 3.2 row ordering)."""
+    """Non-zero entries ``(row, col, value)`` of ``M(T)`` (docs/paper-002.md row ordering)."""
     npc = T.shape[0]
     nc = 2 * s
     B = _beta_all(T, nc, 2 * s - 1)  # (Np, 2s, 2s): B[i, k, n] = beta^(k)_n(T_i)
@@ -183,7 +183,7 @@ def _pack(rows: np.ndarray, cols: np.ndarray, vals: np.ndarray, n: int, lo: int,
 
 
 def band_system(s: int, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
-    """Band forms of ``M(T)`` and of ``M(T)^T`` (spec 3.2).
+    """Band forms of ``M(T)`` and of ``M(T)^T`` (docs/paper-002.md).
 
     Parameters
     ----------
@@ -210,7 +210,7 @@ def band_system(s: int, T: np.ndarray) -> tuple[np.ndarray, np.ndarray, int]:
 
 
 def rhs_vector(s: int, head: np.ndarray, tail: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Right-hand side ``b(q)`` of ``M c = b`` (spec 3.2), shape ``(2s N_p, 3)``.
+    """Right-hand side ``b(q)`` of ``M c = b`` (docs/paper-002.md), shape ``(2s N_p, 3)``.
 
     Parameters
     ----------
@@ -229,7 +229,7 @@ def rhs_vector(s: int, head: np.ndarray, tail: np.ndarray, q: np.ndarray) -> np.
 
 
 class _System:
-    """``M(T)`` split at the head block (spec 3.2), ready for banded forward and adjoint solves.
+    """``M(T)`` split at the head block (docs/paper-002.md), ready for banded forward and adjoint solves.
 
     The head rows are ``k! c_{0,k} = head_k`` (a diagonal block ``D``), so with
     ``M = [[D, 0], [C, M']]`` the head coefficients are ``head_k / k!`` exactly and the rest
@@ -239,7 +239,7 @@ class _System:
     partial pivoting on the full M would mix them with the junction rows and perturb the head
     coefficients at rounding level (a 100 % componentwise error when a head entry is 0).
     The adjoint ``M^T G = g`` needs only ``G[s:] = M'^-T g[s:]`` (the head multipliers do not
-    enter spec 3.4).
+    enter the gradient).
     """
 
     def __init__(self, s: int, T: np.ndarray) -> None:
@@ -269,13 +269,13 @@ class _System:
         return c
 
     def solve_adjoint_tail(self, g: np.ndarray) -> np.ndarray:
-        """Rows ``s..n-1`` of ``G = M^-T g`` (shape (n-s, 3)); these are all spec 3.4 needs."""
+        """Rows ``s..n-1`` of ``G = M^-T g`` (shape (n-s, 3)); these are all the gradient needs."""
         return solve_banded((self.w, self.w), self.abT, g[self.s:], check_finite=False)
 
 
 def solve_coefficients(s: int, head: np.ndarray, tail: np.ndarray, q: np.ndarray,
                        T: np.ndarray) -> np.ndarray:
-    """Solve ``M(T) c = b(q)`` for any order ``s >= 1`` (spec 3.2; also used by spec Sec. 4).
+    """Solve ``M(T) c = b(q)`` for any order ``s >= 1`` (docs/paper-002.md; also used by the formation planner).
 
     Parameters
     ----------
@@ -326,7 +326,7 @@ class Minco:
         self.tail = self._state(tail, "tail")
         self._cache: _System | None = None
         k = np.arange(self.s, 2 * self.s)
-        self._alpha = _falling(k, self.s)  # alpha_k = k!/(k-s)!, k = s..2s-1 (spec 3.3)
+        self._alpha = _falling(k, self.s)  # alpha_k = k!/(k-s)!, k = s..2s-1 (docs/paper-002.md)
         self._pw = k[:, None] + k[None, :] - 2 * self.s  # k + l - 2s
 
     def _state(self, x: np.ndarray, name: str) -> np.ndarray:
@@ -364,7 +364,7 @@ class Minco:
     # ------------------------------------------------------------------ solve
 
     def solve(self, q: np.ndarray, T: np.ndarray) -> np.ndarray:
-        """Coefficients of the MINCO trajectory through ``q`` with durations ``T`` (spec 3.2).
+        """Coefficients of the MINCO trajectory through ``q`` with durations ``T`` (docs/paper-002.md).
 
         Parameters
         ----------
@@ -397,7 +397,7 @@ class Minco:
         return aa * np.power(T[:, None, None], p) / den
 
     def energy(self, coeffs: np.ndarray, T: np.ndarray) -> float:
-        """Control effort ``E = sum_i int_0^{T_i} ||p_i^(s)||^2 dt`` (spec 3.3, ``W = I``).
+        """Control effort ``E = sum_i int_0^{T_i} ||p_i^(s)||^2 dt`` (docs/paper-002.md, ``W = I``).
 
         ``E = sum_i sum_{k,l=s}^{2s-1} alpha_k alpha_l T_i^(k+l-2s+1)/(k+l-2s+1) c_{i,k}.c_{i,l}``
         with ``alpha_k = k!/(k-s)!``.
@@ -419,7 +419,7 @@ class Minco:
         return float(np.einsum("ikd,ikl,ild->", c, H, c))
 
     def energy_partials(self, coeffs: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Partial derivatives of :meth:`energy` at fixed ``c`` and at fixed ``T`` (spec 3.3).
+        """Partial derivatives of :meth:`energy` at fixed ``c`` and at fixed ``T`` (docs/paper-002.md).
 
         Returns
         -------
@@ -440,7 +440,7 @@ class Minco:
 
     def propagate_gradient(self, coeffs: np.ndarray, T: np.ndarray, dK_dc: np.ndarray,
                            dK_dT: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Gradient of ``K(c(q, T), T)`` with respect to ``(q, T)`` by one adjoint solve (spec 3.4).
+        """Gradient of ``K(c(q, T), T)`` with respect to ``(q, T)`` by one adjoint solve (docs/paper-002.md).
 
         ``G = M(T)^-T dK/dc``; ``dK/dq_i = G[waypoint row of q_i]``;
         ``dK/dT_i = dK/dT_i|_c - sum_{r in rows(i)} G[r] . (beta^(k_r+1)(T_i)^T c_i)``, where
@@ -508,11 +508,11 @@ class Minco:
         return PiecewisePolynomial(breaks, np.ascontiguousarray(np.transpose(c, (0, 2, 1))))
 
 
-# --------------------------------------------------------------------------- time map (spec 3.5)
+# --------------------------------------------------------------------------- time map (docs/paper-002.md)
 
 
 def forward_T(tau: np.ndarray | float, T_min: float = 0.0) -> np.ndarray:
-    """GCOPTER's C^2 diffeomorphism R -> (T_min, inf) (spec 3.5, ``forwardT``).
+    """GCOPTER's C^2 diffeomorphism R -> (T_min, inf) (docs/paper-002.md, ``forwardT``).
 
     ``T = T_min + tau^2/2 + tau + 1`` for ``tau > 0`` and ``T_min + 1/(tau^2/2 - tau + 1)``
     for ``tau <= 0``.
@@ -536,7 +536,7 @@ def forward_T(tau: np.ndarray | float, T_min: float = 0.0) -> np.ndarray:
 
 
 def backward_T(T: np.ndarray | float, T_min: float = 0.0) -> np.ndarray:
-    """Inverse of :func:`forward_T` (spec 3.5, ``backwardT``).
+    """Inverse of :func:`forward_T` (docs/paper-002.md, ``backwardT``).
 
     ``tau = sqrt(2 T' - 1) - 1`` for ``T' > 1`` and ``1 - sqrt(2/T' - 1)`` for ``T' <= 1``,
     with ``T' = T - T_min``.
@@ -557,7 +557,7 @@ def backward_T(T: np.ndarray | float, T_min: float = 0.0) -> np.ndarray:
 
 
 def grad_T(tau: np.ndarray | float) -> np.ndarray:
-    """``dT/dtau`` of :func:`forward_T` (spec 3.5, ``backwardGradT``; independent of T_min).
+    """``dT/dtau`` of :func:`forward_T` (docs/paper-002.md, ``backwardGradT``; independent of T_min).
 
     ``tau + 1`` for ``tau > 0`` and ``(1 - tau)/(tau^2/2 - tau + 1)^2`` for ``tau <= 0``.
     """
@@ -566,11 +566,11 @@ def grad_T(tau: np.ndarray | float) -> np.ndarray:
     return np.where(tau > 0, tau + 1.0, (1.0 - tau) / (den * den))
 
 
-# --------------------------------------------------------------------------- penalty (spec 3.6)
+# --------------------------------------------------------------------------- penalty (docs/paper-002.md)
 
 
 def smoothed_l1(x: np.ndarray | float, mu: float) -> tuple[np.ndarray, np.ndarray]:
-    """GCOPTER's C^2 smoothed ``max(x, 0)`` (spec 3.6, ``smoothedL1``).
+    """GCOPTER's C^2 smoothed ``max(x, 0)`` (docs/paper-002.md, ``smoothedL1``).
 
     ``l(x) = 0`` (x < 0), ``(mu - x/2)(x/mu)^3`` (0 <= x <= mu), ``x - mu/2`` (x > mu);
     ``l'(x) = (x/mu)^2 (3(mu - x/2)/mu - x/(2mu))`` on [0, mu], 0 below and 1 above.

@@ -149,18 +149,18 @@ def _section002(parts, ctext, out: Path, elapsed: float) -> str:
               "k_omega of order 1e8). The simulations converge anyway.", "", "```", ctext, "```", ""]
     lines += ["### Deviations and reconstructions (paper 002)", "",
               "- Equations (1), (2), (9), (12), (26), (35), (39), (40) and (53) are lost in the extraction; the "
-              "reconstructions of `docs/paper-002.md` (spec 002) are used: Z-X-Y attitude, x_C construction, exact "
+              "reconstructions of `docs/paper-002.md` are used: Z-X-Y attitude, x_C construction, exact "
               "yaw rate (Mellinger's approximation is an option), topology 'every follower hears the leader + chain "
               "1-2-3', J = diag(2.64e-3, 2.64e-3, 4.96e-3) kg m^2.",
-              "- The leader runs the single-agent tracking law (the paper does not give one); `leader_mode: ideal` "
-              "makes it follow its plan exactly, as the proof assumes.",
+              "- The leader runs the single-agent tracking law (the paper does not give one); `leader.mode: "
+              "prescribed` makes it follow its plan exactly, as the proof assumes.",
               "- `hummingbird` (k_omega = 0.07) is the ZJU so3_control gain set, three of whose four gains coincide "
               "with the paper's; the printed 0.7 may be a typo. Both are reported.",
               "- The map, goal, obstacle sizes, inflation and v_max are not in the paper: the Swarm-Playground-like "
-              "forest of spec 8.5 is used. The corridor is A*-equivalent grid search (scipy Dijkstra) + line-of-sight "
-              "shortcut + separating half-spaces instead of RRT* + FIRI; waypoints are free variables (spec 3.7 b); "
-              "the body-rate penalty is the yaw-free tilt rate (spec 3.6). One global plan with the full map "
-              "(no receding horizon).",
+              "forest of `docs/paper-002.md` is used. The corridor is A*-equivalent grid search (scipy Dijkstra) + "
+              "line-of-sight shortcut + separating half-spaces instead of RRT* + FIRI; waypoints are free variables; "
+              "the body-rate penalty is the yaw-free tilt rate. One global plan with the full map (no receding "
+              "horizon).",
               "- The obstacle-free reference is a rest-to-rest quintic: its jerk jumps at the end (t = 30 s), so the "
               "flatness feed-forward jumps there (Assumption 2 asks for C^4); the MINCO plan is C^4 inside and "
               "rest-to-rest at its ends.", ""]

@@ -21,30 +21,42 @@ def _blocks(s) -> list[dict[str, Any]]:
 
 
 def restrict(s, **axes: list[str]):
-    """``s`` with only the labelled values of the named batch axes (every block that has the axis)."""
-    blocks = _blocks(s)
-    found = set()
-    for bm, b in zip(blocks, s.batch or [], strict=True):
+    """``s`` with only the labelled values of the named batch axes.
+
+    In every block that has the axis, the values whose labels are listed are kept (a block left with
+    none of them is dropped); a label that no block has is an error naming the axis.
+    """
+    seen: dict[str, set[str]] = {}
+    for b in s.batch or []:
+        for ax in b.axes:
+            seen.setdefault(ax.name, set()).update(lab for lab, _ in _axis_items(ax))
+    unknown = set(axes) - set(seen)
+    if unknown:
+        raise ConfigError("batch", f"no axis named {sorted(unknown)}; axes: {sorted(seen)}")
+    for name, keep in axes.items():
+        missing = [str(k) for k in keep if str(k) not in seen[name]]
+        if missing:
+            raise ConfigError(f"batch axis {name}", f"has no value labelled {missing}; it has {sorted(seen[name])}")
+    blocks = []
+    for bm, b in zip(_blocks(s), s.batch or [], strict=True):
+        empty = False
         for am, ax in zip(bm["axes"], b.axes, strict=True):
             if ax.name not in axes:
                 continue
-            found.add(ax.name)
             keep = [str(v) for v in axes[ax.name]]
-            items = _axis_items(ax)
-            labels = [lab for lab, _ in items]
-            missing = [k for k in keep if k not in labels]
-            if missing:
-                raise ConfigError(f"batch axis {ax.name}", f"has no value labelled {missing}; it has {labels}")
+            labels = [lab for lab, _ in _axis_items(ax)]
             if isinstance(ax.values, dict):
                 am["values"] = {k: v for k, v in am["values"].items() if str(k) in keep}
             else:
-                idx = [labels.index(k) for k in keep]
+                idx = [i for i, lab in enumerate(labels) if lab in keep]
                 am["values"] = [am["values"][i] for i in idx]
                 if am.get("labels") is not None:
                     am["labels"] = [am["labels"][i] for i in idx]
-    unknown = set(axes) - found
-    if unknown:
-        raise ConfigError("batch", f"no axis named {sorted(unknown)}")
+            empty = empty or not am["values"]
+        if not empty:
+            blocks.append(bm)
+    if not blocks:
+        raise ConfigError("batch", "the restriction leaves no run")
     return with_overrides(s, {"batch": blocks})
 
 

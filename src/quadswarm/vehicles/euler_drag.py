@@ -5,7 +5,7 @@ in m, m/s, rad, rad/s (world z up; Z-Y-X Euler angles, eq. 1).  Inputs: total th
 ``u >= 0`` (N) and the three torques ``tau = (tau_phi, tau_theta, tau_psi)`` of eq. (4).
 
 The attitude model treats body rates as Euler rates (the model family's small-angle
-simplification, spec 000 Sec. 2).
+simplification, docs/paper-000.md).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ N_STATE = 12
 
 @dataclass(frozen=True)
 class EulerDragParams:
-    """Physical parameters of eqs. (3)-(4) (spec 000 Sec. 2 defaults)."""
+    """Physical parameters of eqs. (3)-(4) (docs/paper-000.md defaults)."""
 
     mass: float = 2.0                                  # kg
     g: float = 9.8                                     # m/s^2

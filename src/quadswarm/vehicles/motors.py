@@ -1,4 +1,4 @@
-"""Rotor model of paper 002 (spec 002 Sec. 2.3): "+" mixer, first-order motor lag, rpm limits.
+"""Rotor model of paper 002 (docs/paper-002.md): "+" mixer, first-order motor lag, rpm limits.
 
 Rotor speeds ``w_k`` are in rpm; rotor 0 on +x_B, 1 on -x_B, 2 on +y_B, 3 on -y_B, each at
 arm length ``d`` (m).  Forward model (the so3 simulator's ``Quadrotor.cpp``)::

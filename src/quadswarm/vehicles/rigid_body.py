@@ -1,4 +1,4 @@
-"""Rigid-body quadrotor on SO(3): paper 002 eq. (3), with the rotor chain of spec 002 Sec. 2.3.
+"""Rigid-body quadrotor on SO(3): paper 002 eq. (3), with the rotor chain of docs/paper-002.md.
 
 Per-agent state (22 values)::
 
@@ -44,7 +44,7 @@ N_BODY = 25
 
 @dataclass(frozen=True)
 class RigidBodyParams:
-    """Physical parameters of eq. (3) (paper 002 Sec. 5; J from the so3 simulator, spec 9.1 #9)."""
+    """Physical parameters of eq. (3) (paper 002 Sec. 5; J from the so3 simulator, docs/paper-002.md)."""
 
     mass: float = 0.98                                            # kg
     g: float = 9.81                                               # m/s^2

@@ -253,7 +253,7 @@ def _draw_distances(ax, ds: xr.Dataset, r: int, pairs, d_star: float | None, eps
         if eps is not None and d.shape[1]:
             ax.axhspan(d_star - eps, d_star + eps, color="0.6", alpha=0.3, lw=0,
                        label=rf"$d^*\pm${eps:g} m")
-            # e_d of spec 10.4; a NaN sample (diverged) propagates through max and counts as
+            # e_d of docs/paper-000.md; a NaN sample (diverged) propagates through max and counts as
             # not converged in settling_time, as in run_metrics
             tc = float(settling_time(t, np.abs(d - d_star).max(axis=-1), eps))
             if math.isfinite(tc):

@@ -56,7 +56,7 @@ position_law:
 attitude_law:
   law: euler-pid
 simulation:
-  dt: 0.002
+  dt: 0.002                              # s; each preset sets its own step below (converged to 0.02 s)
   duration: 15.0                         # Table 2's ">15" is the 15 s plot window
   record_rate_hz: 100.0
   record: [position, velocity, attitude, virtual_position, virtual_velocity, reference_position]
@@ -65,7 +65,12 @@ simulation:
   controller: continuous                 # or sampled: a digital controller at control_rate_hz (default 1/dt)
 batch:
   - axes:                                # the deterministic sets: preset x protocol x range
-      - {name: preset, field: position_law.preset, values: [repro, paper-literal]}
+      - &presets
+        name: preset                     # the step of each preset: its Table-2 cells change by <= 0.02 s at dt/2
+        values:                          # (the report's step-size study; paper-literal-ff does not converge)
+          repro: {position_law.preset: repro, simulation.dt: 0.0005}
+          paper-literal: {position_law.preset: paper-literal, simulation.dt: 0.002}
+          paper-literal-ff: {position_law.preset: paper-literal-ff, simulation.dt: 0.00025}
       - &protocols
         name: protocol
         values:
@@ -75,7 +80,9 @@ batch:
           linear: {coordination: {protocol: linear, kv: 3.6, kp: 4.2}}
       - &ranges {name: range, field: initial.range, values: [[0, 2], [3, 5], [5, 10], [10, 20]]}
   - axes:                                # Monte-Carlo: rng(seed + d).uniform(a, b, (N, 2)), paired across protocols
-      - {name: preset, field: position_law.preset, values: [repro]}
+      - name: preset
+        values:
+          repro: {position_law.preset: repro, simulation.dt: 0.0005}
       - *protocols
       - *ranges
     draws: {count: 100, seed: 0}

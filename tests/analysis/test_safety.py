@@ -1,0 +1,55 @@
+"""Closest approach between record samples (cubic Hermite interpolation of recorded p, v)."""
+
+import numpy as np
+import pytest
+
+from quadswarm.analysis.safety import closest_approach
+
+
+def _two(t, p1, p2, v1, v2):
+    p = np.stack([p1, p2], axis=1)[:, None]       # (T, 1, 2, 3)
+    v = np.stack([v1, v2], axis=1)[:, None]
+    return p, v
+
+
+def test_straight_crossing_between_samples_is_exact():
+    """Two agents on straight lines whose closest approach (0.05 m at t = 0.4537 s) falls between
+    10 Hz samples: the Hermite interpolant of linear motion is exact, so the distance and time are
+    exact to rounding (1e-9), while the samples alone miss it by 9 cm."""
+    t = np.arange(0.0, 1.0001, 0.1)
+    t0, speed, gap = 0.4537, 2.0, 0.05
+    p1 = np.stack([speed * (t - t0), 0 * t, 0 * t], -1)
+    p2 = np.stack([0 * t, speed * (t - t0), gap + 0 * t], -1)
+    v1 = np.tile([speed, 0.0, 0.0], (t.size, 1))
+    v2 = np.tile([0.0, speed, 0.0], (t.size, 1))
+    p, v = _two(t, p1, p2, v1, v2)
+    got = closest_approach(t, p, v)
+    assert got["distance"][0] == pytest.approx(gap, abs=1e-9)
+    assert got["time"][0] == pytest.approx(t0, abs=1e-7)
+    assert tuple(got["pair"][0]) == (0, 1)
+    sampled = closest_approach(t, p)["distance"][0]
+    assert sampled > gap + 0.08                                    # the record points alone miss it by 9 cm
+
+
+def test_curved_approach_within_the_interpolation_error_bound():
+    """Relative motion on a circle of radius 1 m about a point 1.2 m away (closest 0.2 m): with a
+    100 Hz record the Hermite error bound h^4/384 max|d''''| = (0.01)^4/384 * w^4 r is ~1e-9 m."""
+    w, r = 3.0, 1.0
+    t = np.arange(0.0, 2.0001, 0.01)
+    ph = w * t
+    rel = np.stack([1.2 - r * np.cos(ph), r * np.sin(ph), 0 * t], -1)
+    relv = np.stack([r * w * np.sin(ph), r * w * np.cos(ph), 0 * t], -1)
+    p, v = _two(t, rel, np.zeros_like(rel), relv, np.zeros_like(relv))
+    got = closest_approach(t, p, v)["distance"][0]
+    assert got == pytest.approx(0.2, abs=1e-6)
+
+
+def test_non_finite_samples_are_ignored_and_an_empty_run_is_nan():
+    t = np.arange(0.0, 1.0001, 0.1)
+    p = np.zeros((t.size, 2, 3, 3))
+    p[:, :, 1, 0], p[:, :, 2, 0] = 1.0, 3.0
+    p[5:, 1] = np.nan                                              # run 1 diverged at t = 0.5 s
+    p[:, 1, :, :] = np.nan
+    got = closest_approach(t, p, np.zeros_like(p))
+    assert got["distance"][0] == pytest.approx(1.0)
+    assert np.isnan(got["distance"][1]) and tuple(got["pair"][1]) == (-1, -1)
