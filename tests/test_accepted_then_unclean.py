@@ -20,7 +20,7 @@ from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.sim.runner import simulate
 
 
-def run(tmp_path, scenario: str, *sets: str, figures: bool = False) -> tuple[int, str]:
+def run(tmp_path, scenario: str, *sets: str, figures: bool = False, extra: tuple = ()) -> tuple[int, str]:
     import contextlib
     import io
 
@@ -28,6 +28,7 @@ def run(tmp_path, scenario: str, *sets: str, figures: bool = False) -> tuple[int
     argv = ["run", scenario, "--out", str(tmp_path / "o"), "--quiet"] + ([] if figures else ["--no-figures"])
     for t in sets:
         argv += ["--set", t]
+    argv += list(extra)
     with contextlib.redirect_stderr(err):
         code = main(argv)
     return code, err.getvalue()
@@ -42,7 +43,7 @@ def test_a_long_paper002_leader_reference_does_not_overflow(tmp_path):
     code, err = run(tmp_path, "paper-002-open", "simulation.duration=0.05", "leader.duration=1e300")
     assert code == 0 and "internal error" not in err, err
     m = read_json(tmp_path / "o" / "metrics.json")
-    assert all(p["status"] == 0 for p in m["presets"].values())
+    assert m["runs"] and all(p["status"] == 0 for p in m["runs"])
 
 
 @pytest.mark.parametrize("scenario", ["paper-000-feasibility", "paper-002-open"])
@@ -55,12 +56,11 @@ def test_an_empty_record_list_is_refused(tmp_path, scenario):
     ("paper-000-feasibility", "[velocity]"), ("paper-000-comparison", "[thrust]")])
 def test_metrics_skip_channels_that_were_not_recorded(tmp_path, scenario, channels):
     sets = ["simulation.duration=0.05", f"simulation.record={channels}"]
-    if scenario == "paper-000-comparison":
-        sets += ["comparison.monte_carlo.draws=1", "comparison.presets=[repro]"]
-    code, err = run(tmp_path, scenario, *sets, figures=True)
+    extra = ("--draws", "1", "--only", "preset=repro") if scenario == "paper-000-comparison" else ()
+    code, err = run(tmp_path, scenario, *sets, figures=True, extra=extra)
     assert code == 0 and "internal error" not in err and "Traceback" not in err, err
     m = read_json(tmp_path / "o" / "metrics.json")
-    rows = list(m["presets"].values()) if "presets" in m else m["runs"]
+    rows = m["runs"]
     assert rows and all("status" in r for r in rows)
     if "velocity" in channels or "thrust" in channels:
         assert all("final_formation_error_m" not in r for r in rows)
@@ -97,7 +97,7 @@ def _diverged_000():
 
 def test_metrics_of_diverged_and_far_runs_print_no_numpy_warnings(tmp_path):
     from quadswarm.analysis.metrics import run_metrics
-    from quadswarm.analysis.metrics002 import preset_metrics
+    from quadswarm.pipeline import metric_options
 
     s, ds = _diverged_000()                           # NaN after the divergence, also after 5 s
     assert int(ds.status.values[0]) != 0
@@ -108,10 +108,10 @@ def test_metrics_of_diverged_and_far_runs_print_no_numpy_warnings(tmp_path):
     ds2 = ds2.assign(position=(ds2.position.dims, pos))
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        m = run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance)
-        pm = preset_metrics(ds2, rpm_min=s2.vehicle.rpm_min, rpm_max=s2.vehicle.rpm_max)
+        m = run_metrics(ds, **metric_options(s))
+        pm = run_metrics(ds2, **metric_options(s2))
     assert math.isinf(m[0]["convergence_time_s@0.05"])
-    assert all(np.isnan(p["final_formation_error_m"]) for p in pm.values())
+    assert pm and all(np.isnan(p["final_formation_error_m"]) for p in pm)
 
 
 def test_cli_run_of_a_diverging_scenario_prints_only_its_warnings(tmp_path):

@@ -48,6 +48,7 @@ def bench(monkeypatch):
     monkeypatch.setattr(mod, "_time_002", fake_002)
     monkeypatch.setattr(mod, "_sampled", lambda rs: rs)
     monkeypatch.setattr(mod, "simulate_reference", lambda *a, **k: events.append(("numpy",)))
+    monkeypatch.setattr(mod, "view", lambda rs: rs)
 
     class Out:
         def write(self, text):

@@ -40,6 +40,7 @@ from quadswarm import limits
 from quadswarm.cli import main
 from quadswarm.errors import ConfigError
 from quadswarm.scenarios import build_run_set
+from quadswarm.scenarios.batching import with_draws
 from quadswarm.scenarios.loader import builtin_names, builtin_text, load_scenario, with_overrides
 from quadswarm.sim.runner import POSITION_BOUND_M, simulate
 
@@ -178,39 +179,36 @@ def _check_loaded(s) -> None:
         _outcome("loaded (MINCO: not simulated)")
         return                                   # planning costs ~1 s: loader-level mutations only
     dt = s.simulation.dt
-    over = {"simulation.duration": 3 * dt, "simulation.record_rate_hz": 1.0 / dt}
-    if getattr(s, "comparison", None) is not None:            # the deterministic sets only
-        over["comparison.monte_carlo.draws"] = 0
+    over = {"simulation.duration": 3 * dt, "simulation.record_rate_hz": 1.0 / dt,
+            "simulation.extend_to_plan_s": None}
     try:
-        short = with_overrides(s, over)
+        short = with_draws(with_overrides(s, over), 0)          # the deterministic runs only
         with warnings.catch_warnings():
             warnings.simplefilter("error", RuntimeWarning)
-            ds = simulate(build_run_set(short))
+            batch = build_run_set(short)
+            ds = simulate(batch)
             _metrics(short, ds)
     except ConfigError as e:
         assert "\n" not in str(e)
         _outcome("loaded, refused when shortened or simulated")
         return
     _outcome(f"simulated: {'all ok' if (ds.status.values == 0).all() else 'some runs diverged'}")
-    for r in range(ds.sizes["run"]):
-        if int(ds.status.values[r]) != 0:
-            continue
-        for v in ds.data_vars:
-            if "time" in ds[v].dims:
+    for g in batch.groups:
+        # a batch of several compositions: a run has the channels of its own composition (NaN in the others)
+        own = [c[0] for c in g.composition.channels() if c[0] in ds.data_vars]
+        for r in np.asarray(g.run_index, int):
+            if int(ds.status.values[r]) != 0:
+                continue
+            for v in own:
                 assert np.isfinite(ds[v].values[:, r]).all(), f"run {r} is ok but {v} is not finite"
-        if "position" in ds:
-            assert np.linalg.norm(ds.position.values[:, r], axis=-1).max() <= POSITION_BOUND_M
+            if "position" in ds:
+                assert np.linalg.norm(ds.position.values[:, r], axis=-1).max() <= POSITION_BOUND_M
 
 
 def _metrics(s, ds) -> None:
-    if s.paper == "002":
-        from quadswarm.analysis.metrics002 import preset_metrics
-        preset_metrics(ds, rpm_min=s.vehicle.rpm_min, rpm_max=s.vehicle.rpm_max, eps=s.metrics.epsilons[0],
-                       goal=np.asarray(s.leader.goal))
-    else:
-        from quadswarm.analysis.metrics import run_metrics
-        run_metrics(ds, pairs=s.formation.adjacent_pairs, d_star=s.formation.adjacent_distance,
-                    epsilons=s.metrics.epsilons, velocity_epsilon=s.metrics.velocity_epsilon)
+    from quadswarm.analysis.metrics import run_metrics
+    from quadswarm.pipeline import metric_options
+    run_metrics(ds, **metric_options(s))
 
 
 @pytest.fixture(scope="module")
@@ -225,14 +223,14 @@ def _small_limits():
         yield
 
 
-# the comparison simulates 24 runs per example: fewer examples there; the MINCO one only loads
-EXAMPLES = {"paper-000-feasibility": 450, "paper-000-comparison": 250, "paper-002-open": 450,
-            "paper-002-forest": 650}
+# the comparison simulates 36 runs per example: fewer examples there; the MINCO ones only load
+EXAMPLES = {"paper-000-feasibility": 400, "paper-000-comparison": 150, "paper-002-open": 400,
+            "paper-002-forest": 400}
 
 
 @pytest.mark.parametrize("name", builtin_names())
 def test_mutated_scenarios_load_or_refuse_cleanly_and_ok_runs_are_finite(name, fuzz_dir):
-    @settings(FUZZ, max_examples=EXAMPLES.get(name, 300) * SCALE)
+    @settings(FUZZ, max_examples=EXAMPLES.get(name, 150) * SCALE)
     @given(st.data())
     def check(data):
         d, _ = data.draw(mutated(name), label="mutation")
@@ -253,7 +251,9 @@ def test_mutated_scenarios_load_or_refuse_cleanly_and_ok_runs_are_finite(name, f
     n = sum(OUTCOMES.values())
     assert OUTCOMES["refused at load"] >= 0.2 * n, OUTCOMES
     simulated = sum(v for k, v in OUTCOMES.items() if k.startswith("simulated"))
-    assert simulated >= 0.2 * n or name == "paper-002-forest", OUTCOMES
+    minco = getattr(load_scenario(name).leader, "kind", "") == "minco"
+    # half the examples are plausible and about a third of those survive the extreme scalings: >= 15 %
+    assert simulated >= 0.15 * n or minco, OUTCOMES
     print(f"{name}: {dict(OUTCOMES)}")
 
 

@@ -12,9 +12,9 @@ import re
 import numpy as np
 import pytest
 
+from quadswarm.analysis.certificates import certify, fly_gains, initial_psi
 from quadswarm.cli import main
-from quadswarm.reproduce002 import _initial_psi, certify
-from quadswarm.scenarios.builder002 import build_runs_002
+from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.loader import load_scenario
 
 
@@ -38,7 +38,7 @@ def test_select_fails_28_when_the_initial_attitude_error_exceeds_omega1(select_o
     code, out = select_output
     assert code == 0
     s = load_scenario("paper-002-open")
-    psi0 = _initial_psi(build_runs_002(s))
+    psi0 = initial_psi(build_run_set(s).groups[0])
     om = s.certificates.Omega1
     assert psi0.max() > om                      # the premise: this start is outside the certified domain
     sec = _selection_section(out)
@@ -60,7 +60,7 @@ def test_select_verdict_agrees_with_the_presets_certificate():
     cert = certify(s, select=True)
     sel_failed = {c["condition"] for c in cert["selected"]["check"]["failed"]}
     assert "(28) Psi0<=Omega1" in sel_failed and not cert["selected"]["ok"]
-    for c in cert["presets"].values():
+    for c in cert["runs"].values():
         assert "(28) Psi0<=Omega1" in {f["condition"] for f in c["theorem2"]["failed"]}
 
 
@@ -90,19 +90,21 @@ def test_selected_gains_are_the_certified_ones(select_output):
 
 # ----------------------------------------------------------------------------- item: flying the gains
 def _own_flight(s, gains: dict, duration: float = 5.0):
-    """The scenario with ``gains`` as its only preset, simulated here (not through fly_gains)."""
+    """The scenario with ``gains`` as its only run, simulated here (not through fly_gains)."""
     from quadswarm.scenarios.loader import with_overrides
     from quadswarm.sim.runner import simulate
 
-    s2 = with_overrides(s, {"controller.presets.mine": {k: gains[k] for k in ("kp", "kv", "kR", "kw")},
-                            "controller.run_presets": ["mine"], "simulation.duration": duration,
+    s2 = with_overrides(s, {"batch": None, "position_law": {"law": "distributed-formation", "kp": gains["kp"],
+                                                            "kv": gains["kv"]},
+                            "attitude_law.kR": gains["kR"], "attitude_law.kw": gains["kw"],
+                            "simulation.duration": duration,
                             "simulation.record_rate_hz": 1.0 / s.simulation.dt,
                             "simulation.record": ["rotor_command_raw", "attitude_error_psi"]})
-    ds = simulate(build_runs_002(s2))
+    ds = simulate(build_run_set(s2))
     w = ds.rotor_command_raw.values[:, 0]                                   # (T, N+1, 4) rpm
     controlled = [i for i in range(w.shape[1]) if np.any(w[:, i] != 0.0)]
     w = w[:, controlled]
-    sat = float(np.mean((w < s.vehicle.rpm_min) | (w > s.vehicle.rpm_max)))
+    sat = float(np.mean((w < s.actuation.rpm_min) | (w > s.actuation.rpm_max)))
     psi = ds.attitude_error_psi.values[:, 0]
     k = np.flatnonzero((psi > 1.0).any(axis=1))
     return sat, (float(ds.time.values[k[0]]) if k.size else None), float(np.nanmax(psi))
@@ -126,7 +128,7 @@ def test_select_states_saturation_and_the_flip_of_the_certified_gains(select_out
 
 
 def test_report_subsection_lists_the_flight():
-    from quadswarm.reproduce002 import _flight_section, fly_gains
+    from quadswarm.reproduce.paper002 import _flight_section
 
     s = load_scenario("paper-002-open")
     sel = certify(s, select=True)["selected"]

@@ -92,14 +92,13 @@ def test_huge_paper002_follower_count(tmp_path, capsys):
 @pytest.mark.parametrize("path,value,field", [
     (("simulation", "dt"), 1e-300, "simulation.dt"),                         # 3.6e303 steps
     (("simulation", "dt"), 1e-10, "simulation.dt"),                          # 2e11 steps x 5 agents
-    (("comparison", "monte_carlo", "draws"), 10**9, "comparison.monte_carlo.draws"),
-    (("comparison", "ranges"), [[0, k + 1] for k in range(2000)], "comparison.ranges"),
+    (("batch", 1, "draws", "count"), 10**6, "batch[1].draws.count"),         # 1.2e7 runs
+    (("batch", 1, "axes", 2), {"name": "range", "field": "initial.range",
+                               "values": [[0, k + 1] for k in range(20000)]}, "batch[1].axes[2].values"),
 ])
 def test_work_and_run_counts_beyond_the_limits(tmp_path, capsys, path, value, field):
-    name = "paper-000-comparison" if path[0] == "comparison" else "paper-000-feasibility"
+    name = "paper-000-comparison" if path[0] == "batch" else "paper-000-feasibility"
     d = mutated(name, path, value)
-    if path[-1] == "ranges":
-        d["comparison"]["special_sets"] = {}
     expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), field)
 
 
@@ -151,10 +150,12 @@ def test_very_long_strings_and_huge_integers(tmp_path, capsys):
     d["vehicle"]["m" * 1_000_000] = 1.0
     expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), "vehicle.mmmm")
     p = tmp_path / "s.yaml"
-    p.write_text(builtin_text("paper-000-feasibility").replace("p: 4,", "p: " + "4" * 6000 + ",", 1))
+    text = builtin_text("paper-000-feasibility")
+    assert text.count("\n  p: 4\n") == 1
+    p.write_text(text.replace("\n  p: 4\n", "\n  p: " + "4" * 6000 + "\n", 1))   # beyond Python's 4300 digits
     expect_exit_2(capsys, run_argv(p, tmp_path), "scenario")
-    p.write_text(builtin_text("paper-000-feasibility").replace("p: 4,", "p: " + "3" * 3000 + ",", 1))  # odd
-    expect_exit_2(capsys, run_argv(p, tmp_path), "coordination.fixed_time.p")
+    p.write_text(text.replace("\n  p: 4\n", "\n  p: " + "3" * 3000 + "\n", 1))   # an odd p of 3000 digits
+    expect_exit_2(capsys, run_argv(p, tmp_path), "coordination.p")
 
 
 def test_alias_bomb_and_recursive_alias(tmp_path, capsys):
@@ -193,8 +194,8 @@ def test_allow_large_lets_a_large_but_possible_run_set_through():
         with pytest.raises(ConfigError) as e:
             load_scenario("paper-000-comparison")
         # the paper's own sizes: any of the fields that set them may be named
-        assert e.value.field in ("comparison.ranges", "comparison.monte_carlo.draws", "simulation.record_rate_hz",
-                                 "simulation.duration")
+        assert e.value.field.startswith("batch[") or e.value.field in ("simulation.record_rate_hz",
+                                                                       "simulation.duration")
         load_scenario("paper-000-comparison", allow_large=True)
     with limits.override(agent_steps=1e3):
         with pytest.raises(ConfigError):
@@ -209,34 +210,39 @@ def test_allow_large_flag_on_the_cli(capsys):
         assert main(["bounds", "paper-000-feasibility", "--allow-large"]) == 0
 
 
-def test_the_estimate_matches_a_simulated_recording():
-    """Records: samples x runs x agents x channels x dtype size, counted from a real result."""
+@pytest.mark.parametrize("name,record", [("paper-000-feasibility", ["position", "thrust"]),
+                                         ("paper-002-open", ["position", "rotation", "rotor_speed"])])
+def test_the_estimate_matches_a_simulated_recording(name, record):
+    """Records: samples x runs x agents x channels x dtype size, counted from a real result; the
+    state: the composition's columns plus the signal bus."""
     from quadswarm import limits
     from quadswarm.scenarios import build_run_set
     from quadswarm.scenarios.loader import load_scenario, with_overrides
+    from quadswarm.signals import N_BUS
     from quadswarm.sim.runner import simulate
 
-    s = with_overrides(load_scenario("paper-000-feasibility"), {"simulation.duration": 0.1,
-                                                               "simulation.record": ["position", "thrust"]})
-    ds = simulate(build_run_set(s))
+    s = with_overrides(load_scenario(name), {"simulation.duration": 0.1, "simulation.record": record,
+                                             "simulation.extend_to_plan_s": None})
+    batch = build_run_set(s)
+    ds = simulate(batch)
     e = limits.estimate(s)
-    channels = sum(int(ds[v].size // (ds.sizes["time"] * ds.sizes["run"] * ds.sizes["agent"]))
-                   for v in ("position", "thrust"))
-    assert e.samples == ds.sizes["time"] and e.channels == channels
+    channels = sum(int(ds[v].size // (ds.sizes["time"] * ds.sizes["run"] * ds.sizes["agent"])) for v in record)
+    assert e.runs == ds.sizes["run"] and e.samples == ds.sizes["time"] and e.channels == channels
     assert e.record_bytes == 2 * ds.sizes["time"] * ds.sizes["run"] * ds.sizes["agent"] * channels * 8
     assert e.graph_bytes == 3 * ds.sizes["agent"] ** 2 * 8
-    assert e.agent_steps == ds.sizes["agent"] * round(0.1 / s.simulation.dt)
+    assert e.state_bytes == 3 * ds.sizes["run"] * ds.sizes["agent"] * (batch.groups[0].composition.n_state + N_BUS) * 8
+    assert e.agent_steps == ds.sizes["run"] * ds.sizes["agent"] * round(0.1 / s.simulation.dt)
 
 
-def test_channel_widths_are_the_models():
+def test_count_runs_is_the_batch_size_without_building_it():
     from quadswarm import limits
-    from quadswarm.sim import flatness_formation, hierarchical
-    from quadswarm.vehicles import rigid_body
+    from quadswarm.scenarios.loader import load_scenario
+    from quadswarm.sweep import n_runs_of
 
-    for paper, mod in (("000", hierarchical), ("002", flatness_formation)):
-        widths = {k: w for k, (_, w) in {**mod.STATE_CHANNELS, **mod.DIAG_CHANNELS}.items()}
-        assert limits.CHANNEL_WIDTHS[paper] == widths
-    assert limits.STATE_COLUMNS == {"000": hierarchical.N_STATE, "002": rigid_body.N_STATE}
+    for name, expected in (("paper-000-comparison", 3 * 3 * 4 + 3 * 4 * 100), ("methods-on-rigid-body", 4),
+                           ("paper-000-feasibility", 1)):
+        s = load_scenario(name)
+        assert limits.count_runs(s)[0] == n_runs_of(s) == expected
 
 
 def test_graph_refuses_a_dense_matrix_that_cannot_fit_before_allocating():

@@ -7,7 +7,6 @@ names the field and the constraint).
 from __future__ import annotations
 
 import argparse
-import math
 import sys
 from pathlib import Path
 
@@ -19,10 +18,22 @@ EXIT_OK, EXIT_FAIL, EXIT_CONFIG = 0, 1, 2
 
 def _cmd_list(args: argparse.Namespace) -> int:
     from .scenarios.loader import builtin_names, load_scenario
+    groups: dict[str, list] = {}
     for name in builtin_names():
         s = load_scenario(name)
-        desc = " ".join(s.description.split())
-        print(f"{name:28s} paper {s.paper}  {desc[:90]}")
+        groups.setdefault(s.category, []).append(s)
+    for cat in sorted(groups, key=lambda c: (c != "paper reproduction", c)):
+        print(f"{cat}:")
+        for s in groups[cat]:
+            comp = f"{s.coordination.protocol} + {s.position_law.law} + {s.attitude_law.law} on {s.vehicle.model}"
+            if s.batch:
+                axes = sorted({a.name for b in s.batch for a in b.axes} | ({"draw"} if any(b.draws for b in s.batch)
+                                                                           else set()))
+                comp = f"batch over {', '.join(axes)}; base: {comp}"
+            print(f"  {s.name:34s} {comp}")
+            desc = " ".join(s.description.split())
+            if desc:
+                print(f"  {'':34s} {desc[:100]}")
     return EXIT_OK
 
 
@@ -33,87 +44,100 @@ def _cmd_show(args: argparse.Namespace) -> int:
 
 
 def _load(args: argparse.Namespace, runs_in_memory: int | None = None):
-    """The scenario of ``args.scenario`` with its ``--set`` overrides, checked against the size limits."""
+    """The scenario of ``args.scenario`` with its ``--set``/``--draws``/``--only`` changes, checked against
+    the size limits (:mod:`quadswarm.limits`)."""
+    from . import limits
+    from .scenarios.batching import restrict, with_draws
     from .scenarios.loader import load_scenario, parse_override, with_overrides
     sets = getattr(args, "set", None) or []
     big = bool(getattr(args, "allow_large", False))
     # the file alone may be large where its overrides make it small: its size is checked with them
-    s = load_scenario(args.scenario, allow_large=big or bool(sets), runs_in_memory=runs_in_memory)
+    changed = bool(sets) or getattr(args, "draws", None) is not None or bool(getattr(args, "only", None))
+    s = load_scenario(args.scenario, allow_large=big or changed, runs_in_memory=runs_in_memory)
     if sets:
-        s = with_overrides(s, dict(parse_override(t) for t in sets), allow_large=big, runs_in_memory=runs_in_memory)
+        s = with_overrides(s, dict(parse_override(t) for t in sets), allow_large=True)
+    if getattr(args, "draws", None) is not None:
+        if args.draws < 0:
+            raise ConfigError("--draws", f"must be >= 0, got {args.draws}")
+        s = with_draws(s, args.draws)
+    only: dict[str, list[str]] = {}
+    for t in getattr(args, "only", None) or []:
+        if "=" not in t:
+            raise ConfigError("--only", f"expected AXIS=LABEL[,LABEL...], got {t!r}")
+        k, v = t.split("=", 1)
+        only.setdefault(k.strip(), []).extend(x.strip() for x in v.split(","))
+    if only:
+        s = restrict(s, **only)
+    limits.check(s, allow_large=big, runs_in_memory=runs_in_memory)
     return s
 
 
-def _require_paper(s, paper: str, command: str, other: str) -> None:
-    if s.paper != paper:
-        raise ConfigError("scenario", f"{s.name} is a paper-{s.paper} scenario; `{command}` is for paper {paper} "
-                          f"(use `quadswarm {other}` instead)")
+def _run_label(ds, r: int) -> str:
+    parts = []
+    skip = ("run", "draw", "composition", "kernel")
+    extra = [k for k, c in ds.coords.items() if c.dims == ("run",) and k not in skip]
+    for c in extra:
+        v = str(ds[c].values[r])
+        if v and v not in parts:
+            parts.append(v)
+    if "draw" in ds.coords and int(ds.draw.values[r]) >= 0:
+        parts.append(f"draw {int(ds.draw.values[r])}")
+    return ", ".join(parts) or "-"
 
 
 def _report_status(ds) -> int:
-    from .sim.engine import STATUS_NAMES
-    bad = [int(r) for r in ds.run.values if int(ds.status.values[r]) != 0]
+    from .sim.status import status_name
+    bad = [r for r in range(ds.sizes["run"]) if int(ds.status.values[r]) != 0]
     for r in bad:
-        labels = ", ".join(str(ds[c].values[r]) or "-" for c in ("protocol", "preset", "range") if c in ds.coords)
-        print(f"warning: run {r} ({labels}): "
-              f"{STATUS_NAMES[int(ds.status.values[r])]} at t = {float(ds.status_time.values[r]):.3f} s, "
+        print(f"warning: run {int(ds.run.values[r])} ({_run_label(ds, r)}): "
+              f"{status_name(int(ds.status.values[r]))} at t = {float(ds.status_time.values[r]):.3f} s, "
               f"agent {int(ds.status_agent.values[r])}", file=sys.stderr)
     return len(bad)
 
 
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, float):
+        if v != v:
+            return "nan"
+        if v in (float("inf"), float("-inf")):
+            return "never" if v > 0 else "-inf"
+        return f"{v:.4g}"
+    return str(v)
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
-    from .reproduce import run_scenario
+    from .pipeline import run
     s = _load(args)
     out = Path(args.out)
-    ds, metrics = run_scenario(s, out, progress=not args.quiet, figures=not args.no_figures)
+    ds, summary = run(s, out, progress=not args.quiet, figures=not args.no_figures, strict=args.strict)
     n_bad = _report_status(ds)
     print(f"wrote {out / 'result.nc'} and {out / 'metrics.json'} ({ds.sizes['run']} run(s), "
           f"{ds.sizes['time']} samples)")
-    if s.paper == "002":
-        def num(m: dict, key: str, fmt: str, scale: float = 1.0, unit: str = "") -> str:
-            v = m.get(key)
-            return "n/a (not recorded)" if v is None else f"{scale * v:{fmt}}{unit}"
-
-        for name, m in metrics["presets"].items():
-            st = m.get("formation_settle_time_s")
-            settle = "n/a" if st is None else "never" if math.isinf(st) else f"{st:.2f} s"
-            print(f"  {name}: final formation error {num(m, 'final_formation_error_m', '.3g', unit=' m')}, settles "
-                  f"(0.05 m) at {settle}, min distance {num(m, 'min_pairwise_distance_m', '.3f', unit=' m')}, "
-                  f"motor saturation {num(m, 'motor_saturation_fraction', '.2f', 100.0, ' %')}")
-    elif ds.sizes["run"] == 1:
-        m = metrics[0]
-        for k in ("convergence_time_s@0.05", "velocity_consensus_time_s", "final_formation_error_m", "max_tilt_deg"):
-            if k in m:
-                print(f"  {k}: {m[k]:.4g}")
+    keys = ("convergence_time_s@0.05", "formation_time_s@0.05", "final_formation_error_m", "min_pairwise_distance_m",
+            "motor_saturation_fraction", "max_tilt_deg")
+    runs = summary["runs"]
+    for m in runs[:20]:
+        vals = ", ".join(f"{k} {_fmt(m[k])}" for k in keys if k in m)
+        print(f"  run {m['run']} ({_run_label(ds, runs.index(m))}): {vals}")
+    if len(runs) > 20:
+        print(f"  ... {len(runs) - 20} more runs in {out / 'metrics.json'}")
     return EXIT_FAIL if n_bad == ds.sizes["run"] else EXIT_OK
 
 
-PAPERS = ("paper-000", "paper-002")
-
-
 def _cmd_reproduce(args: argparse.Namespace) -> int:
-    from .reproduce import reproduce_paper000, write_report
-    from .reproduce002 import reproduce_paper002
-    out = Path(args.out)
-    papers = args.papers or list(PAPERS)
-    for p in papers:
-        if p not in PAPERS:
-            raise ConfigError("PAPER", f"unknown paper {p!r}; choose from {list(PAPERS)}")
-    sections = []
-    for p in papers:
-        if p == "paper-000":
-            sections.append(reproduce_paper000(out, draws=args.draws, progress=not args.quiet, quiet=args.quiet))
-        else:
-            sections.append(reproduce_paper002(out, progress=not args.quiet, quiet=args.quiet))
-    path = write_report(out, sections)
+    from .reproduce import reproduce
+    path = reproduce(Path(args.out), args.sections or None, draws=args.draws, progress=not args.quiet,
+                     quiet=args.quiet)
     print(f"wrote {path}")
     return EXIT_OK
 
 
 def _cmd_gains(args: argparse.Namespace) -> int:
-    from .reproduce002 import certificate_text, certify
+    from .analysis.certificates import certificate_text, certify, require_certifiable
     s = _load(args)
-    _require_paper(s, "002", "gains", "bounds")
+    require_certifiable(s)
     cert = certify(s, select=args.select)
     print(f"Theorem 1-2 certificates (paper 002, Algorithm 1) for {s.name}:")
     print(certificate_text(cert))
@@ -125,7 +149,7 @@ def _cmd_gains(args: argparse.Namespace) -> int:
         print(f"\nselected gains (Algorithm 1): kp={sel['kp']:.4g} kv={sel['kv']:.4g} kR={sel['kR']:.4g} "
               f"kw={sel['kw']:.4g} (a={sel['a']:.4g}, Omega1={sel['Omega1']:.3g}); Theorem 2 for this scenario's "
               f"start: {verdict}")
-        from .reproduce002 import flight_text, fly_gains
+        from .analysis.certificates import flight_text, fly_gains
         print(flight_text(fly_gains(s, sel)))
     return EXIT_OK
 
@@ -149,8 +173,10 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
     from .coordination.bounds import fixed_time_bounds, format_bounds
     from .scenarios.loader import topology_of
     s = _load(args)
-    _require_paper(s, "000", "bounds", "gains")
-    ft = s.coordination.fixed_time
+    ft = s.coordination
+    if ft.protocol != "fixed-time":
+        raise ConfigError("coordination.protocol", f"the bounds of Theorems 1-2 are for the fixed-time protocol (8), "
+                          f"got {ft.protocol!r}")
     topo = topology_of(s)
     b = [fixed_time_bounds(topo, ft.alpha1, ft.beta1, ft.alpha2, ft.beta2, ft.p, ft.q, form=f, mapping=ft.mapping)
          for f in ("(15)", "(15')")]
@@ -162,7 +188,7 @@ def _cmd_bounds(args: argparse.Namespace) -> int:
 
 def _cmd_plot(args: argparse.Namespace) -> int:
     from .io.results import read_result
-    from .viz.paper000 import save_paper000_figures
+    from .pipeline import present
     path = Path(args.result)
     if not path.is_file():
         raise ConfigError("RESULT", f"file not found: {path}")
@@ -172,13 +198,7 @@ def _cmd_plot(args: argparse.Namespace) -> int:
         raise ConfigError("RESULT", f"{path} is not a quadswarm result file ({type(e).__name__})") from None
     if "scenario" not in ds.attrs:
         raise ConfigError("RESULT", f"{path} has no 'scenario' attribute: not a quadswarm result file")
-    out = Path(args.out)
-    if str(ds.attrs.get("paper")) == "002":
-        from .viz.paper002 import save_paper002_figures
-        files = save_paper002_figures(ds, out)
-    else:
-        is_batch = bool(ds.sizes.get("run", 1) > 1 and any(str(r) for r in ds.range.values))
-        files = save_paper000_figures(None if is_batch else ds, ds if is_batch else None, out)
+    files = present(ds, Path(args.out))
     for f in files:
         print(f"wrote {f}")
     return EXIT_OK
@@ -186,6 +206,55 @@ def _cmd_plot(args: argparse.Namespace) -> int:
 
 _ALLOW_LARGE = ("run a scenario beyond the size limits (memory: half the available memory; work: 1e11 "
                 "agent-steps; 1e6 runs): see quadswarm.limits")
+
+
+def _cmd_export(args: argparse.Namespace) -> int:
+    from .io.exports import export
+    opts: dict = {"run": args.run}
+    if args.format == "crazyflie":
+        from .io.exports.crazyflie import PROFILES, limits_with
+        agents = None
+        if args.agents:
+            try:
+                agents = [int(a) for a in args.agents.split(",")]
+            except ValueError:
+                raise ConfigError("--agents", f"must be comma-separated agent indices, got {args.agents!r}") from None
+        opts.update(agents=agents, source=args.source, tolerance=args.tolerance, check=not args.no_check,
+                    limits=limits_with(PROFILES["crazyflie-2.x"], args.vmax, args.amax, args.tilt_max_deg))
+    elif args.format == "mcap":
+        opts["distro"] = args.ros_distro
+    elif args.format in ("mp4", "gif"):
+        opts.update(fps=args.fps, seconds=args.seconds, size=args.size, progress=not args.quiet)
+    res = export(Path(args.result), args.format, Path(args.out), **opts)
+    for p in res.paths:
+        print(f"wrote {p}")
+    for n in res.notes:
+        print(f"  {n}")
+    return EXIT_OK
+
+
+def _cmd_view(args: argparse.Namespace) -> int:
+    import os
+    import shutil
+    import subprocess
+    import tempfile
+
+    from .io.exports import require_module
+    from .io.exports.rerun_rrd import export_rerun
+    require_module("rerun", "rerun-sdk", "`quadswarm view`", field="view")
+    viewer = shutil.which("rerun") or shutil.which("rerun", path=str(Path(sys.executable).parent))
+    if viewer is None:
+        raise ConfigError("view", "the rerun viewer executable is not on PATH: pip install 'quadswarm[export]'")
+    if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("view", "no display (DISPLAY / WAYLAND_DISPLAY unset): export a file instead with "
+                          "`quadswarm export RESULT --format rerun --out FILE.rrd` and open it where there is one")
+    from .io.exports import _result
+    ds = _result.load(args.result)
+    path = Path(tempfile.mkdtemp(prefix="quadswarm-view-")) / f"{Path(args.result).parent.name or 'result'}.rrd"
+    export_rerun(ds, path, run=args.run)
+    subprocess.Popen([viewer, str(path)], start_new_session=True)
+    print(f"opened {path} in the rerun viewer")
+    return EXIT_OK
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -204,11 +273,15 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", required=True, help="output directory")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. simulation.duration=5")
     sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
+    sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]",
+                    help="keep only these values of a batch axis, e.g. protocol=fixed-time")
+    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
     sp.add_argument("--no-figures", action="store_true")
+    sp.add_argument("--strict", action="store_true", help="a diverged run is an error (exit 1), nothing is written")
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.set_defaults(fn=_cmd_run)
     sp = sub.add_parser("reproduce", help="reproduce the papers' experiments into a report")
-    sp.add_argument("papers", nargs="*", metavar="PAPER", help="paper-000, paper-002 (default: all)")
+    sp.add_argument("sections", nargs="*", metavar="SECTION", help="paper-000, paper-002, methods (default: all)")
     sp.add_argument("--out", default="out", help="output directory (default: out)")
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
     sp.add_argument("--quiet", action="store_true")
@@ -222,6 +295,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--scheduler", default=None, help="Dask scheduler address (default: a local cluster)")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
     sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
+    sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]", help="keep only these values of an axis")
+    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_sweep)
     sp = sub.add_parser("bounds", help="settling-time bounds of Theorems 1-2 for a scenario")
@@ -229,7 +304,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
     sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
     sp.set_defaults(fn=_cmd_bounds)
-    sp = sub.add_parser("gains", help="Theorem 1-2 certificates of a paper-002 scenario's gains (Algorithm 1)")
+    sp = sub.add_parser("gains", help="paper 002's Theorem 1-2 certificates of a scenario's gains (Algorithm 1)")
     sp.add_argument("scenario")
     sp.add_argument("--select", action="store_true", help="also print gains that pass Theorem 2")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")
@@ -239,6 +314,28 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("result", metavar="RESULT")
     sp.add_argument("--out", required=True)
     sp.set_defaults(fn=_cmd_plot)
+    sp = sub.add_parser("export", help="export a result: crazyflie trajectories, ROS 2 bag (mcap), rerun, mp4, gif")
+    sp.add_argument("result", metavar="RESULT")
+    sp.add_argument("--format", required=True, help="crazyflie | mcap | rerun | mp4 | gif")
+    sp.add_argument("--out", required=True, help="output (directory for crazyflie and mcap, file otherwise)")
+    sp.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    sp.add_argument("--agents", default=None, help="crazyflie: comma-separated agents (default all; 0 = leader)")
+    sp.add_argument("--source", default="auto", help="crazyflie: plan (exact) | path (fitted) | auto (plan if stored)")
+    sp.add_argument("--tolerance", type=float, default=0.01, help="crazyflie: max error of a fitted path, m")
+    sp.add_argument("--vmax", type=float, default=None, help="crazyflie: speed limit, m/s (profile crazyflie-2.x)")
+    sp.add_argument("--amax", type=float, default=None, help="crazyflie: acceleration limit, m/s^2")
+    sp.add_argument("--tilt-max-deg", type=float, default=None, help="crazyflie: tilt limit, deg")
+    sp.add_argument("--no-check", action="store_true", help="crazyflie: skip the memory and limit checks")
+    sp.add_argument("--ros-distro", default="jazzy", help="mcap: message definitions of jazzy | humble")
+    sp.add_argument("--fps", type=float, default=30.0, help="mp4/gif: frames per second (default 30)")
+    sp.add_argument("--seconds", type=float, default=10.0, help="mp4/gif: video length at most, s (default 10)")
+    sp.add_argument("--size", default="960x720", help="mp4/gif: WIDTHxHEIGHT pixels (default 960x720)")
+    sp.add_argument("--quiet", action="store_true", help="no progress bar")
+    sp.set_defaults(fn=_cmd_export)
+    sp = sub.add_parser("view", help="open a result in the rerun viewer (needs rerun-sdk and a display)")
+    sp.add_argument("result", metavar="RESULT")
+    sp.add_argument("--run", type=int, default=0, help="run index (default 0)")
+    sp.set_defaults(fn=_cmd_view)
     return p
 
 

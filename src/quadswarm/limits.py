@@ -4,9 +4,10 @@ A scenario is a few lines of YAML, but ``topology.followers: 1e9`` or ``simulati
 asks for more memory or time than any machine has.  :func:`estimate` computes, from the
 validated scenario alone (no array is built), what its run set needs:
 
-* **state**: ``runs x agents x state columns x 8 B``, three copies (initial state, the state
-  advanced in place, the batch kernel's layout);
-* **records**: ``samples x runs x agents x channels x dtype size``, twice (the recording and the
+* **state**: ``runs x agents x (state columns + signal-bus columns) x 8 B``, three copies
+  (initial state, the state advanced in place, the batch kernel's layout); the columns are the
+  composition's (:class:`quadswarm.scenarios.build.Composition`);
+* **records**: ``samples x runs x agents x channel columns x dtype size``, twice (the recording and the
   result/metrics arrays derived from it); with ``runs_in_memory`` (a sweep's chunk) only that
   many runs are recorded at once;
 * **graph**: the dense ``(N+1) x (N+1)`` adjacency of :class:`quadswarm.graph.Topology`, 8 B per
@@ -22,7 +23,7 @@ limits (:func:`current_limits`):
 
 and raises :class:`~quadswarm.errors.ConfigError` naming the field that makes it large
 (``topology.followers``, ``simulation.dt``, ``simulation.duration``, ``simulation.record_rate_hz``,
-``comparison.ranges``, ``comparison.monte_carlo.draws``, ``controller.run_presets``), unless
+``batch[b].draws.count``, ``batch[b].axes[k].values``), unless
 ``allow_large`` (CLI ``--allow-large``).  Whatever ``allow_large`` says, a step count that cannot be
 represented exactly (``> 2**53``) and arrays larger than the available memory are refused:
 those cannot run at all.
@@ -40,28 +41,13 @@ from typing import Any
 from .errors import ConfigError
 
 __all__ = ["Estimate", "Limits", "available_memory", "current_limits", "override", "estimate", "check",
-           "check_dense_graph", "CHANNEL_WIDTHS", "STATE_COLUMNS"]
+           "check_dense_graph", "count_runs"]
 
 MEMORY_FRACTION = 0.5
 MAX_AGENT_STEPS = 1e11
 MAX_RUNS = 10**6
 #: the largest step count whose integer value a float represents exactly
 MAX_STEPS_REPRESENTABLE = 2**53
-
-#: recorded channel widths per paper (must equal the models' channel tables: tests/test_limits.py)
-CHANNEL_WIDTHS: dict[str, dict[str, int]] = {
-    "000": {"position": 3, "velocity": 3, "attitude": 3, "attitude_rate": 3, "virtual_position": 3,
-            "virtual_velocity": 3, "position_integral": 3, "attitude_integral": 3, "virtual_acceleration": 3,
-            "virtual_input": 3, "thrust": 1, "attitude_desired": 3, "torque": 3, "reference_position": 3,
-            "leader_velocity": 3},
-    "002": {"position": 3, "velocity": 3, "rotation": 9, "angular_velocity": 3, "rotor_speed": 4,
-            "position_error_local": 3, "velocity_error_local": 3, "attitude_error": 3, "rate_error": 3,
-            "attitude_error_psi": 1, "thrust_vector": 3, "thrust_acceleration": 1, "torque": 3,
-            "rotor_command_raw": 4, "reference_position": 3, "reference_velocity": 3, "thrust": 1,
-            "formation_reference": 3},
-}
-#: state columns per agent (``sim.hierarchical.N_STATE``, ``vehicles.rigid_body.N_STATE``)
-STATE_COLUMNS = {"000": 24, "002": 22}
 
 _STATE_COPIES = 3
 _RECORD_COPIES = 2
@@ -156,20 +142,26 @@ class Estimate:
         return self.runs * self.agents * self.steps
 
 
-def _runs(s: Any) -> tuple[float, str]:
-    if s.paper == "002":
-        return float(len(s.controller.run_presets)), "controller.run_presets"
-    c = s.comparison
-    if c is None:
-        return 1.0, "comparison"
-    det = float(len(c.presets)) * len(c.protocols) * len(c.ranges)
-    mc = float(len(c.monte_carlo.presets)) * len(c.protocols) * len(c.ranges) * float(c.monte_carlo.draws)
-    # the factor furthest above its value in the paper's comparison (4 ranges, 100 draws, 2 x 3 lists)
-    factors = {"comparison.ranges": len(c.ranges) / 4, "comparison.presets": len(c.presets) / 2,
-               "comparison.protocols": len(c.protocols) / 3,
-               "comparison.monte_carlo.draws": float(c.monte_carlo.draws) / 100 if c.monte_carlo.presets else 0.0,
-               "comparison.monte_carlo.presets": len(c.monte_carlo.presets) / 2 if c.monte_carlo.draws else 0.0}
-    return det + mc, max(factors, key=lambda k: factors[k])
+def count_runs(s: Any) -> tuple[float, str]:
+    """Runs of a scenario's batch, counted without building them, and the field that sets the count.
+
+    A block has ``prod(len(axis values)) x max(draws.count, 1)`` runs; the field named is the
+    largest factor (the draw count or the longest axis) of the block with the most runs.
+    """
+    if not s.batch:
+        return 1.0, "batch"
+    total, worst, field = 0.0, -1.0, "batch"
+    for b, block in enumerate(s.batch):
+        factors = {f"batch[{b}].axes[{k}].values": float(len(ax.values)) for k, ax in enumerate(block.axes)}
+        if block.draws is not None:
+            factors[f"batch[{b}].draws.count"] = float(block.draws.count)
+        n = math.prod(factors.values()) if factors else 1.0
+        if block.draws is not None and block.draws.count == 0:
+            n = 0.0
+        total += n
+        if n > worst and factors:
+            worst, field = n, max(factors, key=lambda k: factors[k])
+    return total, field
 
 
 def _gb(b: float) -> str:
@@ -177,31 +169,34 @@ def _gb(b: float) -> str:
 
 
 def estimate(s: Any, *, runs_in_memory: int | None = None) -> Estimate:
-    """Memory and work of the run set of a validated scenario (either paper), nothing allocated.
+    """Memory and work of the run set of a validated scenario, nothing allocated.
 
     Parameters
     ----------
     s
-        A validated scenario (:class:`~quadswarm.scenarios.models.Scenario` or ``Scenario002``).
+        A validated scenario (:func:`quadswarm.scenarios.schema.scenario_model`).
     runs_in_memory
         Runs recorded at once (a sweep's chunk size); default: all runs.
     """
-    paper = "002" if s.paper == "002" else "000"
+    from .scenarios.build import composition_of
+    from .signals import N_BUS
+
+    comp = composition_of(s)
     sim = s.simulation
-    runs, run_field = _runs(s)
+    runs, run_field = count_runs(s)
     mem_runs = runs if runs_in_memory is None else min(runs, float(max(1, runs_in_memory)))
     agents = float(s.topology.followers) + 1.0
     steps = float(sim.duration) / float(sim.dt)                     # finite: pydantic bounds both
     every = max(1.0, round(1.0 / (float(sim.record_rate_hz) * float(sim.dt))))
     samples = math.floor(steps / every) + 1.0 if math.isfinite(steps) else math.inf
-    widths = CHANNEL_WIDTHS[paper]
-    names = list(widths) if sim.record == "all" else list(sim.record)
-    channels = sum(widths.get(n, 3) for n in names)
+    widths = {c[0]: c[3] for c in comp.channels()}
+    names = list(widths) if sim.record == "all" else [n for n in sim.record if n in widths]
+    channels = sum(widths[n] for n in names)
     dtype_bytes = 4 if sim.record_dtype == "float32" else 8
     return Estimate(
         runs=runs, runs_in_memory=mem_runs, agents=agents, steps=steps, samples=samples, channels=channels,
         dtype_bytes=dtype_bytes,
-        state_bytes=_STATE_COPIES * runs * agents * STATE_COLUMNS[paper] * 8.0,
+        state_bytes=_STATE_COPIES * runs * agents * (comp.n_state + N_BUS) * 8.0,
         record_bytes=_RECORD_COPIES * samples * mem_runs * agents * channels * dtype_bytes,
         graph_bytes=_GRAPH_COPIES * agents * agents * 8.0,
         run_field=run_field)

@@ -93,9 +93,11 @@ def test_feedforward_adds_virtual_acceleration():
 
 
 def test_presets_are_the_spec_values():
-    r, lit = TRACKING_PRESETS["repro"], TRACKING_PRESETS["paper-literal"]
+    r, lit, ff = (TRACKING_PRESETS[k] for k in ("repro", "paper-literal", "paper-literal-ff"))
     assert (r.kp, r.ki, r.kd, r.feedforward) == (49.0, 0.0, 14.0, True)
-    assert (lit.kp, lit.ki, lit.kd, lit.feedforward) == (6.0, 5.0, 8.0, True)
+    # the paper's law (22)-(23) has no acceleration feed-forward; paper-literal-ff adds it
+    assert (lit.kp, lit.ki, lit.kd, lit.feedforward) == (6.0, 5.0, 8.0, False)
+    assert (ff.kp, ff.ki, ff.kd, ff.feedforward) == (6.0, 5.0, 8.0, True)
     assert (r.kp_att, r.ki_att, r.kd_att) == (500.0, 300.0, 30.0)
 
 

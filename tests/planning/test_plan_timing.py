@@ -1,4 +1,4 @@
-"""``planning_time_s`` of ``builder002.plan_of`` measures the planner, not numba.
+"""``planning_time_s`` of ``planning.components.plan_minco`` measures the planner, not numba.
 
 A cold start is forced cheaply: the planner's compiled functions are replaced by fresh
 dispatchers without an on-disk cache, so they compile on their first call.  Nothing may compile
@@ -18,7 +18,7 @@ from quadswarm.planning import corridor as corridor_mod
 from quadswarm.planning import leader as leader_mod
 from quadswarm.planning import minco as minco_mod
 from quadswarm.planning import polynomial as polynomial_mod
-from quadswarm.scenarios.builder002 import plan_of
+from quadswarm.planning.components import plan_minco
 from quadswarm.scenarios.loader import load_scenario, with_overrides
 
 #: the penalty kernel (and its helper) was already compiled before the timer, and compiling it
@@ -62,7 +62,7 @@ def test_nothing_compiles_inside_the_timed_planning(monkeypatch):
     forced = _force_cold(monkeypatch)
     assert any(n.endswith("_beta_all_kernel") for n in forced)
     rec = _Compiles()
-    # the timed part of plan_of: the corridor and the optimisation, called through these modules
+    # the timed part of plan_minco: the corridor and the optimisation, called through these modules
     for mod, name in ((corridor_mod, "build_corridor"), (leader_mod, "plan_leader")):
         orig = getattr(mod, name)
 
@@ -76,8 +76,8 @@ def test_nothing_compiles_inside_the_timed_planning(monkeypatch):
         monkeypatch.setattr(mod, name, timed)
     event.register("numba:compile", rec)
     try:
-        first = plan_of(_small_forest())[0]
-        second = plan_of(_small_forest())[0]
+        first = plan_minco(_small_forest()).result
+        second = plan_minco(_small_forest()).result
     finally:
         event.unregister("numba:compile", rec)
     assert rec.seen == [], f"compiled inside the timed planning: {rec.seen}"
@@ -91,14 +91,15 @@ def test_nothing_compiles_inside_the_timed_planning(monkeypatch):
 
 
 def test_compile_time_is_in_the_metrics_and_the_plan_attribute(tmp_path):
-    from quadswarm.reproduce002 import run_scenario_002
+    import json
+
+    from quadswarm import pipeline
 
     s = with_overrides(_small_forest(), {"simulation.duration": 0.05, "simulation.extend_to_plan_s": None,
-                                         "controller.run_presets": ["hummingbird"]})
-    ds, summary, _ = run_scenario_002(s, tmp_path, figures=False)
-    m = summary["presets"]["hummingbird"]
-    assert m["planning_time_s"] > 0.0 and m["planning_compile_time_s"] >= 0.0
-    import json
-    plan = json.loads(ds.attrs["plan"])
-    assert plan["planning_time_s"] == pytest.approx(m["planning_time_s"])
-    assert plan["compile_time_s"] == pytest.approx(m["planning_compile_time_s"])
+                                         "batch": None})
+    ds, summary = pipeline.run(s, tmp_path, figures=False)
+    plan = summary["plan"]
+    assert plan["planning_time_s"] > 0.0 and plan["compile_time_s"] >= 0.0
+    attr = json.loads(ds.attrs["plan"])
+    assert attr["planning_time_s"] == pytest.approx(plan["planning_time_s"])
+    assert attr["compile_time_s"] == pytest.approx(plan["compile_time_s"])

@@ -1,21 +1,20 @@
 """``simulate(progress=True)`` says "compiling (first run only)..." while numba compiles.
 
-A cold path is forced cheaply: the run set's model gets a fresh, uncached integrator (a
-do-nothing function with the integrator's arguments), which numba compiles on its first call;
+A cold path is forced cheaply: the composed kernel's generator (``sim.composed.compiled_model``)
+returns a fresh, uncached integrator (a do-nothing function with the integrator's arguments),
+which numba compiles on its first call;
 on the second call it is compiled already and nothing is said.  Without progress nothing is
 printed either way.
 """
 
 from __future__ import annotations
 
-import dataclasses
-
 import numba
 import pytest
 
-from quadswarm.scenarios.builder import build_runs
+from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.loader import load_scenario, with_overrides
-from quadswarm.sim import runner
+from quadswarm.sim import composed, runner
 
 MESSAGE = "compiling (first run only)..."
 
@@ -28,36 +27,28 @@ def _noop_integrator():
     return numba.njit(cache=False)(integrate)
 
 
-class _WithSpec:
-    """A run set with another compiled model."""
-
-    def __init__(self, rs, spec):
-        self._rs, self.spec = rs, spec
-
-    def __getattr__(self, name):
-        return getattr(self._rs, name)
-
-
 @pytest.fixture
-def cold_runs():
+def cold_runs(monkeypatch):
     s = with_overrides(load_scenario("paper-000-feasibility"), {"simulation.duration": 0.02,
                                                                "simulation.record": ["position"]})
-    rs = build_runs(s)
-    return lambda: _WithSpec(rs, dataclasses.replace(rs.spec, integrate=_noop_integrator(), lanes=None, sampled=None))
+    batch = build_run_set(s)
+    fresh = _noop_integrator()
+    monkeypatch.setattr(composed, "compiled_model", lambda comp: fresh)
+    return lambda: batch
 
 
 def test_the_message_appears_while_compiling_and_only_then(cold_runs, capsys):
     runs = cold_runs()
-    runner.simulate(runs, progress=True)
+    runner.simulate(runs, progress=True, kernel="composed")
     err = capsys.readouterr().err
     assert MESSAGE in err
     assert err.count(MESSAGE) == 1
-    runner.simulate(runs, progress=True)          # compiled now: silent
+    runner.simulate(runs, progress=True, kernel="composed")          # compiled now: silent
     assert MESSAGE not in capsys.readouterr().err
 
 
 def test_no_message_without_progress(cold_runs, capsys):
-    runner.simulate(cold_runs(), progress=False)
+    runner.simulate(cold_runs(), progress=False, kernel="composed")
     captured = capsys.readouterr()
     assert MESSAGE not in captured.err and MESSAGE not in captured.out
 

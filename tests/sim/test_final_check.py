@@ -58,8 +58,7 @@ def test_a_paper002_run_with_nan_diagnostics_is_not_ok():
     s = load_scenario("paper-002-open")
     offs = [list(o) for o in s.formation.offsets]
     offs[1][1] = 1e300
-    s = with_overrides(s, {"formation.offsets": offs, "simulation.duration": 0.05,
-                           "controller.run_presets": ["hummingbird"]})
+    s = with_overrides(s, {"formation.offsets": offs, "simulation.duration": 0.05, "batch": None})
     ds = simulate(build_run_set(s))
     assert np.isfinite(ds.position.values).all()
     assert int(ds.status.values[0]) == engine.DIVERGED_RECORD_NONFINITE

@@ -1,4 +1,4 @@
-"""Table 2 of paper 000 and the acceptance criteria of spec 000 Sec. 11 / 13.1.
+"""Table 2 of paper 000 and the acceptance criteria of docs/paper-000.md ("Acceptance criteria").
 
 Pure functions of per-run metrics (:func:`quadswarm.analysis.metrics.run_metrics`), so the
 criteria can be tested on synthetic tables as well as on real results.  Metric values may be
@@ -17,7 +17,7 @@ import numpy as np
 
 from ..io.jsonfmt import as_float
 
-__all__ = ["PAPER_TABLE2", "RANGES", "table2_rows", "table2_csv", "monte_carlo_stats",
+__all__ = ["PAPER_TABLE2", "RANGES", "table2_rows", "table2_csv", "monte_carlo_stats", "monte_carlo_csv", "csv_text",
            "criteria_comparison", "criterion_feasibility"]
 
 RANGES = ("(0,2)", "(3,5)", "(5,10)", "(10,20)")
@@ -110,7 +110,7 @@ def _get(rows: Sequence[dict], protocol: str, preset: str, rng: str, field: str 
 
 def criteria_comparison(rows: Sequence[dict], mc: Sequence[dict], per_draw: Sequence[dict] = (),
                         preset: str = "repro", key: str = KEY) -> list[dict]:
-    """Criteria 1-3 of spec 000 Sec. 11 (with the 13.1 corrections) for one preset.
+    """Criteria 1-3 of docs/paper-000.md ("Acceptance criteria") for one preset.
 
     Evaluated on the deterministic sets and on the Monte-Carlo means; per draw only
     "T_c < 4 s" (criterion 1) and "fixed-time faster than finite-time" (criterion 3).
@@ -167,7 +167,7 @@ def criterion_feasibility(m: dict) -> dict:
     """Criterion 4: virtual-velocity consensus within 2 s and formation within 3 s (Sec. 5.1 run).
 
     The formation time is the settling time of ``max_i ||p_i - p_0 - r_i||`` at 0.05 m
-    (spec 13.1 item 11); the adjacent-distance settling time is reported beside it.
+    (docs/paper-000.md); the adjacent-distance settling time is reported beside it.
     """
     tv = as_float(m.get("velocity_consensus_time_s", math.inf))
     tf = as_float(m.get("formation_time_s@0.05", math.inf))
@@ -177,3 +177,20 @@ def criterion_feasibility(m: dict) -> dict:
             "passed": bool(ok),
             "detail": f"velocity consensus {_fmt(tv)} s, formation error settles (0.05 m) at {_fmt(tf)} s, "
                       f"adjacent distances at {_fmt(ta)} s"}
+
+
+def csv_text(rows: list[dict], columns: list[str]) -> str:
+    """CSV of ``rows`` (dicts) with ``columns``: floats to 3 decimals, ``inf`` spelt out."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(columns)
+    for r in rows:
+        w.writerow([(f"{r[c]:.3f}" if isinstance(r[c], float) and math.isfinite(r[c]) else
+                     ("inf" if isinstance(r[c], float) and math.isinf(r[c]) else r[c])) for c in columns])
+    return buf.getvalue()
+
+
+def monte_carlo_csv(mc: list[dict]) -> str:
+    """CSV of :func:`quadswarm.analysis.table2.monte_carlo_stats` rows."""
+    return csv_text(mc, ["preset", "protocol", "range", "draws", "not_converged", "mean_s", "sd_s", "min_s", "max_s",
+                     "mean_converged_s"])

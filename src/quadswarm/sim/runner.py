@@ -1,19 +1,23 @@
-"""Run a batched simulation and label its recording.
+"""Run a batch and label its recording.
 
-Python decides, the kernel computes: this module sets up arrays, calls the model's
-compiled integrator in chunks (so a progress bar can advance), and wraps the decimated
-recording in an :class:`xarray.Dataset` with dimensions ``(time, run, agent, ...)``.
+Python decides, the kernel computes: this module picks a kernel for every group of a batch
+(:class:`~quadswarm.scenarios.build.Batch`), sets up arrays, calls the compiled kernel in chunks
+(so a progress bar can advance) and wraps the decimated recordings in one
+:class:`xarray.Dataset` with dimensions ``(time, run, agent, ...)``, the runs in batch order.
 
-A run set (``scenarios.builder.RunSet`` for paper 000, ``scenarios.builder002.RunSet002``
-for paper 002) provides ``scenario``, ``x0 (R, N+1, S)``, ``spec`` (a :class:`ModelSpec`),
-``model_tuple()``, ``labels()`` (per-run coordinates) and ``extra_vars()``.
+Kernel choice (:func:`kernel_of`, ``simulation.backend``):
+
+* ``auto`` -- the paper-000 composition runs on its specialised kernels
+  (:mod:`quadswarm.sim.paper000_kernels`: ``sampled`` for a digital controller, ``lanes`` for
+  batches of at least 8 runs, else ``hierarchical``); every other composition on the composed
+  reference engine (:mod:`quadswarm.sim.composed`);
+* ``reference`` -- the composed engine for every composition (the oracle of agreement tests).
 """
 
 from __future__ import annotations
 
 import json
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,35 +25,37 @@ import numpy as np
 import xarray as xr
 
 from .. import __version__
-from . import engine
+from ..errors import ConfigError
 from .compile_notice import compile_notice
+from .status import DIVERGED_POSITION, DIVERGED_RECORD_NONFINITE, RUNNING, STATUS_NAMES
 
-__all__ = ["ModelSpec", "simulate", "channel_layout", "check_recording", "POSITION_BOUND_M"]
+__all__ = ["simulate", "kernel_of", "ModelSpec", "channel_layout", "check_recording", "classify_runs",
+           "POSITION_BOUND_M"]
 
 #: extra dimension names of a channel by its width
 _DIMS = {3: ("axis",), 4: ("rotor",), 9: ("row", "col")}
+#: per-run parameters stored in the result, by section
+_PARAM_SECTIONS = ("coordination", "position_law", "attitude_law", "actuation", "vehicle")
 
 
 @dataclass(frozen=True)
 class ModelSpec:
-    """What the runner needs to know about a compiled model."""
+    """What the runner needs to know about a compiled per-run model (:mod:`quadswarm.sim.engine`)."""
 
     name: str
-    integrate: Callable
+    integrate: Any
     n_state: int
     n_diag: int
     n_held: int
-    n_work: Callable[[int], int]           # scratch size from the number of agents
+    n_work: Any                            # scratch size from the number of agents
     state_channels: dict[str, tuple[int, int]]
     diag_channels: dict[str, tuple[int, int]]
     units: dict[str, str] = field(default_factory=dict)
     axis_labels: dict[str, list[str]] = field(default_factory=dict)
-    lanes: Callable | None = None          # optional run-vectorised batch kernel (see hierarchical_lanes)
-    sampled: Callable | None = None        # optional sampled-controller kernel (see hierarchical_sampled)
 
 
 def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, int, int]]:
-    """``(name, first column, width)`` of every recorded channel, in recording order."""
+    """``(name, first column, width)`` of every recorded channel of a :class:`ModelSpec`, in recording order."""
     all_names = list(spec.state_channels) + list(spec.diag_channels)
     chosen = all_names if names == "all" else [n for n in all_names if n in names]
     out = []
@@ -63,107 +69,346 @@ def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, i
     return out
 
 
-def _steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
+def steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
+    """``(n_total, rec_every)``: steps of the horizon (a multiple of the recording period) and the period."""
     n = int(round(duration / dt))
     every = max(1, int(round(1.0 / (rate_hz * dt))))
     if every > n:
-        from ..errors import ConfigError
         raise ConfigError("simulation.record_rate_hz", f"the recording period {every * dt:g} s exceeds the "
                           f"duration {duration:g} s")
-    # make the horizon a multiple of the recording period so the final state is recorded
     n = int(math.ceil(n / every) * every)
     return n, every
 
 
-def simulate(runs: Any, *, progress: bool = False, chunks: int = 50, lanes_min_runs: int = 8) -> xr.Dataset:
-    """Simulate every run of ``runs`` in one compiled batch.
+def kernel_of(rs) -> str:
+    """``"sampled" | "lanes" | "hierarchical" | "composed"`` for a run set (module docstring)."""
+    from .paper000_kernels import LANES_MIN_RUNS, eligible
+    sim = rs.simulation
+    fast = sim.backend == "auto" and not eligible(rs.composition, rs.runs[0].scenario)
+    if sim.controller == "sampled":
+        if not fast:
+            raise ConfigError("simulation.controller", "'sampled' needs the paper-000 composition and backend auto")
+        return "sampled"
+    if not fast:
+        return "composed"
+    ctrl_every = 1 if sim.control_rate_hz is None else max(1, int(round(1.0 / (sim.control_rate_hz * sim.dt))))
+    return "lanes" if (rs.n_runs >= LANES_MIN_RUNS and ctrl_every == 1) else "hierarchical"
 
-    Parameters
-    ----------
-    runs
-        A run set (see module docstring).
-    progress
-        Show a progress bar (tqdm) over the time horizon, and say ``compiling (first run only)...``
-        on stderr while numba compiles (:mod:`quadswarm.sim.compile_notice`).
-    chunks
-        Number of kernel calls the horizon is split into (only affects the progress bar).
-    lanes_min_runs
-        Batches of at least this many runs use the model's run-vectorised kernel when it has
-        one (paper 000 with a continuous-time controller); the result is the same to rounding.
 
-    Returns
-    -------
-    xarray.Dataset
-        Recorded channels with dims ``(time, run, agent, ...)``, per-run labels and
-        ``status``, ``status_time``, ``status_agent``; attributes ``scenario`` (resolved,
-        JSON) and ``quadswarm_version``.
-    """
-    s = runs.scenario
-    spec: ModelSpec = runs.spec
-    sim = s.simulation
+def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], set[str]]:
+    """Recorded channels ``(name, column in [state | diagnostics], width, unit, labels)`` and derived ones."""
+    comp_ch = rs.composition.channels()
+    want = rs.simulation.record
+    names = [c[0] for c in comp_ch]
+    if want != "all":
+        unknown = [n for n in want if n not in names]
+        if unknown:
+            raise ConfigError("simulation.record", f"{', '.join(map(repr, unknown))} is not recorded by this "
+                              f"composition; available: {', '.join(names)}")
+        if not want:
+            raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
+    chosen = [c for c in comp_ch if want == "all" or c[0] in want]
+    derived: set[str] = set()
+    if kernel == "composed":
+        n_state = rs.composition.n_state
+        return [(n, (c if kind == "state" else n_state + c), w, u, lab) for n, kind, c, w, u, lab in chosen], derived
+    from .hierarchical import SPEC
+    out = []
+    for n, _kind, _c, w, u, lab in chosen:
+        if n in SPEC.state_channels:
+            out.append((n, SPEC.state_channels[n][0], w, u, lab))
+        elif n in SPEC.diag_channels:
+            out.append((n, SPEC.n_state + SPEC.diag_channels[n][0], w, u, lab))
+        else:
+            derived.add(n)
+    return out, derived
+
+
+KERNELS = ("sampled", "lanes", "hierarchical", "composed")
+
+
+def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = None) -> xr.Dataset:
+    sim = rs.simulation
     dt = sim.dt
-    n_total, rec_every = _steps(sim.duration, dt, sim.record_rate_hz)
+    n_total, rec_every = steps(sim.duration, dt, sim.record_rate_hz)
     ctrl_every = 1 if sim.control_rate_hz is None else max(1, int(round(1.0 / (sim.control_rate_hz * dt))))
     if ctrl_every > n_total:
-        from ..errors import ConfigError
         raise ConfigError("simulation.control_rate_hz", f"the controller period {ctrl_every * dt:g} s exceeds the "
                           f"duration {sim.duration:g} s")
-    layout = channel_layout(spec, sim.record)
-    chan_idx = np.concatenate([np.arange(c, c + w) for _, c, w in layout]).astype(np.int64)
+    auto = kernel_of(rs)
+    if kernel is None:
+        kernel = auto
+    elif kernel not in KERNELS:
+        raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
+    elif kernel != "composed" and auto == "composed":
+        raise ValueError(f"kernel {kernel!r} cannot run this composition (only 'composed' can)")
+    elif (kernel == "sampled") != (auto == "sampled"):
+        raise ValueError("the sampled controller runs on the 'sampled' kernel only, and only it runs the sampled one")
+    layout, derived = _channels(rs, kernel)
+    chan_idx = (np.concatenate([np.arange(c, c + w) for _, c, w, _, _ in layout]).astype(np.int64) if layout
+                else np.zeros(0, np.int64))
     dtype = np.float32 if sim.record_dtype == "float32" else np.float64
-    n_runs, n_agents = runs.x0.shape[0], runs.x0.shape[1]
+    n_runs, n_agents = rs.n_runs, rs.n_agents
     n_rec = n_total // rec_every + 1
     rec = np.full((n_rec, n_runs, n_agents, chan_idx.size), np.nan, dtype=dtype)
-    model = runs.model_tuple()
-    x = runs.x0.copy()
+    x = rs.x0.copy()
     status = np.zeros(n_runs, dtype=np.int64)
     status_time = np.full(n_runs, np.nan)
     status_agent = np.full(n_runs, -1, dtype=np.int64)
     bounds = np.linspace(0, n_total, min(chunks, n_total) + 1).round().astype(int)
     bar = None
+    name = rs.scenario.name
     if progress:
         from tqdm import tqdm
-        # the batch kernel advances the bar by fractions of steps (groups of runs in turn): show whole steps
-        bar = tqdm(total=n_total, unit="step", desc=f"{s.name} ({n_runs} runs)", leave=False,
+        bar = tqdm(total=n_total, unit="step", desc=f"{name} ({n_runs} runs)", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
-    n_work = spec.n_work(n_agents)
     with compile_notice(progress, bar):
-        if getattr(sim, "controller", "continuous") == "sampled":
-            if spec.sampled is None:
-                from ..errors import ConfigError
-                raise ConfigError("simulation.controller", f"'sampled' is not available for the {spec.name} model")
-            spec.sampled(runs, x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
-                         status_agent, bar)
-        elif spec.lanes is not None and ctrl_every == 1 and n_runs >= lanes_min_runs:
-            # batched paper-000 runs: the kernel vectorised over runs
-            spec.lanes(runs, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent,
-                       bar)
+        if kernel in ("sampled", "lanes"):
+            from . import paper000_kernels as K
+            v = K.view(rs)
+            if kernel == "sampled":
+                from .hierarchical_sampled import run_sampled
+                run_sampled(v, x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
+                            status_agent, bar)
+            else:
+                from .hierarchical_lanes import run_lanes
+                run_lanes(v, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent, bar)
         else:
-            held = np.zeros((n_runs, n_agents, max(spec.n_held, 1)))  # zero-order hold, persists across chunks
+            if kernel == "hierarchical":
+                from . import paper000_kernels as K
+                from .hierarchical import SPEC
+                model = K.model_tuple(K.view(rs))
+                integrate, n_diag, n_held, n_work = SPEC.integrate, SPEC.n_diag, SPEC.n_held, SPEC.n_work(n_agents)
+            else:
+                from ..signals import N_BUS
+                from .composed import N_HELD, compiled_model, work_size
+                integrate = compiled_model(rs.composition)
+                model = _composed_model(rs)
+                n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
+            held = np.zeros((n_runs, n_agents, max(n_held, 1)))  # zero-order hold, persists across chunks
             for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-                spec.integrate(model, x, held, spec.n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every,
-                               ctrl_every, chan_idx, rec, status, status_time, status_agent)
+                integrate(model, x, held, n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every, ctrl_every,
+                          chan_idx, rec, status, status_time, status_agent)
                 if bar is not None:
                     bar.update(int(s1 - s0))
     if bar is not None:
         bar.close()
     check_recording(rec, layout, rec_every * dt, status, status_time, status_agent)
-    return _to_dataset(runs, spec, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent)
+    classify_runs(rec, layout, rec_every * dt, rs, status, status_time, status_agent)
+    ds = _to_dataset(rs, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent, kernel)
+    return _add_derived(ds, rs, derived)
+
+
+def _composed_model(rs) -> tuple:
+    indptr, indices, weights = rs.topology.csr()
+    off = rs.composition.offsets
+    lay = np.array([off["coordinate"], off["position"], off["attitude"], off["actuate"]], dtype=np.int64)
+    p = rs.params
+    c = np.ascontiguousarray
+    return (rs.leader.breaks, rs.leader.coeffs, c(rs.h_breaks), c(rs.h_coeffs), c(rs.yaw), indptr, indices,
+            weights, c(p["coordinate"]), c(p["position"]), c(p["attitude"]), c(p["actuate"]), c(p["vehicle"]), lay,
+            c(rs.limits))
+
+
+def _add_derived(ds: xr.Dataset, rs, derived: set[str]) -> xr.Dataset:
+    """Channels the paper-000 kernels do not record but the composition defines (constant formation)."""
+    if "formation_reference" in derived:
+        h = np.broadcast_to(rs.h_coeffs[:, 0, :, 0], (ds.sizes["time"], rs.n_runs, rs.n_agents, 3))
+        ds["formation_reference"] = (("time", "run", "agent", "axis"), h.astype(float).copy())
+        ds["formation_reference"].attrs["units"] = "m"
+    if "reference_velocity" in derived:
+        t = ds.time.values
+        v = rs.leader(t, order=1)[1]                                   # (T, 3): constant offsets add nothing
+        ds["reference_velocity"] = (("time", "run", "agent", "axis"),
+                                    np.broadcast_to(v[:, None, None, :], (t.size, rs.n_runs, rs.n_agents, 3)).copy())
+        ds["reference_velocity"].attrs["units"] = "m/s"
+    return ds
+
+
+def _param_vars(rs) -> dict:
+    out: dict[str, Any] = {}
+    for sec in _PARAM_SECTIONS:
+        blocks = [getattr(sp.scenario, sec) for sp in rs.runs]
+        for name, value in blocks[0].model_dump().items():
+            if isinstance(value, bool) or not isinstance(value, int | float):
+                continue
+            vals = [getattr(b, name, np.nan) for b in blocks]
+            try:
+                out[f"{sec}.{name}"] = (("run",), np.asarray(vals, float))
+            except (TypeError, ValueError):
+                continue
+    return out
+
+
+def _to_dataset(rs, rec: np.ndarray, layout, n_rec: int, rec_dt: float, status, status_time, status_agent,
+                kernel: str) -> xr.Dataset:
+    n_runs, n_agents = rs.n_runs, rs.n_agents
+    data: dict[str, Any] = {}
+    col = 0
+    units, comps = {}, {}
+    for name, _, w, unit, labels in layout:
+        block = rec[..., col:col + w]
+        col += w
+        if w == 1:
+            data[name] = (("time", "run", "agent"), block[..., 0])
+        else:
+            dims = _DIMS[w]
+            shape = block.shape[:3] + ((3, 3) if w == 9 else (w,))
+            data[name] = (("time", "run", "agent", *dims), block.reshape(shape))
+        units[name] = unit
+        if labels:
+            comps[name] = ", ".join(labels)
+    data["status"] = (("run",), status.copy())
+    data["status_time"] = (("run",), status_time.copy())
+    data["status_agent"] = (("run",), status_agent.copy())
+    data["formation_offset"] = (("run", "agent", "axis"),
+                                np.broadcast_to(rs.h_coeffs[:, 0, :, 0], (n_runs, n_agents, 3)).copy())
+    data.update(_param_vars(rs))
+    coords: dict[str, Any] = {"time": np.arange(n_rec) * rec_dt, "run": rs.run_index.copy(),
+                              "agent": np.arange(n_agents), "axis": ["x", "y", "z"]}
+    if any(w == 4 for _, _, w, _, _ in layout):
+        coords["rotor"] = np.arange(4)
+    if any(w == 9 for _, _, w, _, _ in layout):
+        coords["row"] = np.arange(3)
+        coords["col"] = np.arange(3)
+    for k, v in rs.labels().items():
+        coords[k] = ("run", v)
+    names = rs.composition.names
+    coords["composition"] = ("run", np.array([" ".join(f"{st}={names[st]}" for st in
+                                                       ("coordinate", "position", "attitude", "actuate", "vehicle"))
+                                              for _ in range(n_runs)]))
+    coords["kernel"] = ("run", np.array([kernel] * n_runs))
+    ds = xr.Dataset(data, coords=coords)
+    for k, u in units.items():
+        ds[k].attrs["units"] = u
+    for k, lab in comps.items():
+        ds[k].attrs["components"] = lab
+    ds["status_time"].attrs["units"] = "s"
+    ds["formation_offset"].attrs["units"] = "m"
+    return ds
+
+
+def _plan_vars_attrs(batch) -> tuple[dict, dict]:
+    """The leader and formation plans (piecewise polynomials) and the obstacle map of the first group."""
+    rs = next((g for g in batch.groups if g.plan.result is not None), batch.groups[0])
+    lp = rs.plan
+    vars_ = {"plan_breaks": (("plan_piece_edge",), rs.leader.breaks.copy()),
+             "plan_coeffs": (("plan_piece", "axis", "plan_power"), rs.leader.coeffs.copy()),
+             "formation_breaks": (("formation_piece_edge",), rs.h_breaks.copy()),
+             "formation_coeffs": (("agent", "formation_piece", "axis", "formation_power"), rs.h_coeffs.copy())}
+    attrs: dict[str, Any] = {"obstacles": json.dumps(np.asarray(lp.cylinders).tolist())}
+    if lp.corridor is not None:
+        attrs["corridor_path"] = json.dumps(lp.corridor.path.tolist())
+        attrs["corridor_polytopes"] = json.dumps([h.tolist() for h in lp.corridor.polytopes])
+        attrs["corridor_inflation_m"] = float(rs.runs[0].scenario.leader.corridor.inflation)
+    if lp.result is not None:
+        p = lp.result
+        attrs["plan"] = json.dumps({"duration_s": p.total_duration, "pieces": int(len(p.durations)),
+                                    "converged": p.converged, "iterations": p.iterations,
+                                    "evaluations": p.evaluations, "message": p.message, "cost": p.cost,
+                                    "planning_time_s": p.planning_time_s, "compile_time_s": lp.compile_time_s,
+                                    "cost_terms": p.cost_terms})
+    return vars_, attrs
+
+
+def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
+    """Datasets of several groups along ``run``, in batch order (a channel absent from a group is NaN there)."""
+    if len(parts) == 1:
+        return parts[0]
+    ref: dict[str, xr.DataArray] = {}
+    for ds in parts:
+        for k in ds.data_vars:
+            ref.setdefault(k, ds[k])
+    filled = []
+    for ds in parts:
+        ds = ds.copy()
+        for k, r in ref.items():
+            if k in ds.data_vars:
+                continue
+            for d in r.dims:
+                if d not in ds.dims and d in r.coords:
+                    ds = ds.assign_coords({d: r[d].values})
+            shape = tuple(ds.sizes[d] if d in ds.sizes else r.sizes[d] for d in r.dims)
+            ds[k] = (r.dims, np.full(shape, np.nan))
+            ds[k].attrs.update(r.attrs)
+        filled.append(ds)
+    return xr.concat(filled, dim="run", join="outer").sortby("run")
+
+
+def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | None = None,
+             strict: bool = False) -> xr.Dataset:
+    """Simulate every run of a batch (or of one run set) and return the labelled recording.
+
+    Parameters
+    ----------
+    runs
+        A :class:`~quadswarm.scenarios.build.Batch` (``quadswarm.scenarios.build_run_set``) or one
+        :class:`~quadswarm.scenarios.build.RunSet`.
+    progress
+        Show a progress bar (tqdm) over the time horizon.
+    chunks
+        Number of kernel calls the horizon is split into (only affects the progress bar).
+    kernel
+        Force a kernel (``"lanes"``, ``"hierarchical"``, ``"composed"``) instead of :func:`kernel_of`'s
+        choice, for agreement tests and benchmarks.
+    strict
+        Raise :class:`~quadswarm.errors.DivergenceError` (naming the first failed run, its agent and
+        time) instead of returning a result in which some run diverged.
+
+    Returns
+    -------
+    xarray.Dataset
+        Recorded channels with dims ``(time, run, agent, ...)``, per-run labels (``protocol,
+        preset, range, draw``, batch axes, ``composition``, ``kernel``), per-run parameters
+        (``position_law.kp``, ...), ``status``, ``status_time``, ``status_agent``; the plans
+        (``plan_*``, ``formation_*``); attributes ``scenario`` (the scenario as given, JSON),
+        ``quadswarm_version``, ``status_codes`` and, for a planned leader, the plan summary,
+        obstacle map and corridor.
+    """
+    from ..scenarios.build import Batch
+    batch = runs if isinstance(runs, Batch) else Batch(scenario=runs.scenario, groups=(runs,), runs=runs.runs)
+    s = batch.scenario
+    parts = [_simulate_group(g, progress=progress, chunks=chunks, kernel=kernel) for g in batch.groups]
+    ds = _concat(parts)   # groups with different horizons: the shorter ones are NaN at the end
+    if strict and (ds.status.values != 0).any():
+        from ..errors import DivergenceError
+        from .status import status_name
+        k = int(np.flatnonzero(ds.status.values != 0)[0])
+        n_bad = int((ds.status.values != 0).sum())
+        run, agent, when = int(ds.run.values[k]), int(ds.status_agent.values[k]), float(ds.status_time.values[k])
+        raise DivergenceError(f"{n_bad} of {ds.sizes['run']} runs diverged; first: run {run}, "
+                              f"{status_name(int(ds.status.values[k]))} at t = {when:.3f} s, agent {agent}",
+                              run=run, agent=agent, time=when)
+    vars_, attrs = _plan_vars_attrs(batch)
+    for k, v in vars_.items():
+        ds[k] = v
+    g0 = batch.groups[0]
+    ds.attrs.update({
+        "title": f"quadswarm result: {s.name}",
+        "scenario": json.dumps(s.model_dump(mode="json")),
+        "scenario_name": s.name,
+        "quadswarm_version": __version__,
+        "dt_s": g0.simulation.dt,
+        "record_dt_s": float(ds.time.values[1] - ds.time.values[0]) if ds.sizes["time"] > 1 else g0.simulation.dt,
+        "status_codes": json.dumps(STATUS_NAMES),
+        **attrs,
+    })
+    return ds
 
 
 #: |position| (m) beyond which a run the kernel reported ok is marked diverged (``check_recording``)
 POSITION_BOUND_M = 1e6
 
 
-def check_recording(rec: np.ndarray, layout: list[tuple[str, int, int]], rec_dt: float, status: np.ndarray,
+def check_recording(rec: np.ndarray, layout: list[tuple], rec_dt: float, status: np.ndarray,
                     status_time: np.ndarray, status_agent: np.ndarray, *,
                     position_bound: float = POSITION_BOUND_M, block: int = 256) -> np.ndarray:
     """Mark runs the kernel reported ok whose recording is not a valid flight (in place).
 
     The kernels check the *state* for finiteness (and model bounds) at every step; this final
     check covers what they do not see: a non-finite value in any recorded channel (diagnostics
-    included, or a float32 overflow) -> ``engine.DIVERGED_RECORD_NONFINITE``, and a position of
-    norm above ``position_bound`` -> ``engine.DIVERGED_POSITION``, with the time and agent of the
+    included, or a float32 overflow) -> ``DIVERGED_RECORD_NONFINITE``, and a position of
+    norm above ``position_bound`` -> ``DIVERGED_POSITION``, with the time and agent of the
     first such sample (non-finite first when both occur in the same sample).
 
     Parameters
@@ -171,7 +416,7 @@ def check_recording(rec: np.ndarray, layout: list[tuple[str, int, int]], rec_dt:
     rec : (T, R, A, C) float
         The recording (``NaN`` where a diverged run stopped; only ok runs are examined).
     layout
-        ``(name, column, width)`` of the channels in ``rec``'s last axis (:func:`channel_layout`).
+        ``(name, column, width, ...)`` of the channels in ``rec``'s last axis.
     rec_dt
         Sampling period of ``rec``, s.
     status, status_time, status_agent : (R,)
@@ -186,12 +431,12 @@ def check_recording(rec: np.ndarray, layout: list[tuple[str, int, int]], rec_dt:
     (R,) bool
         The runs marked now.
     """
-    ok = status == engine.RUNNING
+    ok = status == RUNNING
     found = np.zeros(status.shape, bool)
     if rec.size == 0 or not ok.any():
         return found
     pos, col = None, 0
-    for name, _, w in layout:
+    for name, _, w, *_ in layout:
         if name == "position":
             pos = slice(col, col + w)
         col += w
@@ -205,63 +450,84 @@ def check_recording(rec: np.ndarray, layout: list[tuple[str, int, int]], rec_dt:
             for r in np.flatnonzero(hit.any(axis=(0, 2))):
                 k = int(np.argmax(hit[:, r].any(axis=-1)))
                 a = int(np.argmax(hit[k, r]))
-                status[r] = engine.DIVERGED_RECORD_NONFINITE if nonfinite[k, r, a] else engine.DIVERGED_POSITION
+                status[r] = DIVERGED_RECORD_NONFINITE if nonfinite[k, r, a] else DIVERGED_POSITION
                 status_time[r] = (k0 + k) * rec_dt
                 status_agent[r] = a
                 found[r] = True
     return found
 
 
-def _to_dataset(runs, spec: ModelSpec, rec: np.ndarray, layout, n_rec: int, rec_dt: float,
-                status, status_time, status_agent) -> xr.Dataset:
-    s = runs.scenario
-    n_runs, n_agents = runs.x0.shape[0], runs.x0.shape[1]
-    data: dict[str, Any] = {}
-    col = 0
-    for name, _, w in layout:
-        block = rec[..., col:col + w]
+def _channel_slices(layout) -> dict[str, slice]:
+    out, col = {}, 0
+    for name, _, w, *_ in layout:
+        out[name] = slice(col, col + w)
         col += w
-        if w == 1:
-            data[name] = (("time", "run", "agent"), block[..., 0])
-        else:
-            dims = _DIMS[w]
-            shape = block.shape[:3] + ((3, 3) if w == 9 else (w,))
-            data[name] = (("time", "run", "agent", *dims), block.reshape(shape))
-    data["status"] = (("run",), status.copy())
-    data["status_time"] = (("run",), status_time.copy())
-    data["status_agent"] = (("run",), status_agent.copy())
-    data.update(runs.extra_vars())
-    coords: dict[str, Any] = {
-        "time": np.arange(n_rec) * rec_dt,
-        "run": np.arange(n_runs),
-        "agent": np.arange(n_agents),
-        "axis": ["x", "y", "z"],
-    }
-    if any(w == 4 for _, _, w in layout):
-        coords["rotor"] = np.arange(4)
-    if any(w == 9 for _, _, w in layout):
-        coords["row"] = np.arange(3)
-        coords["col"] = np.arange(3)
-    for k, v in runs.labels().items():
-        coords[k] = ("run", v)
-    ds = xr.Dataset(data, coords=coords)
-    ds.attrs.update({
-        "title": f"quadswarm result: {s.name}",
-        "scenario": json.dumps(s.model_dump(mode="json")),
-        "scenario_name": s.name,
-        "paper": s.paper,
-        "model": spec.name,
-        "quadswarm_version": __version__,
-        "dt_s": s.simulation.dt,
-        "record_dt_s": rec_dt,
-        "status_codes": json.dumps(engine.STATUS_NAMES),
-    })
-    if hasattr(runs, "extra_attrs"):
-        ds.attrs.update(runs.extra_attrs())
-    for k, u in spec.units.items():
-        if k in ds:
-            ds[k].attrs["units"] = u
-    for k, lab in spec.axis_labels.items():
-        if k in ds:
-            ds[k].attrs["components"] = ", ".join(lab)
-    return ds
+    return out
+
+
+def _first_lasting(mask: np.ndarray, n_min: int) -> tuple[int, int] | None:
+    """First ``(sample, agent)`` at which ``mask (T, A)`` has been true for ``n_min`` consecutive samples."""
+    if not mask.any():
+        return None
+    k = np.arange(mask.shape[0])[:, None]
+    last_false = np.maximum.accumulate(np.where(mask, -1, k), axis=0)     # (T, A) latest sample with mask false
+    hit = (k - last_false) >= max(n_min, 1)                               # run length up to and including k
+    rows = np.flatnonzero(hit.any(axis=1))
+    if not rows.size:
+        return None
+    return int(rows[0]), int(np.argmax(hit[rows[0]]))
+
+
+def classify_runs(rec: np.ndarray, layout: list[tuple], rec_dt: float, rs, status: np.ndarray,
+                  status_time: np.ndarray, status_agent: np.ndarray) -> np.ndarray:
+    """Failures the kernels do not stop a run for, found in the recording of the runs still ``ok`` (in place).
+
+    With the limits of ``simulation.divergence`` (docs/architecture.md, "Run status"):
+
+    * ``DIVERGED_ATTITUDE_LOST`` -- the attitude error ``Psi`` (``attitude_error_psi``) above 1
+      (more than 90 deg from the commanded attitude) for ``attitude_loss_s`` or longer;
+    * ``DIVERGED_SATURATION`` -- every rotor command of a vehicle (``rotor_command_raw``) outside
+      ``[rpm_min, rpm_max]`` for ``saturation_s`` or longer;
+    * ``DIVERGED_FORMATION`` -- the formation error ``||(p_i - p_0) - h_i*||`` above ``formation_error_m``
+      (``position``, ``reference_position``).
+
+    The time is when the condition became lasting (s), the agent the first one that met it.
+    Returns the ``(R,)`` runs marked now.
+    """
+    from .status import DIVERGED_ATTITUDE_LOST, DIVERGED_FORMATION, DIVERGED_SATURATION
+    div = rs.simulation.divergence
+    ch = _channel_slices(layout)
+    found = np.zeros(status.shape, bool)
+    ok = status == RUNNING
+    if rec.size == 0 or not ok.any():
+        return found
+    t_samples = lambda s: max(1, int(math.ceil(s / rec_dt - 1e-9)) + 1)  # noqa: E731 - samples spanning s
+    with np.errstate(invalid="ignore", over="ignore"):
+        for r in np.flatnonzero(ok):
+            events = []
+            if "attitude_error_psi" in ch and div.attitude_loss_s is not None:
+                psi = rec[:, r, :, ch["attitude_error_psi"]][..., 0]
+                hit = _first_lasting(psi > 1.0, t_samples(div.attitude_loss_s))
+                if hit is not None:
+                    events.append((hit[0], hit[1], DIVERGED_ATTITUDE_LOST))
+            if "rotor_command_raw" in ch and div.saturation_s is not None:
+                lo = rs.params["actuate"][r][4]
+                hi = rs.params["actuate"][r][5]
+                w = rec[:, r, :, ch["rotor_command_raw"]]
+                active = (w != 0.0).any(axis=0).any(axis=-1)                   # agents with commands
+                sat = ((w < lo) | (w > hi)).all(axis=-1) & active[None, :]
+                hit = _first_lasting(sat, t_samples(div.saturation_s))
+                if hit is not None:
+                    events.append((hit[0], hit[1], DIVERGED_SATURATION))
+            if "position" in ch and "reference_position" in ch and div.formation_error_m is not None:
+                p = rec[:, r, :, ch["position"]].astype(float)
+                ref = rec[:, r, :, ch["reference_position"]].astype(float)
+                e = np.linalg.norm((p[:, 1:] - p[:, :1]) - (ref[:, 1:] - ref[:, :1]), axis=-1)
+                hit = _first_lasting(e > div.formation_error_m, 1)
+                if hit is not None:
+                    events.append((hit[0], hit[1] + 1, DIVERGED_FORMATION))
+            if events:
+                k, a, code = min(events)
+                status[r], status_time[r], status_agent[r] = code, k * rec_dt, a
+                found[r] = True
+    return found

@@ -1,11 +1,12 @@
-"""Figures of paper 002 (differential-flatness distributed formation control), drawn from results.
+"""Flight figures: tracking errors, formation error, distances, rotors, attitude error, paths and map
+(paper 002's figures), for results with rotation matrices (:mod:`quadswarm.viz.figure_sets`).
 
-Every function reads a result :class:`xarray.Dataset` of the paper-002 model (as returned by
+Every function reads a result :class:`xarray.Dataset` (as returned by
 :func:`quadswarm.io.results.read_result` or :func:`quadswarm.sim.runner.simulate`) and returns
 a :class:`matplotlib.figure.Figure` built without :mod:`matplotlib.pyplot` (no global state;
 PNGs are rendered by Agg, constrained layout). Nothing is re-simulated.
 
-Figures and the files :func:`save_paper002_figures` writes (``<preset>`` is the ``preset``
+Figures and the files :func:`save_flight_figures` writes (``<preset>`` is the ``preset``
 label of each run, ``<prefix>`` the optional file-name prefix):
 
 * :func:`fig3_errors`: Fig. 3, local errors ``e_p`` (a) and ``e_v`` (b) of eq. (17) of each
@@ -42,7 +43,7 @@ import xarray as xr
 from matplotlib.figure import Figure
 from matplotlib.lines import Line2D
 
-from ..analysis.metrics002 import formation_error_002
+from ..analysis.metrics import formation_error
 from .style import finite_or_nan, new_figure, protocol_color, save_figure
 
 __all__ = [
@@ -60,7 +61,7 @@ __all__ = [
     "fig_rotors",
     "fig_attitude_error",
     "fig_paths_xy",
-    "save_paper002_figures",
+    "save_flight_figures",
 ]
 
 #: The leader in the paper's figures (blue).
@@ -107,12 +108,18 @@ def _scenario(ds: xr.Dataset) -> dict:
 
 
 def run_labels(ds: xr.Dataset) -> list[str]:
-    """One label per run: the ``preset`` coordinate (``run<k>`` without it), made unique."""
+    """One label per run, made unique: the ``preset`` coordinate, or else the first other batch label
+    that names the runs (``method``, ...), or ``run<k>``."""
     n = ds.sizes["run"]
-    if "preset" in ds.coords or "preset" in ds:
-        raw = [str(v) for v in np.asarray(ds["preset"].values).reshape(-1)]
-    else:
-        raw = [f"run{k}" for k in range(n)]
+    skip = ("run", "draw", "composition", "kernel", "range")
+    cands = ["preset"] + [k for k, c in ds.coords.items() if c.dims == ("run",) and k not in skip + ("preset",)]
+    raw = [f"run{k}" for k in range(n)]
+    for c in cands:
+        if c in ds.coords:
+            vals = [str(v) for v in np.asarray(ds[c].values).reshape(-1)]
+            if all(vals):
+                raw = vals
+                break
     out = []
     for k, lab in enumerate(raw):
         lab = lab or f"run{k}"
@@ -154,7 +161,8 @@ def _status_note(ds: xr.Dataset, r: int) -> str:
 
 def _gains_note(ds: xr.Dataset, r: int) -> str:
     parts = []
-    for name, sym in (("gain_kp", "k_p"), ("gain_kv", "k_v"), ("gain_kR", "k_R"), ("gain_kw", r"k_\omega")):
+    for name, sym in (("position_law.kp", "k_p"), ("position_law.kv", "k_v"), ("attitude_law.kR", "k_R"),
+                      ("attitude_law.kw", r"k_\omega")):
         if name in ds:
             v = float(ds[name].values[r])
             if math.isfinite(v):
@@ -185,7 +193,7 @@ def _missing(ax, what: str) -> None:
 
 
 def _rpm_limits(ds: xr.Dataset) -> tuple[float | None, float | None]:
-    v = _scenario(ds).get("vehicle") or {}
+    v = _scenario(ds).get("actuation") or {}
     lo, hi = v.get("rpm_min"), v.get("rpm_max")
     return (None if lo is None else float(lo)), (None if hi is None else float(hi))
 
@@ -253,7 +261,7 @@ def fig_formation_error(ds: xr.Dataset, *, threshold: float = FORMATION_THRESHOL
                         log: bool = True) -> Figure:
     """Formation error ``max_i ||p_i - p_0 - h_i*||`` (m) vs time, one line per run/preset.
 
-    The line data is exactly :func:`quadswarm.analysis.metrics002.formation_error_002`
+    The line data is exactly :func:`quadswarm.analysis.metrics.formation_error`
     (non-finite samples as NaN), in run order; ``threshold`` is drawn dashed.
     """
     t = ds.time.values
@@ -266,7 +274,7 @@ def fig_formation_error(ds: xr.Dataset, *, threshold: float = FORMATION_THRESHOL
         drawn = False
     else:
         with np.errstate(invalid="ignore", over="ignore"):
-            fe = finite_or_nan(formation_error_002(ds))
+            fe = finite_or_nan(formation_error(ds.position, ds.reference_position))
         drawn = True
     if drawn:
         for r, lab in enumerate(labels):
@@ -539,7 +547,7 @@ def _draw_map(ax, ds: xr.Dataset) -> None:
 
 def fig_clearance(ds: xr.Dataset) -> Figure:
     """Obstacle clearance over time per preset: leader to the inflated cylinders, followers to the raw ones."""
-    from ..analysis.metrics002 import clearance_series
+    from ..analysis.clearance import clearance_series
     fig = new_figure(10.0, 4.2)
     ax = fig.add_subplot()
     if "obstacles" not in ds.attrs:
@@ -568,7 +576,7 @@ def fig_clearance(ds: xr.Dataset) -> Figure:
 # saving
 # --------------------------------------------------------------------------------------
 
-def save_paper002_figures(ds: xr.Dataset, out_dir: str | Path, *, prefix: str = "", dpi: int = 120,
+def save_flight_figures(ds: xr.Dataset, out_dir: str | Path, *, prefix: str = "", dpi: int = 120,
                           runs: Sequence[int | str] | None = None, **kwargs: Any) -> list[Path]:
     """Write the paper-002 figures of ``ds`` as PNG into ``out_dir`` and return their paths.
 
@@ -581,7 +589,7 @@ def save_paper002_figures(ds: xr.Dataset, out_dir: str | Path, *, prefix: str = 
     ``prefix``.  Further keyword arguments are accepted for forward compatibility and ignored.
     """
     if kwargs:
-        warnings.warn(f"save_paper002_figures: ignoring unsupported options {sorted(kwargs)}",
+        warnings.warn(f"save_flight_figures: ignoring unsupported options {sorted(kwargs)}",
                       stacklevel=2)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
