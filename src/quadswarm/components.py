@@ -50,6 +50,7 @@ against this contract.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import inspect
 from collections.abc import Callable
@@ -232,7 +233,9 @@ def registry_version() -> int:
     return _VERSION[0]
 
 
+@functools.cache
 def _fn_source(f: Any) -> str:
+    """Source text of a stage function (tokenising it costs ~2 ms: cached per function object)."""
     py = getattr(f, "py_func", f)
     try:
         return inspect.getsource(py)

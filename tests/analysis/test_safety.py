@@ -53,3 +53,42 @@ def test_non_finite_samples_are_ignored_and_an_empty_run_is_nan():
     got = closest_approach(t, p, np.zeros_like(p))
     assert got["distance"][0] == pytest.approx(1.0)
     assert np.isnan(got["distance"][1]) and tuple(got["pair"][1]) == (-1, -1)
+
+
+def test_many_pairs_and_runs_agree_with_a_dense_scipy_hermite_search(monkeypatch):
+    """7 agents (21 pairs) in 3 runs on smooth random paths sampled at 10 Hz: the closest approach of
+    every run equals the minimum of scipy's CubicHermiteSpline of each pair's relative position on
+    a grid of 400 points per interval, within that grid's error (0.5 max f'' (h/800)^2 for the distance
+    f = |d|, f'' <= max|d''| + max|d'|^2 / f, computed from the spline), with the same pair; processing
+    the pairs one at a time gives the same bits."""
+    from scipy.interpolate import CubicHermiteSpline
+
+    from quadswarm.analysis import safety
+
+    rng = np.random.default_rng(7)
+    t = np.arange(0.0, 3.0001, 0.1)
+    n_runs, n_agents = 3, 7
+    amp, w, ph = rng.uniform(0.5, 2.0, (3, n_runs, n_agents, 3)), rng.uniform(0.5, 3.0, (n_runs, n_agents, 3)), \
+        rng.uniform(0, 2 * np.pi, (n_runs, n_agents, 3))
+    arg = w[None] * t[:, None, None, None] + ph[None]
+    p = amp[0][None] * np.sin(arg) + amp[1][None] * 0.3
+    v = amp[0][None] * w[None] * np.cos(arg)
+    got = closest_approach(t, p, v)
+    fine = np.linspace(t[0], t[-1], 400 * (t.size - 1) + 1)
+    for r in range(n_runs):
+        best, best_pair, err = np.inf, None, 0.0
+        for a in range(n_agents):
+            for b in range(a + 1, n_agents):
+                spl = CubicHermiteSpline(t, p[:, r, a] - p[:, r, b], v[:, r, a] - v[:, r, b])
+                dmin = np.linalg.norm(spl(fine), axis=-1).min()
+                if dmin < best:
+                    best, best_pair = dmin, (a, b)
+                    curv = (np.linalg.norm(spl(fine, 2), axis=-1).max()
+                            + np.linalg.norm(spl(fine, 1), axis=-1).max() ** 2 / dmin)
+                    err = 0.5 * curv * ((fine[1] - fine[0]) / 2) ** 2
+        assert best - err - 1e-12 <= got["distance"][r] <= best + 1e-12
+        assert tuple(got["pair"][r]) == best_pair
+    monkeypatch.setattr(safety, "PAIR_CHUNK_BYTES", 1)
+    one_by_one = closest_approach(t, p, v)
+    for k in got:
+        np.testing.assert_array_equal(got[k], one_by_one[k])

@@ -92,7 +92,10 @@ def test_sampled_settling_times_match_the_continuous_loop():
                  preset=["repro"])
     s = with_overrides(s, {"simulation.record": ["position"]})
     a = simulate(build_run_set(s))
-    b = simulate(build_run_set(with_overrides(s, {"simulation.controller": "sampled", "simulation.dt": 0.001})))
+    # float64 records for the sampled loop as in the other tests of this file (each record dtype is a
+    # compiled kernel of its own); float32 rounding (2e-6 m at 24 m) is far below the tolerances
+    b = simulate(build_run_set(with_overrides(s, {"simulation.controller": "sampled", "simulation.dt": 0.001,
+                                                  "simulation.record_dtype": "float64"})))
     ma = run_metrics(a, pairs=s.formation.adjacent_pairs, d_star=1.0)
     mb = run_metrics(b, pairs=s.formation.adjacent_pairs, d_star=1.0)
     for x, y in zip(ma, mb, strict=True):
@@ -104,7 +107,8 @@ def test_sampled_settling_times_match_the_continuous_loop():
 def test_sampled_kernel_reports_divergence_per_run():
     s = restrict(with_draws(load_scenario("paper-000-comparison"), 3), preset=["repro"], protocol=["linear"])
     s = with_overrides(s, {"simulation.duration": 1.0, "simulation.attitude_limit_deg": 60.0,
-                           "simulation.record": ["position"], "simulation.controller": "sampled"})
+                           "simulation.record": ["position"], "simulation.controller": "sampled",
+                           "simulation.record_dtype": "float64"})
     out = simulate(build_run_set(s))
     bad = out.status.values != 0
     assert bad.any() and not bad.all()
