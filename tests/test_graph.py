@@ -88,3 +88,16 @@ def test_chain_topology_spectrum_paper002_check1():
     t = Topology.from_edges(3, [(1, 2), (2, 3)], [(1,)])
     np.testing.assert_allclose(np.linalg.eigvalsh(t.H()), [0.198062, 1.554958, 3.246980], atol=1e-6)
     np.testing.assert_allclose(-np.linalg.solve(t.H(), t.L2()).ravel(), np.ones(3), atol=1e-12)
+
+
+def test_a_weight_whose_products_overflow_is_refused_naming_the_link():
+    """1e308 passes "finite and > 0" but the certificates' Laplacian sums overflow (RuntimeWarning, then NaN):
+    refused at load with the field; the bound itself is accepted."""
+    from quadswarm.graph import MAX_WEIGHT
+    with pytest.raises(ConfigError, match=r"<= 1e\+06") as e:
+        Topology.from_edges(2, [(1, 2, 1.0)], [(1, 1e308)])
+    assert e.value.field == "topology.leader_links[0]"
+    with pytest.raises(ConfigError) as e:
+        Topology.from_edges(2, [(1, 2, 2 * MAX_WEIGHT)], [(1, 1.0)])
+    assert e.value.field == "topology.edges[0]"
+    assert Topology.from_edges(2, [(1, 2, MAX_WEIGHT)], [(1, MAX_WEIGHT)]).H()[0, 0] == 2 * MAX_WEIGHT

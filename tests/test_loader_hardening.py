@@ -252,3 +252,39 @@ def test_graph_refuses_a_dense_matrix_that_cannot_fit_before_allocating():
     with pytest.raises(ConfigError) as e:
         Topology.from_edges(10**8, [[1, 2]], [[1]])
     assert e.value.field == "topology.followers"
+
+
+@pytest.mark.parametrize("path,value,field", [
+    (("leader", "corridor", "progress"), 0.001, "leader.corridor.progress"),       # 30 m / 1 mm: 3e4 pieces
+    (("leader", "planner", "piece_length"), 0.01, "leader.planner.piece_length"),  # 3e3 pieces
+])
+def test_a_minco_plan_of_too_many_pieces_is_refused_before_planning(tmp_path, capsys, path, value, field):
+    """A 1 mm corridor step asked the planner for ~3e4 pieces: it ran for minutes (the independent fuzzer's
+    hang).  The limit counts pieces from the start-goal distance, before the corridor is searched."""
+    from quadswarm import limits
+    from quadswarm.scenarios.loader import load_scenario
+
+    d = mutated("paper-002-forest", path, value)
+    line = expect_exit_2(capsys, ["gains", str(write_yaml(tmp_path, d))], field)
+    assert f"limit of {limits.MAX_PLAN_PIECES}" in line and "raise it" in line
+    load_scenario(write_yaml(tmp_path, d), allow_large=True)          # possible: only slow
+    load_scenario("paper-002-forest")                                   # the paper's plan: 22 pieces
+
+
+def test_a_leader_segment_start_whose_plan_overflows_is_refused(tmp_path, capsys):
+    """start = 1.7e308 s passed 'finite and >= 0' and the plan's break states overflowed (RuntimeWarning printed
+    to the user; found by the independent fuzzer): refused at load, naming the segment."""
+    d = base()
+    d["leader"]["segments"] = [{"start": 0.0, "acceleration": [0.1, 0, 0]},
+                               {"start": 1.7e308, "acceleration": [-0.1, 0.1, 0]}]
+    line = expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), "leader.segments[1].start")
+    assert "1000000000" in line
+
+
+@pytest.mark.parametrize("key", ["width_range", "inflation_range", "x_range", "y_range"])
+def test_an_inverted_obstacle_range_is_refused_under_its_own_name(tmp_path, capsys, key):
+    """[0.7, 0.5] was refused as 'obstacles.count: high - low < 0' (numpy's message under another field)."""
+    d = base("paper-002-forest")
+    lo, hi = d["obstacles"].get(key, [0.5, 0.7])
+    d["obstacles"][key] = [hi, lo]
+    expect_exit_2(capsys, ["bounds", str(write_yaml(tmp_path, d))], f"obstacles.{key}")

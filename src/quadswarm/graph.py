@@ -25,7 +25,11 @@ import numpy as np
 from .errors import ConfigError
 from .limits import check_dense_graph
 
-__all__ = ["Topology"]
+__all__ = ["Topology", "MAX_WEIGHT"]
+
+#: largest accepted edge weight a_ij: the certificates square sums of the Laplacian's entries, which
+#: overflows near 1e154; weights far below that already make the loop stiffer than any step integrates
+MAX_WEIGHT = 1e6
 
 
 def _is_whole(v: object) -> bool:
@@ -101,8 +105,9 @@ class Topology:
                 w = float(v)
             except (TypeError, ValueError):
                 raise ConfigError(f"topology.{name}[{k}]", f"weight must be a number, got {v!r}") from None
-            if not math.isfinite(w) or w <= 0:
-                raise ConfigError(f"topology.{name}[{k}]", f"weight must be finite and > 0, got {w}")
+            if not math.isfinite(w) or w <= 0 or w > MAX_WEIGHT:
+                raise ConfigError(f"topology.{name}[{k}]",
+                                  f"weight must be finite, > 0 and <= {MAX_WEIGHT:g}, got {w}")
             return w
 
         def parse(e: Sequence[float], name: str, k: int) -> tuple[int, int, float]:

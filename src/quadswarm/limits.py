@@ -13,13 +13,19 @@ validated scenario alone (no array is built), what its run set needs:
 * **graph**: the dense ``(N+1) x (N+1)`` adjacency of :class:`quadswarm.graph.Topology`, 8 B per
   entry, three copies while it is built and validated;
 
-and the **work**, ``runs x agents x steps`` agent-steps.  :func:`check` compares these with the
+and the **work**, ``runs x agents x steps`` agent-steps, and for a MINCO leader the **plan size**:
+at least ``|goal - start| / min(progress, piece_length)`` pieces (corridor polytopes are at most
+``leader.corridor.progress`` long and hold ``floor(length / leader.planner.piece_length) + 1``
+pieces each).  :func:`check` compares these with the
 limits (:func:`current_limits`):
 
 * memory: ``MEMORY_FRACTION`` (one half) of the available memory (``psutil`` if installed, else
   ``os.sysconf('SC_AVPHYS_PAGES')``), or ``$QUADSWARM_MEMORY_LIMIT`` bytes (suffixes K, M, G);
 * work: ``MAX_AGENT_STEPS`` = 1e11 agent-steps (about a day at the per-run kernel's speed);
 * runs: ``MAX_RUNS`` = 1e6 runs per run set (the run set is built run by run in Python);
+* plan: ``MAX_PLAN_PIECES`` = 500 MINCO pieces (each L-BFGS iteration costs time linear in the pieces:
+  the 11-polytope forest plan has 22 pieces and takes ~4 s, 478 pieces took ~60 s at the default
+  budget of 3000 iterations on a 2-core machine);
 
 and raises :class:`~quadswarm.errors.ConfigError` naming the field that makes it large
 (``topology.followers``, ``simulation.dt``, ``simulation.duration``, ``simulation.record_rate_hz``,
@@ -46,6 +52,7 @@ __all__ = ["Estimate", "Limits", "available_memory", "current_limits", "override
 MEMORY_FRACTION = 0.5
 MAX_AGENT_STEPS = 1e11
 MAX_RUNS = 10**6
+MAX_PLAN_PIECES = 500
 #: the largest step count whose integer value a float represents exactly
 MAX_STEPS_REPRESENTABLE = 2**53
 
@@ -260,7 +267,23 @@ def check(s: Any, *, allow_large: bool = False, runs_in_memory: int | None = Non
         raise ConfigError(_culprit(s, e, memory=False),
                           f"{e.agent_steps:.3g} agent-steps ({e.runs:.4g} runs x {e.agents:.4g} agents x "
                           f"{e.steps:.4g} steps) exceed the work limit of {lim.agent_steps:.3g}{hint}")
+    _check_plan_size(s, hint.replace("reduce it", "raise it"))
     return e
+
+
+def _check_plan_size(s: Any, hint: str) -> None:
+    """Refuse a MINCO plan of more than ``MAX_PLAN_PIECES`` pieces (module docstring)."""
+    ld = getattr(s, "leader", None)
+    if getattr(ld, "kind", None) != "minco":
+        return
+    dist = math.dist(ld.start, ld.goal)
+    progress, piece = ld.corridor.progress, ld.planner.piece_length
+    pieces = dist / min(progress, piece)
+    if pieces > MAX_PLAN_PIECES:
+        name = "leader.corridor.progress" if progress <= piece else "leader.planner.piece_length"
+        raise ConfigError(name, f"the {dist:.4g} m from start to goal in steps of {min(progress, piece):.4g} m make "
+                          f"at least {pieces:.4g} MINCO pieces, more than the planner limit of {MAX_PLAN_PIECES}"
+                          f"{hint}")
 
 
 def check_dense_graph(n_nodes: float, *, field: str = "topology.followers") -> None:

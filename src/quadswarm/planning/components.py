@@ -65,9 +65,14 @@ class LeaderPlan:
     compile_time_s: float = 0.0
 
 
+#: latest accepted segment start (s, ~32 years): the plan's state at a break grows as start^2, which
+#: overflows float64 beyond ~1e154 s
+MAX_SEGMENT_START_S = 1e9
+
+
 class LeaderSegment(Strict):
-    start: NonNegFloat                 # s
-    acceleration: Vec3                 # m/s^2
+    start: Annotated[float, Field(ge=0.0, le=MAX_SEGMENT_START_S)]   # s
+    acceleration: Vec3                                                # m/s^2
 
 
 class PiecewiseAccelerationLeader(Strict):
@@ -123,6 +128,13 @@ class ForestConfig(Strict):
     height: PositiveFloat = 3.0
     seed: Annotated[int, Field(ge=0)] = 1
     cylinders: list[tuple[FiniteFloat, FiniteFloat, PositiveFloat]] = []
+
+    @field_validator("x_range", "y_range", "width_range", "inflation_range")
+    @classmethod
+    def _ordered(cls, v: tuple[float, float]) -> tuple[float, float]:
+        if v[1] < v[0]:
+            raise ValueError(f"must be [low, high] with low <= high, got {list(v)}")
+        return v
 
 
 class CorridorConfig(Strict):
