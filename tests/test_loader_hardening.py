@@ -288,3 +288,20 @@ def test_an_inverted_obstacle_range_is_refused_under_its_own_name(tmp_path, caps
     lo, hi = d["obstacles"].get(key, [0.5, 0.7])
     d["obstacles"][key] = [hi, lo]
     expect_exit_2(capsys, ["bounds", str(write_yaml(tmp_path, d))], f"obstacles.{key}")
+
+
+@pytest.mark.parametrize("name", ["paper-000-feasibility", "paper-002-open"])
+def test_a_denormal_step_is_refused_not_an_overflow(tmp_path, capsys, name):
+    """dt = 5e-324 made record_rate * dt underflow to 0 and round(1 / 0.0 -> inf) raised OverflowError inside the
+    size estimate (found by the independent fuzzer); now the step count (inf) is refused."""
+    d = base(name)
+    d["simulation"]["dt"] = 5e-324
+    line = expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), "simulation.dt")
+    assert "2^53" in line
+
+
+def test_a_follower_count_beyond_the_float_range_is_refused(tmp_path, capsys):
+    """A 400-digit integer passed 'int >= 1' and float() of it raised OverflowError in the size estimate."""
+    argv = ["run", "distributed-law-piecewise-leader", "--out", str(tmp_path / "o"), "--quiet", "--no-figures",
+            "--set", "topology.followers=" + "9" * 400]
+    expect_exit_2(capsys, argv, "topology.followers")

@@ -161,7 +161,7 @@ def count_runs(s: Any) -> tuple[float, str]:
     for b, block in enumerate(s.batch):
         factors = {f"batch[{b}].axes[{k}].values": float(len(ax.values)) for k, ax in enumerate(block.axes)}
         if block.draws is not None:
-            factors[f"batch[{b}].draws.count"] = float(block.draws.count)
+            factors[f"batch[{b}].draws.count"] = _float(block.draws.count)
         n = math.prod(factors.values()) if factors else 1.0
         if block.draws is not None and block.draws.count == 0:
             n = 0.0
@@ -192,9 +192,10 @@ def estimate(s: Any, *, runs_in_memory: int | None = None) -> Estimate:
     sim = s.simulation
     runs, run_field = count_runs(s)
     mem_runs = runs if runs_in_memory is None else min(runs, float(max(1, runs_in_memory)))
-    agents = float(s.topology.followers) + 1.0
-    steps = float(sim.duration) / float(sim.dt)                     # finite: pydantic bounds both
-    every = max(1.0, round(1.0 / (float(sim.record_rate_hz) * float(sim.dt))))
+    agents = _float(s.topology.followers) + 1.0
+    steps = float(sim.duration) / float(sim.dt)                     # inf for a denormal dt: refused below
+    ticks = 1.0 / (float(sim.record_rate_hz) * float(sim.dt)) if sim.record_rate_hz * sim.dt > 0 else math.inf
+    every = max(1.0, float(round(ticks))) if math.isfinite(ticks) else math.inf
     samples = math.floor(steps / every) + 1.0 if math.isfinite(steps) else math.inf
     widths = {c[0]: c[3] for c in comp.channels()}
     names = list(widths) if sim.record == "all" else [n for n in sim.record if n in widths]
@@ -207,6 +208,14 @@ def estimate(s: Any, *, runs_in_memory: int | None = None) -> Estimate:
         record_bytes=_RECORD_COPIES * samples * mem_runs * agents * channels * dtype_bytes,
         graph_bytes=_GRAPH_COPIES * agents * agents * 8.0,
         run_field=run_field)
+
+
+def _float(n: int | float) -> float:
+    """``float(n)``, or ``inf`` for an integer beyond the float range (a 400-digit follower count)."""
+    try:
+        return float(n)
+    except OverflowError:
+        return math.inf
 
 
 def _steps_field(s: Any) -> str:
