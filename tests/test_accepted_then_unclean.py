@@ -121,3 +121,37 @@ def test_cli_run_of_a_diverging_scenario_prints_only_its_warnings(tmp_path):
     assert code == 1                                  # every run diverged (non-finite record)
     assert "RuntimeWarning" not in err
     assert all(ln.startswith("warning: run ") for ln in err.splitlines() if ln.strip()), err
+
+
+def test_a_batch_of_two_durations_measures_each_run_on_its_own_horizon():
+    """A batch axis over simulation.duration: the shorter run's records are NaN after its horizon (one shared time
+    axis), and its final formation error was NaN in an ok run (the independent fuzzer).  Its metrics now equal
+    those of the same run simulated alone."""
+    from quadswarm.analysis.metrics import run_metrics
+    from quadswarm.pipeline import metric_options
+
+    s = with_overrides(load_scenario("paper-000-feasibility"),
+                       {"simulation.record": ["position", "reference_position"]})
+    both = with_overrides(s, {"batch": [{"axes": [{"name": "horizon_axis", "field": "simulation.duration",
+                                                    "values": [0.6, 1.0]}]}]})
+    ds = simulate(build_run_set(both))
+    assert (ds.status.values == 0).all() and ds.horizon.values.tolist() == pytest.approx([0.6, 1.0])
+    assert np.isnan(ds.position.values[-1, 0]).all()                     # padding after the shorter horizon
+    m = run_metrics(ds, **metric_options(both))
+    alone = run_metrics(simulate(build_run_set(with_overrides(s, {"simulation.duration": 0.6}))), **metric_options(s))
+    for key in ("final_formation_error_m", "formation_time_s@0.05", "final_adjacent_distance_error_m",
+                "convergence_time_s@0.05", "velocity_consensus_time_s"):
+        if key in alone[0]:
+            assert m[0][key] == alone[0][key], key
+    assert math.isfinite(m[0]["final_formation_error_m"])
+
+
+def test_a_batch_recorded_at_two_rates_is_refused():
+    """Runs of one batch share one time axis: two record periods would interleave NaN into every run."""
+    from quadswarm.errors import ConfigError
+    s = with_overrides(load_scenario("paper-000-feasibility"),
+                       {"batch": [{"axes": [{"name": "rate_axis", "field": "simulation.record_rate_hz",
+                                             "values": [100.0, 50.0]}]}]})
+    with pytest.raises(ConfigError) as e:
+        build_run_set(s)
+    assert e.value.field == "simulation.record_rate_hz"

@@ -48,6 +48,16 @@ __all__ = [
 ]
 
 
+def _last_samples(ds: xr.Dataset) -> np.ndarray:
+    """Index of each run's last sample on the time axis: its ``horizon`` (s) when recorded, else the last."""
+    t = ds.time.values
+    if "horizon" not in ds:
+        return np.full(ds.sizes["run"], t.size - 1)
+    h = ds.horizon.values
+    k = np.searchsorted(t, h + 1e-9 * np.maximum(1.0, np.abs(h)), side="right") - 1
+    return np.clip(np.where(np.isfinite(h), k, t.size - 1), 0, t.size - 1)
+
+
 def settling_time(t: np.ndarray, err: np.ndarray, eps: float) -> np.ndarray:
     """Settling time ``T_c`` of an error signal on its sample grid (docs/paper-000.md item 10).
 
@@ -166,10 +176,21 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
     * ``max_attitude_error_psi``; ``leader_goal_error_m`` when ``goal`` is given; obstacle clearance
       when ``obstacles = (cylinders (K, 3), inflation, height)`` is given.
 
-    Settling times are ``inf`` when the error still exceeds the tolerance at the end.
+    Settling times are ``inf`` when the error still exceeds the tolerance at the end.  A run whose
+    ``horizon`` (s) ends before the batch's last sample (a batch of several durations: its records are
+    NaN after it) is measured on its own horizon: settling and final values up to its last sample.
     """
     t = ds.time.values
     n_runs = ds.sizes["run"]
+    last = _last_samples(ds)
+    short = np.flatnonzero(last < t.size - 1)
+
+    def settle(err, eps: float) -> np.ndarray:
+        e = np.asarray(err, float)
+        tc = settling_time(t, e, eps)
+        for r in short:
+            tc[r] = settling_time(t[:last[r] + 1], e[:last[r] + 1, r], eps)
+        return tc
     label_names = [k for k, c in ds.coords.items() if c.dims == ("run",) and k not in ("run",)]
     out: list[dict] = []
     for r in range(n_runs):
@@ -186,32 +207,32 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
             ed = adjacent_distance_error(ds.position, pairs, d_star)
             dist = adjacent_distances(ds.position, pairs).values
             for eps in epsilons:
-                tc = settling_time(t, ed, eps)
+                tc = settle(ed, eps)
                 for r, m in enumerate(out):
                     m[f"convergence_time_s@{eps:g}"] = float(tc[r])
             for r, m in enumerate(out):
-                m["final_adjacent_distances_m"] = [float(v) for v in dist[-1, r]]
-                m["final_adjacent_distance_error_m"] = float(ed[-1, r])
+                m["final_adjacent_distances_m"] = [float(v) for v in dist[last[r], r]]
+                m["final_adjacent_distance_error_m"] = float(ed[last[r], r])
                 m["max_adjacent_distance_error_after_5s_m"] = float(np.nanmax(ed[late, r])) if late.any() else None
             if "virtual_position" in have:
                 edv = adjacent_distance_error(ds.virtual_position, pairs, d_star)
                 for eps in epsilons:
-                    tv = settling_time(t, edv, eps)
+                    tv = settle(edv, eps)
                     for r, m in enumerate(out):
                         m[f"virtual_convergence_time_s@{eps:g}"] = float(tv[r])
         if "virtual_velocity" in have:
-            tvc = settling_time(t, velocity_consensus_error(ds.virtual_velocity), velocity_epsilon)
+            tvc = settle(velocity_consensus_error(ds.virtual_velocity), velocity_epsilon)
             for r, m in enumerate(out):
                 m["velocity_consensus_time_s"] = float(tvc[r])
         if "position" in have and "reference_position" in have:
             fe = formation_error(ds.position, ds.reference_position)
             for eps in epsilons:
-                tf = settling_time(t, fe, eps)
+                tf = settle(fe, eps)
                 for r, m in enumerate(out):
                     m[f"formation_time_s@{eps:g}"] = float(tf[r])
             win = (t >= 30.0) & (t <= 35.0)
             for r, m in enumerate(out):
-                m["final_formation_error_m"] = float(fe[-1, r])
+                m["final_formation_error_m"] = float(fe[last[r], r])
                 m["max_formation_error_m"] = float(np.nanmax(fe[:, r]))
                 m["max_formation_error_after_5s_m"] = float(np.nanmax(fe[late, r])) if late.any() else None
                 m["mean_formation_error_30_35_m"] = float(np.nanmean(fe[win, r])) if win.any() else None

@@ -432,6 +432,11 @@ def _group(runs: list[tuple[int, RunSpec]], comp: Composition, plan: LeaderPlan,
                   simulation=r0.simulation)
 
 
+def record_period(sim) -> float:
+    """Recording period (s): a whole number of steps, ``max(1, round(1 / (record_rate_hz dt))) dt``."""
+    return max(1, int(round(1.0 / (sim.record_rate_hz * sim.dt)))) * sim.dt
+
+
 def build_run_set(s, *, runs: list[RunSpec] | None = None, select: np.ndarray | None = None) -> Batch:
     """The :class:`Batch` of scenario ``s`` (module docstring).
 
@@ -462,8 +467,13 @@ def build_run_set(s, *, runs: list[RunSpec] | None = None, select: np.ndarray | 
         spec = RunSpec(r, spec.labels, spec.draw, spec.seed)
         if n_agents is None:
             n_agents = r.topology.followers
+            period0 = record_period(r.simulation)
         elif r.topology.followers != n_agents:
             raise ConfigError("batch", "every run of a batch needs the same number of followers")
+        elif not math.isclose(record_period(r.simulation), period0, rel_tol=1e-9):
+            raise ConfigError("simulation.record_rate_hz",
+                              f"every run of a batch is recorded on one time grid: run {k} every "
+                              f"{record_period(r.simulation):g} s, the first run every {period0:g} s")
         comp = composition_of(r)
         gk = _group_key(r, comp) + pk
         comps.setdefault(gk, comp)

@@ -261,6 +261,8 @@ def _to_dataset(rs, rec: np.ndarray, layout, n_rec: int, rec_dt: float, status, 
     data["status"] = (("run",), status.copy())
     data["status_time"] = (("run",), status_time.copy())
     data["status_agent"] = (("run",), status_agent.copy())
+    # the last recorded time of this group: runs of a batch with shorter horizons are NaN after it
+    data["horizon"] = (("run",), np.full(n_runs, (n_rec - 1) * rec_dt))
     data["formation_offset"] = (("run", "agent", "axis"),
                                 np.broadcast_to(rs.h_coeffs[:, 0, :, 0], (n_runs, n_agents, 3)).copy())
     data.update(_param_vars(rs))
@@ -284,6 +286,7 @@ def _to_dataset(rs, rec: np.ndarray, layout, n_rec: int, rec_dt: float, status, 
     for k, lab in comps.items():
         ds[k].attrs["components"] = lab
     ds["status_time"].attrs["units"] = "s"
+    ds["horizon"].attrs["units"] = "s"
     ds["formation_offset"].attrs["units"] = "m"
     return ds
 
