@@ -53,6 +53,7 @@ MEMORY_FRACTION = 0.5
 MAX_AGENT_STEPS = 1e11
 MAX_RUNS = 10**6
 MAX_PLAN_PIECES = 500
+_ALLOW_LARGE = "pass --allow-large (allow_large=True) to run it anyway"
 #: the largest step count whose integer value a float represents exactly
 MAX_STEPS_REPRESENTABLE = 2**53
 
@@ -251,7 +252,7 @@ def check(s: Any, *, allow_large: bool = False, runs_in_memory: int | None = Non
     """
     e = estimate(s, runs_in_memory=runs_in_memory)
     lim = current_limits()
-    hint = "; reduce it or pass --allow-large (allow_large=True) to run it anyway"
+    hint = f"; reduce it or {_ALLOW_LARGE}"
     if not e.steps <= MAX_STEPS_REPRESENTABLE:
         raise ConfigError("simulation.dt", f"duration / dt = {e.steps:.3g} steps cannot be counted exactly "
                           f"(limit 2^53)")
@@ -276,11 +277,11 @@ def check(s: Any, *, allow_large: bool = False, runs_in_memory: int | None = Non
         raise ConfigError(_culprit(s, e, memory=False),
                           f"{e.agent_steps:.3g} agent-steps ({e.runs:.4g} runs x {e.agents:.4g} agents x "
                           f"{e.steps:.4g} steps) exceed the work limit of {lim.agent_steps:.3g}{hint}")
-    _check_plan_size(s, hint.replace("reduce it", "raise it"))
+    _check_plan_size(s)
     return e
 
 
-def _check_plan_size(s: Any, hint: str) -> None:
+def _check_plan_size(s: Any) -> None:
     """Refuse a MINCO plan of more than ``MAX_PLAN_PIECES`` pieces (module docstring)."""
     ld = getattr(s, "leader", None)
     if getattr(ld, "kind", None) != "minco":
@@ -291,8 +292,8 @@ def _check_plan_size(s: Any, hint: str) -> None:
     if pieces > MAX_PLAN_PIECES:
         name = "leader.corridor.progress" if progress <= piece else "leader.planner.piece_length"
         raise ConfigError(name, f"the {dist:.4g} m from start to goal in steps of {min(progress, piece):.4g} m make "
-                          f"at least {pieces:.4g} MINCO pieces, more than the planner limit of {MAX_PLAN_PIECES}"
-                          f"{hint}")
+                          f"at least {pieces:.4g} MINCO pieces, more than the planner limit of {MAX_PLAN_PIECES}; "
+                          f"raise it or {_ALLOW_LARGE}")
 
 
 def check_dense_graph(n_nodes: float, *, field: str = "topology.followers") -> None:

@@ -433,8 +433,9 @@ def _group(runs: list[tuple[int, RunSpec]], comp: Composition, plan: LeaderPlan,
 
 
 def record_period(sim) -> float:
-    """Recording period (s): a whole number of steps, ``max(1, round(1 / (record_rate_hz dt))) dt``."""
-    return max(1, int(round(1.0 / (sim.record_rate_hz * sim.dt)))) * sim.dt
+    """Recording period (s) of a run's ``simulation`` block: :func:`quadswarm.sim.runner.record_every` steps."""
+    from ..sim.runner import record_every
+    return record_every(sim.dt, sim.record_rate_hz) * sim.dt
 
 
 def build_run_set(s, *, runs: list[RunSpec] | None = None, select: np.ndarray | None = None) -> Batch:

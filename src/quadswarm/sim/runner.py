@@ -69,10 +69,15 @@ def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, i
     return out
 
 
+def record_every(dt: float, rate_hz: float) -> int:
+    """Steps per recorded sample, ``max(1, round(1 / (rate_hz dt)))``: the period is a whole number of steps."""
+    return max(1, int(round(1.0 / (rate_hz * dt))))
+
+
 def steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
     """``(n_total, rec_every)``: steps of the horizon (a multiple of the recording period) and the period."""
     n = int(round(duration / dt))
-    every = max(1, int(round(1.0 / (rate_hz * dt))))
+    every = record_every(dt, rate_hz)
     if every > n:
         raise ConfigError("simulation.record_rate_hz", f"the recording period {every * dt:g} s exceeds the "
                           f"duration {duration:g} s")
