@@ -1,8 +1,12 @@
 """Throughput of the compiled closed loop (agent-steps per second).
 
 Prints one line per case; with ``--json`` one JSON object per line with the keys
-``scenario, agents, runs, steps, agent_steps_per_s`` (plus ``threads``, ``seconds``,
-``compile_s`` and the ratio to the numpy per-step reference where it was measured).
+``scenario, agents, runs, steps, agent_steps_per_s, composition, backend, compile_s`` (plus
+``threads``, ``seconds``, ``first_call_s``, ``cache`` and the ratio to the numpy per-step
+reference where it was measured).  ``composition`` names the stage components, ``backend`` the
+kernel that ran them (:func:`quadswarm.sim.runner.kernel_of`), ``compile_s`` the first call's time
+beyond a timed call's: compilation with ``--cold`` (a fresh, empty numba cache directory for this
+process, so every kernel is compiled), else the warm start (loading the cached machine code).
 
 Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)-(4), RK4):
 
@@ -35,8 +39,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
 import time
+
+if "--cold" in sys.argv:   # before quadswarm is imported: its numba cache directory is chosen then
+    os.environ["QUADSWARM_CACHE_DIR"] = tempfile.mkdtemp(prefix="quadswarm-cold-cache-")
 from dataclasses import replace
 from pathlib import Path
 
@@ -47,7 +56,7 @@ from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.batching import restrict
 from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.sim.paper000_kernels import view
-from quadswarm.sim.runner import simulate
+from quadswarm.sim.runner import kernel_of, simulate
 
 sys.path.insert(0, str(Path(__file__).parent))
 from reference_numpy import simulate_reference  # noqa: E402
@@ -79,7 +88,7 @@ def _time_002(n_agents: int, steps: int, with_ref: bool, repeat: int = 5) -> dic
     first, best = _first_and_best(lambda: simulate(rs, chunks=1), repeat)
     row = {"scenario": "paper-002-formation", "agents": rs.n_agents, "runs": 1, "steps": steps,
            "agent_steps_per_s": rs.n_agents * steps / best, "closed_loop_steps_per_s": steps / best,
-           "seconds": best, "first_call_s": first}
+           "seconds": best, "first_call_s": first, **_tags(rs)}
     if with_ref:
         ref_steps = max(5, min(200, int(2e4 / rs.n_agents)))
         t0 = time.perf_counter()
@@ -150,15 +159,28 @@ def _time_kernel(rs, steps: int, dt: float = 0.002, repeat: int = 5) -> tuple[fl
     return best, first
 
 
+def _tags(rs) -> dict:
+    """``composition`` (stage=component, pipeline order) and ``backend`` (the kernel) of a run set."""
+    names = rs.composition.names
+    comp = " ".join(f"{st}={names[st]}" for st in ("coordinate", "position", "attitude", "actuate", "vehicle"))
+    return {"composition": comp, "backend": kernel_of(rs)}
+
+
+CACHE = "cold" if "--cold" in sys.argv else "warm"
+
+
 def _emit(row: dict, as_json: bool) -> None:
     """Print one result line now (flushed: a piped run shows each case as it finishes)."""
+    if "first_call_s" in row and "seconds" in row:
+        row = {**row, "compile_s": max(row["first_call_s"] - row["seconds"], 0.0), "cache": CACHE}
     if as_json:
         print(json.dumps(row), flush=True)
         return
     extra = f"  x{row['speedup_vs_numpy']:.1f} vs numpy" if "speedup_vs_numpy" in row else ""
     ctrl = f" [{row['controller']}]" if "controller" in row else ""
     print(f"{row['scenario'] + ctrl:30s} agents={row['agents']:6d} runs={row['runs']:6d} steps={row['steps']:6d} "
-          f"{row['agent_steps_per_s'] / 1e6:8.2f} M agent-steps/s{extra}", flush=True)
+          f"{row['agent_steps_per_s'] / 1e6:8.2f} M agent-steps/s{extra}  [{row.get('backend', '?')}, "
+          f"{CACHE} start {row.get('compile_s', float('nan')):.2f} s]", flush=True)
 
 
 #: case sizes: (batch totals of agents x runs, ring followers, paper-002 agents)
@@ -174,6 +196,8 @@ def main() -> None:
                     help="smoke test: the smaller cases, fewer steps, best of 2 (a few minutes at most)")
     ap.add_argument("--cases", nargs="+", choices=CASES, default=list(CASES),
                     help="which cases to time (default: all)")
+    ap.add_argument("--cold", action="store_true",
+                    help="compile every kernel (an empty numba cache for this process): compile_s is compilation")
     args = ap.parse_args()
     numba.set_num_threads(args.threads)
     budget = 2e5 if args.quick else 3e6  # agent-steps per timed call (best of `repeat`)
@@ -187,7 +211,8 @@ def main() -> None:
         sec, first = _time_kernel(rs, steps, repeat=repeat)
         row = {"scenario": "paper-000-batch", "controller": "continuous", "agents": agents, "runs": runs,
                "steps": steps, "agent_steps_per_s": agents * runs * steps / sec,
-               "closed_loop_steps_per_s": steps / sec, "seconds": sec, "first_call_s": first, "threads": args.threads}
+               "closed_loop_steps_per_s": steps / sec, "seconds": sec, "first_call_s": first, "threads": args.threads,
+               **_tags(rs)}
         rs_s = _sampled(rs)
         sec_s, first_s = _time_kernel(rs_s, steps, repeat=repeat)
         setup_s = _time_kernel(rs_s, 2, repeat=repeat)[0]
@@ -204,18 +229,19 @@ def main() -> None:
         _emit({**{k: v for k, v in row.items() if "numpy" not in k}, "controller": "sampled",
                "agent_steps_per_s": agents * runs * steps / sec_s, "closed_loop_steps_per_s": steps / sec_s,
                "seconds": sec_s, "first_call_s": first_s, "setup_s": setup_s,
-               "speedup_vs_continuous": sec / sec_s}, args.json)
+               "speedup_vs_continuous": sec / sec_s, **_tags(rs_s)}, args.json)
     for n in ring_sizes if "paper-000-ring" in args.cases else ():
         s, rs = _ring_runs(n)
         steps = int(max(min_steps, min(10000, budget / rs.n_agents)))
         sec, first = _time_kernel(rs, steps, repeat=repeat)
         row = {"scenario": "paper-000-ring", "controller": "continuous", "agents": rs.n_agents, "runs": 1,
                "steps": steps, "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
-               "threads": args.threads}
+               "threads": args.threads, **_tags(rs)}
         _emit(row, args.json)
         sec_s, first_s = _time_kernel(_sampled(rs), steps, repeat=repeat)
         _emit({**row, "controller": "sampled", "agent_steps_per_s": rs.n_agents * steps / sec_s,
-               "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s}, args.json)
+               "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s,
+               **_tags(_sampled(rs))}, args.json)
     for n in sizes_002 if "paper-002-formation" in args.cases else ():
         n_eff = max(n, 2)  # N = 1: the leader alone needs one follower in a formation; reported as 2 agents
         steps = int(max(50, min(20000, budget / n_eff)))

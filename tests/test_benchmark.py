@@ -19,7 +19,7 @@ import pytest
 
 SCRIPT = Path(__file__).resolve().parents[1] / "benchmarks" / "throughput.py"
 KEYS = {"scenario", "agents", "runs", "steps", "agent_steps_per_s", "seconds", "first_call_s", "threads",
-        "controller"}
+        "controller", "composition", "backend", "compile_s"}
 
 
 @pytest.fixture
@@ -49,6 +49,7 @@ def bench(monkeypatch):
     monkeypatch.setattr(mod, "_sampled", lambda rs: rs)
     monkeypatch.setattr(mod, "simulate_reference", lambda *a, **k: events.append(("numpy",)))
     monkeypatch.setattr(mod, "view", lambda rs: rs)
+    monkeypatch.setattr(mod, "_tags", lambda rs: {"composition": "fake", "backend": "fake"})
 
     class Out:
         def write(self, text):
@@ -98,6 +99,33 @@ def test_a_quick_case_runs_and_has_the_full_keys():
     assert r.returncode == 0, r.stderr[-2000:]
     rows = [json.loads(ln) for ln in r.stdout.splitlines() if ln.strip()]
     assert [x["controller"] for x in rows] == ["continuous", "sampled"]
+    assert [x["backend"] for x in rows] == ["hierarchical", "sampled"]
     for x in rows:
         assert KEYS <= set(x) and x["scenario"] == "paper-000-ring" and x["agents"] == 101
-        assert x["agent_steps_per_s"] > 0
+        assert x["agent_steps_per_s"] > 0 and x["compile_s"] >= 0 and x["cache"] == "warm"
+        assert x["composition"] == ("coordinate=fixed-time position=pid attitude=euler-pid actuate=ideal "
+                                    "vehicle=euler-drag")
+
+
+PEERS = Path(__file__).resolve().parents[1] / "benchmarks" / "peers.py"
+
+
+def test_peers_runs_quadswarm_and_names_every_peer_it_skips():
+    """Without the ``peers`` extra (as in CI) each peer is reported as skipped, never silently left out;
+    quadswarm's own row has the keys and flew the task (error at the end well below the 0.37 m start)."""
+    r = subprocess.run([sys.executable, str(PEERS), "--agents", "3", "--steps", "1500", "--repeat", "1", "--json"],
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-2000:]
+    rows = [json.loads(ln) for ln in r.stdout.splitlines() if ln.strip()]
+    ours = [x for x in rows if x["peer"] == "quadswarm"]
+    assert len(ours) == 1 and ours[0]["agents"] == 3 and ours[0]["steps"] == 1500
+    assert {"peer", "agents", "steps", "vehicle_steps_per_s", "ratio"} <= set(ours[0]) and ours[0]["status_ok"]
+    assert ours[0]["final_error_m"] < 0.05          # 3 s of SE(3) tracking from 0.37 m
+    for peer in ("crazyflow", "rotorpy"):
+        mine = [x for x in rows if x["peer"] == peer]
+        assert len(mine) >= 1
+        if importlib.util.find_spec(peer) is None:
+            assert mine == [{"peer": peer, "skipped": mine[0]["skipped"]}] and "pip install '.[peers]'" in mine[0][
+                "skipped"]
+        else:
+            assert mine[0]["ratio"] > 0

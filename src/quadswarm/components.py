@@ -198,7 +198,15 @@ _VERSION = [0]
 
 
 def register(component: Component, *, replace: bool = False) -> Component:
-    """Add ``component`` to the registry (``replace=True`` to redefine a name) and return it."""
+    """Add ``component`` to the registry (``replace=True`` to redefine a name) and return it.
+
+    ``plan.*`` signals belong to the plan stage (the composed loop evaluates them once per stage
+    time, :mod:`quadswarm.sim.composed`): a component that declares it writes one is refused.
+    """
+    owned = [w for w in component.writes if w.startswith("plan.")]
+    if owned:
+        raise ValueError(f"{component.stage} component {component.name!r} writes {', '.join(owned)}: plan.* signals "
+                         f"are written by the plan stage only")
     reg = _REGISTRY[component.stage]
     if component.name in reg and not replace and reg[component.name] is not component:
         raise ValueError(f"a {component.stage} component named {component.name!r} is already registered "

@@ -15,7 +15,7 @@ from quadswarm.components import DISCRIMINATORS, N_WORK, SECTIONS, STAGES, compo
 from quadswarm.errors import ConfigError
 from quadswarm.scenarios.build import STATE_ORDER
 from quadswarm.signals import N_BUS, SIGNALS
-from quadswarm.sim.composed import plan_row
+from quadswarm.sim.composed import plan_row, yaw_rows
 
 TEMPLATES = ("quadswarm.coordination._template", "quadswarm.control._template", "quadswarm.control._template_attitude",
              "quadswarm.vehicles._template", "quadswarm.vehicles._template_actuator", "quadswarm.planning._template")
@@ -102,7 +102,7 @@ def test_lane_function_writes_and_reads_only_what_it_declares(stage, name):
     lead = rs.leader(t, order=4)[:, :]
     h = np.zeros((5, 3))
     for i in range(n1):
-        plan_row(t, sg[i], i, np.ascontiguousarray(lead), rs.h_breaks, rs.h_coeffs, rs.yaw[0], h)
+        plan_row(t, sg[i], i, np.ascontiguousarray(lead), rs.h_breaks, rs.h_coeffs, yaw_rows(rs.yaw[0]), h)
     indptr, indices, weights = rs.topology.csr()
     off = comp.offsets
     vp = np.ascontiguousarray(rs.params["vehicle"][0])
@@ -148,3 +148,24 @@ def test_a_template_composition_flies():
     ds = qs.simulate(qs.build(s))
     m = qs.analyse(ds, s)["runs"][0]
     assert m["status"] == 0 and m["final_formation_error_m"] < 0.05, m
+
+
+def test_a_component_that_writes_a_plan_signal_is_refused():
+    """The composed loop evaluates ``plan.*`` once per stage time: a component may not write them."""
+    from dataclasses import replace
+
+    from quadswarm.components import register
+    base = components("position")["se3-tracking"]
+    rogue = replace(base, name="rogue-plan-writer", writes=base.writes + ("plan.position",))
+    with pytest.raises(ValueError, match=r"writes plan\.position: plan\.\* signals are written by the plan stage only"):
+        register(rogue)
+    assert "rogue-plan-writer" not in components("position")
+
+
+def test_yaw_rows_append_the_cosine_and_sine():
+    yaw = np.array([[[0.3, 0.1, 0.0], [-2.0, 0.0, 0.5]]])
+    out = yaw_rows(yaw)
+    assert out.shape == (1, 2, 5)
+    np.testing.assert_array_equal(out[..., :3], yaw)
+    np.testing.assert_allclose(out[..., 3], np.cos(yaw[..., 0]), rtol=0, atol=1e-16)
+    np.testing.assert_allclose(out[..., 4], np.sin(yaw[..., 0]), rtol=0, atol=1e-16)

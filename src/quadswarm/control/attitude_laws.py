@@ -29,6 +29,7 @@ from ..signals import (
     CMD_THRUST,
     CMD_TORQUE,
     PLAN_YAW,
+    PLAN_YAW_TRIG,
     REF_ACC,
     REF_JERK,
     REF_SNAP,
@@ -91,8 +92,8 @@ def se3_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     xi = x[i]
     si = sg[i]
     se3_attitude(xi[6:15], xi[15:18], si[REF_ACC:REF_ACC + 3], si[REF_JERK:REF_JERK + 3], si[REF_SNAP:REF_SNAP + 3],
-                 si[PLAN_YAW:PLAN_YAW + 3], vp[1], vp[2:11], par[0], par[1], int(par[2]), wk, si, CMD_A, ATT_ER,
-                 CMD_C, CMD_TORQUE, ATT_GUARD)
+                 si[PLAN_YAW:PLAN_YAW + 3], si[PLAN_YAW_TRIG], si[PLAN_YAW_TRIG + 1], vp[1], vp[2:11], par[0], par[1],
+                 int(par[2]), wk, si, CMD_A, ATT_ER, CMD_C, CMD_TORQUE, ATT_GUARD)
     si[CMD_THRUST] = vp[0] * si[CMD_C]
 
 
@@ -106,7 +107,8 @@ register(Component(
 
 register(Component(
     stage="attitude", name="se3", config=Se3Attitude, row=_se3_row, fn=se3_lane,
-    reads=("command.thrust_vector", "reference.acceleration", "reference.jerk", "reference.snap", "plan.yaw"),
+    reads=("command.thrust_vector", "reference.acceleration", "reference.jerk", "reference.snap", "plan.yaw",
+           "plan.yaw_trig"),
     writes=("command.thrust", "command.torque", "command.thrust_accel", "attitude.error", "attitude.rate_error",
             "attitude.psi", "attitude.guard"),
     channels={"thrust": "command.thrust", "torque": "command.torque", "thrust_acceleration": "command.thrust_accel",

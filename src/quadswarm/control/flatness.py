@@ -39,14 +39,24 @@ N_FLAT = 19
 
 @njit
 def flat_agent(acc, jerk, snap, psi, dpsi, ddpsi, g, jm, yaw_mode, out):
-    """Eqs. (9)-(11) for one agent from its flat derivatives.
+    """Eqs. (9)-(11) for one agent from its flat derivatives: :func:`flat_agent_trig` with
+    ``cos psi, sin psi`` evaluated here (the other arguments and the return value are the same)."""
+    return flat_agent_trig(acc, jerk, snap, math.cos(psi), math.sin(psi), dpsi, ddpsi, g, jm, yaw_mode, out)
+
+
+@njit
+def flat_agent_trig(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode, out):
+    """Eqs. (9)-(11) for one agent from its flat derivatives and the yaw's cosine and sine.
 
     Parameters
     ----------
     acc, jerk, snap : (3,) float
         ``p0'' + h_i''`` (m/s^2), ``p0''' + h_i'''`` (m/s^3), ``p0'''' + h_i''''`` (m/s^4).
-    psi, dpsi, ddpsi : float
-        Yaw and its derivatives (rad, rad/s, rad/s^2).
+    cps, sps : float
+        ``cos psi``, ``sin psi`` of the yaw reference (the composed loop evaluates them once
+        per run, signal ``plan.yaw_trig``, instead of once per law and RK4 stage).
+    dpsi, ddpsi : float
+        Yaw derivatives (rad/s, rad/s^2).
     g : float
         Gravity, m/s^2.
     jm : (9,) float
@@ -63,7 +73,6 @@ def flat_agent(acc, jerk, snap, psi, dpsi, ddpsi, g, jm, yaw_mode, out):
     """
     cx, cy, cz = acc[0], acc[1], acc[2] + g
     c = math.sqrt(cx * cx + cy * cy + cz * cz)
-    cps, sps = math.cos(psi), math.sin(psi)
     if c == 0.0:
         for k in range(N_FLAT):
             out[k] = np.nan

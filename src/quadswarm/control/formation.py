@@ -21,7 +21,7 @@ import math
 import numpy as np
 
 from .._jit import njit
-from .flatness import F_C, F_OMEGA, F_OMEGA_DOT, N_FLAT, flat_agent
+from .flatness import F_C, F_OMEGA, F_OMEGA_DOT, N_FLAT, flat_agent_trig
 from .geometric import attitude_errors, desired_attitude, geometric_torque
 
 # columns of a gain row
@@ -95,7 +95,7 @@ def formation_thrust_vector(i, x, pos, vel, hp, hv, ref_p, ref_v, acc, indptr, i
 
 
 @njit
-def se3_attitude(r, w, acc, jerk, snap, psi, g, jm, k_r, k_w, yaw_mode, work, out, oa, oer, oc, om, og):
+def se3_attitude(r, w, acc, jerk, snap, psi, cps, sps, g, jm, k_r, k_w, yaw_mode, work, out, oa, oer, oc, om, og):
     """Eqs. (13)-(17) for one agent: ``R*`` from ``A = out[C_A:C_A+3]``, ``c``, errors and torque.
 
     Parameters
@@ -109,6 +109,8 @@ def se3_attitude(r, w, acc, jerk, snap, psi, g, jm, k_r, k_w, yaw_mode, work, ou
         and the Assumption-4 fallback direction ``acc + g e3``.
     psi : (3,) float
         Yaw reference and derivatives.
+    cps, sps : float
+        ``cos psi[0]``, ``sin psi[0]``.
     g, jm, k_r, k_w, yaw_mode
         Gravity (m/s^2), inertia (9, row-major, kg m^2), gains (N m, N m s), yaw-rate formula.
     work : (>= N_FLAT + 22,) float
@@ -122,8 +124,7 @@ def se3_attitude(r, w, acc, jerk, snap, psi, g, jm, k_r, k_w, yaw_mode, work, ou
     rd = work[N_FLAT + 9:N_FLAT + 18]
     err = work[N_FLAT + 18:N_FLAT + 31]
     # flatness feed-forward of the references: omega*, omega_dot* (eqs. 10-11)
-    flat_agent(acc, jerk, snap, psi[0], psi[1], psi[2], g, jm, yaw_mode, ff)
-    cps, sps = math.cos(psi[0]), math.sin(psi[0])
+    flat_agent_trig(acc, jerk, snap, cps, sps, psi[1], psi[2], g, jm, yaw_mode, ff)
     out[og] = desired_attitude(out[oa], out[oa + 1], out[oa + 2], cps, sps, acc[0], acc[1], acc[2] + g, g, rd)
     # c_i = A_i . z_B (third column of the actual R)
     out[oc] = out[oa] * r[2] + out[oa + 1] * r[5] + out[oa + 2] * r[8]
@@ -179,8 +180,8 @@ def formation_control_agent(i, x, pos, vel, rot, omg, href, lead, psi, indptr, i
     formation_thrust_vector(i, x, pos, vel, href[:, 0, :], href[:, 1, :], lead[0], lead[1], acc, indptr, indices,
                             weights, gains[G_KP], gains[G_KV], g, out, C_EP, C_EV, C_A)
     xi = x[i]
-    se3_attitude(xi[rot:rot + 9], xi[omg:omg + 3], acc, jerk, snap, psi, g, jm, gains[G_KR], gains[G_KW], yaw_mode,
-                 work, out, C_A, C_ER, C_THRUST, C_M, C_GUARD)
+    se3_attitude(xi[rot:rot + 9], xi[omg:omg + 3], acc, jerk, snap, psi, math.cos(psi[0]), math.sin(psi[0]), g, jm,
+                 gains[G_KR], gains[G_KW], yaw_mode, work, out, C_A, C_ER, C_THRUST, C_M, C_GUARD)
 
 
 def thrust_reference_norm(lead_acc: np.ndarray, h_acc: np.ndarray, g: float) -> np.ndarray:

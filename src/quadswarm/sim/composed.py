@@ -29,7 +29,10 @@ written (branches allowed).  The paper-000 composition also has run-vectorised k
 
 from __future__ import annotations
 
+import math
 import types
+
+import numpy as np
 
 from .._jit import njit
 from ..components import N_WORK
@@ -45,23 +48,33 @@ from ..signals import (
     PLAN_OFF_VEL,
     PLAN_POS,
     PLAN_YAW,
+    PLAN_YAW_TRIG,
 )
 from .engine import make_integrator
 from .status import RUNNING
 
-__all__ = ["compiled_model", "N_HELD", "work_size"]
+__all__ = ["compiled_model", "N_HELD", "work_size", "yaw_rows", "plan_row"]
 
 N_HELD = 4          # thrust + 3 torques (the zero-order hold of the commands)
 W_LEAD = 0          # work: leader plan (5, 3)
 W_H = 15            # work: one agent's formation plan (5, 3)
 W_WK = 30           # work: the stage functions' scratch (N_WORK)
 W_BUS1 = W_WK + N_WORK  # work: a one-row bus for the leader in POST
-N_WORK_TOTAL = W_BUS1 + N_BUS
+W_PLAN_T = W_BUS1 + N_BUS   # work: the time of the plan rows in the bus, and whether they are set (1.0)
+N_WORK_TOTAL = W_PLAN_T + 2
 
 
 def work_size(n_agents: int) -> int:
     """Scratch floats per run."""
     return N_WORK_TOTAL
+
+
+def yaw_rows(yaw: np.ndarray) -> np.ndarray:
+    """``yaw (..., 3)`` (psi rad, psi' rad/s, psi'' rad/s^2) -> ``(..., 5)`` with ``cos psi, sin psi`` appended,
+    the yaw rows :func:`plan_row` reads (``math.cos``/``math.sin``: the libm the compiled laws would call)."""
+    yaw = np.asarray(yaw, dtype=float)
+    trig = np.array([[math.cos(v), math.sin(v)] for v in yaw[..., 0].ravel()]).reshape(yaw.shape[:-1] + (2,))
+    return np.ascontiguousarray(np.concatenate([yaw, trig], axis=-1))
 
 
 @njit
@@ -81,7 +94,8 @@ def _noop_check(i, x, par, lim):
 
 @njit
 def plan_row(t, row, i, lead, h_b, h_c, yaw_r, h):
-    """Write agent ``i``'s plan signals into the bus row ``row`` (``lead (5, 3)`` already evaluated)."""
+    """Write agent ``i``'s plan signals into the bus row ``row`` (``lead (5, 3)`` already evaluated;
+    ``yaw_r (N+1, 5)``: psi, its two derivatives, cos psi, sin psi)."""
     pp_eval(h_b, h_c[i], t, 4, h)
     for d in range(5):
         for k in range(3):
@@ -92,6 +106,8 @@ def plan_row(t, row, i, lead, h_b, h_c, yaw_r, h):
         row[PLAN_OFF_ACC + k] = h[2, k]
         row[PLAN_YAW + k] = yaw_r[i, k]
         row[PLAN_LEAD_VEL + k] = lead[1, k]
+    row[PLAN_YAW_TRIG] = yaw_r[i, 3]
+    row[PLAN_YAW_TRIG + 1] = yaw_r[i, 4]
 
 
 # slots, bound per composition (see module docstring)
@@ -112,19 +128,26 @@ LEADER_PRESCRIBED = True
 def _rhs(t, x, dx, sg, held, mode, work, r, model):
     """Closed-loop right-hand side of run ``r`` (see :mod:`quadswarm.sim.engine` and the module docstring).
 
-    ``model = (lead_breaks, lead_coeffs, h_breaks, h_coeffs (N+1, K, 3, D+1), yaw (R, N+1, 3), indptr, indices,
+    ``model = (lead_breaks, lead_coeffs, h_breaks, h_coeffs (N+1, K, 3, D+1), yaw (R, N+1, 5), indptr, indices,
     weights, coordinate (R, Pc), position (R, Pp), attitude (R, Pa), actuate (R, Pu), vehicle (R, Pv),
-    state offsets (4,) int, limits (R, L))``.
+    state offsets (4,) int, limits (R, L))``; ``yaw`` holds psi, its two derivatives, cos psi and sin psi.
+
+    The plan rows depend on ``t`` only and no component writes a ``plan.*`` signal (:func:`register
+    <quadswarm.components.register>` refuses one that declares it): they are evaluated once per
+    distinct stage time (the two middle RK4 stages share theirs), which gives the same bits.
     """
     lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim = model
     lead = work[W_LEAD:W_LEAD + 15].reshape((5, 3))
     h = work[W_H:W_H + 15].reshape((5, 3))
     wk = work[W_WK:W_WK + N_WORK]
-    pp_eval(lead_b, lead_c, t, 4, lead)
     n = x.shape[0]
-    yr = yaw[r]
-    for i in range(n):
-        plan_row(t, sg[i], i, lead, h_b, h_c, yr, h)
+    if work[W_PLAN_T + 1] == 0.0 or work[W_PLAN_T] != t:
+        pp_eval(lead_b, lead_c, t, 4, lead)
+        yr = yaw[r]
+        for i in range(n):
+            plan_row(t, sg[i], i, lead, h_b, h_c, yr, h)
+        work[W_PLAN_T] = t
+        work[W_PLAN_T + 1] = 1.0
     cpar, ppar, apar, upar, vpar = pc[r], pp[r], pa[r], pu[r], pv[r]
     sc, sp, sa, su = lay[0], lay[1], lay[2], lay[3]
     first = 0

@@ -210,7 +210,8 @@ def _composed_model(rs) -> tuple:
     lay = np.array([off["coordinate"], off["position"], off["attitude"], off["actuate"]], dtype=np.int64)
     p = rs.params
     c = np.ascontiguousarray
-    return (rs.leader.breaks, rs.leader.coeffs, c(rs.h_breaks), c(rs.h_coeffs), c(rs.yaw), indptr, indices,
+    from .composed import yaw_rows
+    return (rs.leader.breaks, rs.leader.coeffs, c(rs.h_breaks), c(rs.h_coeffs), yaw_rows(rs.yaw), indptr, indices,
             weights, c(p["coordinate"]), c(p["position"]), c(p["attitude"]), c(p["actuate"]), c(p["vehicle"]), lay,
             c(rs.limits))
 
@@ -388,8 +389,7 @@ def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | No
                               f"{status_name(int(ds.status.values[k]))} at t = {when:.3f} s, agent {agent}",
                               run=run, agent=agent, time=when)
     vars_, attrs = _plan_vars_attrs(batch)
-    for k, v in vars_.items():
-        ds[k] = v
+    ds = ds.assign(vars_)   # one merge (a merge per variable cost ~1 ms each, a fifth of a short run's set-up)
     g0 = batch.groups[0]
     ds.attrs.update({
         "title": f"quadswarm result: {s.name}",

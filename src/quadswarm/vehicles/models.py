@@ -25,8 +25,18 @@ from pydantic import field_validator
 from .._jit import njit
 from ..components import Component, StateBlock, register
 from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict
-from ..control.flatness import F_C, F_M, F_OMEGA, F_R, YAW_EXACT, YAW_MELLINGER, flat_agent
-from ..signals import ACT_THRUST, ACT_TORQUE, PLAN_ACC, PLAN_JERK, PLAN_POS, PLAN_SNAP, PLAN_VEL, PLAN_YAW
+from ..control.flatness import F_C, F_M, F_OMEGA, F_R, YAW_EXACT, YAW_MELLINGER, flat_agent_trig
+from ..signals import (
+    ACT_THRUST,
+    ACT_TORQUE,
+    PLAN_ACC,
+    PLAN_JERK,
+    PLAN_POS,
+    PLAN_SNAP,
+    PLAN_VEL,
+    PLAN_YAW,
+    PLAN_YAW_TRIG,
+)
 from ..sim.status import DIVERGED_ATTITUDE, DIVERGED_BOUND, RUNNING
 from . import euler_drag as E
 from . import rigid_body as B
@@ -172,8 +182,9 @@ def rigid_prescribe(i, t, x, sg, par, s0, vp, wk):
     ``(m c, M)`` into ``actuator.thrust/torque`` (for the actuator's prescribe hook)."""
     si = sg[i]
     ff = wk[0:19]
-    flat_agent(si[PLAN_ACC:PLAN_ACC + 3], si[PLAN_JERK:PLAN_JERK + 3], si[PLAN_SNAP:PLAN_SNAP + 3], si[PLAN_YAW],
-               si[PLAN_YAW + 1], si[PLAN_YAW + 2], par[B.B_G], par[B.B_J:B.B_J + 9], int(par[B.B_YAW_MODE]), ff)
+    flat_agent_trig(si[PLAN_ACC:PLAN_ACC + 3], si[PLAN_JERK:PLAN_JERK + 3], si[PLAN_SNAP:PLAN_SNAP + 3],
+                    si[PLAN_YAW_TRIG], si[PLAN_YAW_TRIG + 1], si[PLAN_YAW + 1], si[PLAN_YAW + 2], par[B.B_G],
+                    par[B.B_J:B.B_J + 9], int(par[B.B_YAW_MODE]), ff)
     for k in range(3):
         x[i, k] = si[PLAN_POS + k]
         x[i, 3 + k] = si[PLAN_VEL + k]
