@@ -8,7 +8,8 @@ geometric controller with rotor dynamics, for ``steps`` steps of ``dt = 2 ms`` (
   law + single-agent SE(3) position law (``position_law: se3-tracking``) on a hover plan, the
   controller at every RK4 stage, one thread (``numba.set_num_threads(1)``), the composed engine
   (``simulation.backend: auto`` picks it for this composition);
-* **crazyflow** (JAX): ``Sim(dynamics=first_principles, control=state, integrator=rk4)``, the
+* **crazyflow** (JAX): ``Sim(dynamics=first_principles, control=state, integrator=rk4)``, as one
+  world of N drones (``crazyflow``) and as N worlds of one drone (``crazyflow-worlds``), the
   Mellinger state and attitude controllers at the step rate, ``jax_enable_x64``, XLA on one thread;
   the rotor-speed states are part of its first-principles model;
 * **RotorPy**: ``Multirotor`` (``scipy.integrate.solve_ivp``, its default RK45 over each step:
@@ -102,8 +103,9 @@ def _timed(fn) -> float:
 
 
 # --------------------------------------------------------------------------- crazyflow
-def crazyflow_case(n: int, steps: int, repeat: int) -> dict:
-    """crazyflow's vehicle-steps/s: one world of ``n`` drones, Mellinger state control, RK4."""
+def crazyflow_case(n: int, steps: int, repeat: int, worlds: bool = False) -> dict:
+    """crazyflow's vehicle-steps/s: one world of ``n`` drones (``worlds``: ``n`` worlds of one drone each,
+    its batch layout), Mellinger state control, RK4."""
     import jax
     jax.config.update("jax_enable_x64", True)
     from crazyflow.control import Control
@@ -111,7 +113,8 @@ def crazyflow_case(n: int, steps: int, repeat: int) -> dict:
     from crazyflow.sim import Sim
     from crazyflow.sim.integration import Integrator
 
-    sim = Sim(n_worlds=1, n_drones=n, dynamics=Dynamics.first_principles, control=Control.state,
+    n_w, n_d = (n, 1) if worlds else (1, n)
+    sim = Sim(n_worlds=n_w, n_drones=n_d, dynamics=Dynamics.first_principles, control=Control.state,
               integrator=Integrator.rk4, freq=round(1 / DT), state_freq=round(1 / DT), attitude_freq=round(1 / DT),
               device="cpu")
     sp = grid(n)
@@ -119,11 +122,11 @@ def crazyflow_case(n: int, steps: int, repeat: int) -> dict:
     def start():
         sim.reset()
         sim.data = sim.data.replace(states=sim.data.states.replace(
-            pos=jax.numpy.asarray((sp + START_OFFSET)[None], dtype=jax.numpy.float64)))
-        cmd = np.zeros((1, n, 16))
-        cmd[0, :, 0:3] = sp
-        cmd[0, :, 12] = 1.0            # set-point attitude: identity quaternion (x, y, z, w)
-        sim.state_control(cmd)
+            pos=jax.numpy.asarray((sp + START_OFFSET).reshape(n_w, n_d, 3), dtype=jax.numpy.float64)))
+        cmd = np.zeros((n, 16))
+        cmd[:, 0:3] = sp
+        cmd[:, 12] = 1.0            # set-point attitude: identity quaternion (x, y, z, w)
+        sim.state_control(cmd.reshape(n_w, n_d, 16))
 
     def run():
         start()
@@ -134,14 +137,15 @@ def crazyflow_case(n: int, steps: int, repeat: int) -> dict:
     run()
     first = time.perf_counter() - t0
     best = min(_timed(run) for _ in range(repeat))
-    err = np.linalg.norm(np.asarray(sim.data.states.pos)[0] - sp, axis=-1).max()
-    return {"peer": "crazyflow", "agents": n, "steps": steps, "vehicle_steps_per_s": n * steps / best, "dt": DT,
+    err = np.linalg.norm(np.asarray(sim.data.states.pos).reshape(n, 3) - sp, axis=-1).max()
+    return {"peer": "crazyflow-worlds" if worlds else "crazyflow", "agents": n, "steps": steps,
+            "vehicle_steps_per_s": n * steps / best, "dt": DT,
             "seconds": best, "compile_s": max(first - best, 0.0), "final_error_m": float(err), "integrator": "rk4",
             "dtype": str(np.asarray(sim.data.states.pos).dtype)}
 
 
 # --------------------------------------------------------------------------- RotorPy
-def rotorpy_case(n: int, steps: int, repeat: int) -> dict:
+def rotorpy_case(n: int, steps: int, repeat: int, **_layout) -> dict:
     """RotorPy's vehicle-steps/s: ``Multirotor`` + ``SE3Control`` per vehicle (Python loop, RK45 per step)."""
     from rotorpy.controllers.quadrotor_control import SE3Control
     from rotorpy.vehicles.crazyflie_params import quad_params
@@ -178,6 +182,8 @@ def rotorpy_case(n: int, steps: int, repeat: int) -> dict:
 
 
 PEERS = {"crazyflow": crazyflow_case, "rotorpy": rotorpy_case}
+#: the layouts timed per peer: crazyflow both as one world of N drones and as N worlds of one drone
+LAYOUTS = {"crazyflow": ({}, {"worlds": True}), "rotorpy": ({},)}
 
 
 def _installed(peer: str) -> str:
@@ -209,9 +215,10 @@ def main() -> None:
             if missing[p]:
                 continue
             n_p, steps_p = (min(n, 4), min(args.steps, 50)) if p == "rotorpy" else (n, args.steps)
-            row = PEERS[p](n_p, steps_p, args.repeat if p != "rotorpy" else 1)
-            row["ratio"] = ours["vehicle_steps_per_s"] / row["vehicle_steps_per_s"]
-            _emit(row, args.json)
+            for layout in LAYOUTS[p]:
+                row = PEERS[p](n_p, steps_p, args.repeat if p != "rotorpy" else 1, **layout)
+                row["ratio"] = ours["vehicle_steps_per_s"] / row["vehicle_steps_per_s"]
+                _emit(row, args.json)
     sys.stdout.flush()
 
 
