@@ -145,7 +145,7 @@ def crazyflow_case(n: int, steps: int, repeat: int, worlds: bool = False) -> dic
 
 
 # --------------------------------------------------------------------------- RotorPy
-def rotorpy_case(n: int, steps: int, repeat: int, **_layout) -> dict:
+def rotorpy_case(n: int, steps: int, repeat: int) -> dict:
     """RotorPy's vehicle-steps/s: ``Multirotor`` + ``SE3Control`` per vehicle (Python loop, RK45 per step)."""
     from rotorpy.controllers.quadrotor_control import SE3Control
     from rotorpy.vehicles.crazyflie_params import quad_params
