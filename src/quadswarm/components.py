@@ -61,7 +61,7 @@ import numpy as np
 
 from .signals import SIGNALS
 
-__all__ = ["STAGES", "DISCRIMINATORS", "StateBlock", "Component", "register", "lookup", "components",
+__all__ = ["STAGES", "DISCRIMINATORS", "StateBlock", "LaneLaw", "Component", "register", "lookup", "components",
            "registry_version", "component_hash"]
 
 #: floats of the scratch vector ``wk`` every lane function may use
@@ -96,6 +96,65 @@ class StateBlock:
     width: int
     unit: str
     doc: str = ""
+
+
+@dataclass(frozen=True)
+class LaneLaw:
+    """A component's law as a function of scalars: the form the generated kernel composes.
+
+    The generated backend (:mod:`quadswarm.sim.generated`) evaluates every stage of every lane
+    (one agent of one run) in one fused loop over lanes, with the lane's values in registers.  A
+    component takes part when it supplies its law in this form; its reference lane function
+    (``Component.fn``) calls the same law on array rows (one law, two layouts).
+
+    ``fn(*inputs) -> tuple`` is compiled with ``quadswarm.njit_inline`` and is branch-free (choices
+    as ``a if c else b``, which compile to selects): it reads its inputs by index, so it accepts
+    array rows (the reference engine) and tuples of lane values (the generated kernel) alike.
+
+    Input names (``inputs``, the arguments in order):
+
+    * a signal name (:data:`quadswarm.signals.SIGNALS`): a float if its width is 1, else a tuple;
+    * ``"state"``: the component's own state columns (a tuple); ``"x"``: the lane's whole state row
+      (columns from 0, the vehicle's first);
+    * ``"par"``: the component's parameter row (a tuple); ``"vpar"``: the vehicle's;
+    * ``"t"``: time (s); ``"pair"``: the weighted neighbour sum of ``pair`` (a tuple).
+
+    Outputs (``outputs``, the returned tuple flattened in order): signal names (each its width of
+    floats) and ``"dstate"`` (the derivative of the component's own state).
+
+    Attributes
+    ----------
+    fn
+        The law (above).
+    inputs, outputs
+        Names as above.
+    leader_fn
+        The law of a tracked leader (same inputs and outputs), if it differs (``Component.leader_fn``).
+    pair
+        Neighbour coupling: ``pair(*own, *neighbour) -> tuple`` of ``pair_width`` floats, summed over
+        the CSR neighbours with weights ``a_ij`` into the input ``"pair"``; its arguments are the
+        values of ``pair_inputs`` (state columns ``"x"`` and plan signals only, which every lane has
+        before the stage loop) for the agent, then for the neighbour.
+    pair_inputs, pair_width
+        See ``pair``.
+    post, post_inputs
+        Vehicle only: ``post(*post_inputs) -> tuple`` of the new own state after a step (``"state"``,
+        ``"par"`` inputs), e.g. the projection of R onto SO(3).
+    check
+        Vehicle only: ``check(state, par, limits) -> float`` run status code
+        (:mod:`quadswarm.sim.status`) after a step.
+    """
+
+    fn: Any
+    inputs: tuple[str, ...]
+    outputs: tuple[str, ...]
+    leader_fn: Any = None
+    pair: Any = None
+    pair_inputs: tuple[str, ...] = ()
+    pair_width: int = 0
+    post: Any = None
+    post_inputs: tuple[str, ...] = ("state", "par")
+    check: Any = None
 
 
 @dataclass(frozen=True)
@@ -139,6 +198,8 @@ class Component:
         function with the protocol in the parameter row); default: the component's name.
     channel_units, axis_labels
         Unit overrides and component labels of record channels (e.g. ``"roll phi"``).
+    lane
+        The law as a function of scalars (:class:`LaneLaw`): lets the generated backend compose it.
     """
 
     stage: str
@@ -162,6 +223,7 @@ class Component:
     kernel_key: str | None = None
     channel_units: dict[str, str] = field(default_factory=dict)
     axis_labels: dict[str, tuple[str, ...]] = field(default_factory=dict)
+    lane: LaneLaw | None = None
 
     def __post_init__(self) -> None:
         if self.stage not in STAGES:
@@ -181,6 +243,29 @@ class Component:
                 raise ValueError(f"plan component {self.name!r} needs a plan() function")
         elif self.fn is None:
             raise ValueError(f"component {self.name!r} needs a compiled lane function fn")
+        if self.lane is not None:
+            self._check_lane(self.lane)
+
+    def _check_lane(self, lane: LaneLaw) -> None:
+        """The lane law names only known inputs and outputs, and outputs only what the component writes."""
+        known = {"state", "x", "par", "vpar", "t", "pair"}
+        for n in lane.inputs:
+            if n not in known and n not in SIGNALS:
+                raise ValueError(f"component {self.name!r}: lane input {n!r} is not a signal or one of {sorted(known)}")
+        if "pair" in lane.inputs and (lane.pair is None or lane.pair_width <= 0):
+            raise ValueError(f"component {self.name!r}: lane input 'pair' needs a pair function and pair_width > 0")
+        for n in lane.pair_inputs:
+            if n != "x" and not n.startswith("plan."):
+                raise ValueError(f"component {self.name!r}: pair input {n!r} must be 'x' or a plan.* signal")
+        for n in lane.outputs:
+            if n == "dstate":
+                continue
+            if n not in SIGNALS:
+                raise ValueError(f"component {self.name!r}: lane output {n!r} is not a signal or 'dstate'")
+            if n not in self.writes:
+                raise ValueError(f"component {self.name!r}: lane output {n!r} is not among the signals it writes")
+        if self.n_state and "dstate" not in lane.outputs:
+            raise ValueError(f"component {self.name!r}: its lane law must output 'dstate' (it owns state)")
 
     @property
     def n_state(self) -> int:
@@ -259,7 +344,9 @@ def component_hash(c: Component) -> str:
     component defined outside the package recompile when its source changes.
     """
     h = hashlib.sha256(c.key.encode())
-    for f in (c.fn, c.prescribe, c.post, c.check, c.leader_fn):
+    lane = c.lane
+    lane_fns = () if lane is None else (lane.fn, lane.leader_fn, lane.pair, lane.post, lane.check)
+    for f in (c.fn, c.prescribe, c.post, c.check, c.leader_fn, *lane_fns):
         if f is not None:
             h.update(_fn_source(f).encode())
     return h.hexdigest()[:12]

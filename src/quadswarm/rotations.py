@@ -46,6 +46,7 @@ __all__ = [
     "wrap_select",
     "mat3_tn9",
     "orthonormalize9",
+    "orthonormalize9_t",
 ]
 
 
@@ -222,7 +223,7 @@ def wrap_select(a: float) -> float:
     return a + 2.0 * math.pi if a <= -math.pi else a
 
 
-@njit
+@njit_inline
 def mat3_tn9(a, b):
     """The 9 entries of ``A^T B`` (row-major) for row-major 9-vectors ``a``, ``b``."""
     return (a[0] * b[0] + a[3] * b[3] + a[6] * b[6], a[0] * b[1] + a[3] * b[4] + a[6] * b[7],
@@ -233,27 +234,33 @@ def mat3_tn9(a, b):
             a[2] * b[2] + a[5] * b[5] + a[8] * b[8])
 
 
-@njit
-def orthonormalize9(r):
-    """Project a nearly orthonormal row-major 9-vector onto SO(3), in place: the polar factor ``U V^T``.
+@njit_inline
+def orthonormalize9_t(r):
+    """Two Newton-Schulz iterations ``R <- R (3 I - R^T R) / 2`` on a row-major 9-vector (any indexable:
+    an array or a tuple of lane values); returns the 9 entries of the projected ``R`` (a tuple).
 
-    Two Newton-Schulz iterations ``R <- R (3 I - R^T R) / 2`` converge quadratically to the polar
-    factor from the drift an RK4 step leaves (~1e-12), so the result equals :func:`orthonormalize`
-    (the SVD projection) to machine precision without an SVD.
+    From the drift an RK4 step leaves (~1e-12) they converge quadratically to the polar factor
+    ``U V^T``, so the result equals :func:`orthonormalize` (the SVD projection) to machine precision.
     """
+    r0, r1, r2, r3, r4, r5, r6, r7, r8 = r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8]
     for _ in range(2):
         # m = R^T R
-        m00 = r[0] * r[0] + r[3] * r[3] + r[6] * r[6]
-        m01 = r[0] * r[1] + r[3] * r[4] + r[6] * r[7]
-        m02 = r[0] * r[2] + r[3] * r[5] + r[6] * r[8]
-        m11 = r[1] * r[1] + r[4] * r[4] + r[7] * r[7]
-        m12 = r[1] * r[2] + r[4] * r[5] + r[7] * r[8]
-        m22 = r[2] * r[2] + r[5] * r[5] + r[8] * r[8]
+        m00 = r0 * r0 + r3 * r3 + r6 * r6
+        m01 = r0 * r1 + r3 * r4 + r6 * r7
+        m02 = r0 * r2 + r3 * r5 + r6 * r8
+        m11 = r1 * r1 + r4 * r4 + r7 * r7
+        m12 = r1 * r2 + r4 * r5 + r7 * r8
+        m22 = r2 * r2 + r5 * r5 + r8 * r8
         # k = (3 I - m) / 2 (symmetric)
         k00, k11, k22 = (3.0 - m00) * 0.5, (3.0 - m11) * 0.5, (3.0 - m22) * 0.5
         k01, k02, k12 = -m01 * 0.5, -m02 * 0.5, -m12 * 0.5
-        for a in range(3):
-            p0, p1, p2 = r[3 * a], r[3 * a + 1], r[3 * a + 2]
-            r[3 * a] = p0 * k00 + p1 * k01 + p2 * k02
-            r[3 * a + 1] = p0 * k01 + p1 * k11 + p2 * k12
-            r[3 * a + 2] = p0 * k02 + p1 * k12 + p2 * k22
+        r0, r1, r2 = r0 * k00 + r1 * k01 + r2 * k02, r0 * k01 + r1 * k11 + r2 * k12, r0 * k02 + r1 * k12 + r2 * k22
+        r3, r4, r5 = r3 * k00 + r4 * k01 + r5 * k02, r3 * k01 + r4 * k11 + r5 * k12, r3 * k02 + r4 * k12 + r5 * k22
+        r6, r7, r8 = r6 * k00 + r7 * k01 + r8 * k02, r6 * k01 + r7 * k11 + r8 * k12, r6 * k02 + r7 * k12 + r8 * k22
+    return r0, r1, r2, r3, r4, r5, r6, r7, r8
+
+
+@njit
+def orthonormalize9(r):
+    """Project a nearly orthonormal row-major 9-vector onto SO(3), in place (:func:`orthonormalize9_t`)."""
+    r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8] = orthonormalize9_t(r)

@@ -17,8 +17,8 @@ from typing import Literal
 
 import numpy as np
 
-from .._jit import njit
-from ..components import Component, StateBlock, register
+from .._jit import njit, njit_inline
+from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
 from ..signals import (
     ATT_ER,
@@ -35,7 +35,7 @@ from ..signals import (
     REF_SNAP,
 )
 from .flatness import YAW_EXACT, YAW_MELLINGER
-from .formation import se3_attitude
+from .formation import se3_attitude_t
 from .pid import euler_attitude_pid, thrust_and_angles
 
 __all__ = ["EulerPidAttitude", "Se3Attitude"]
@@ -86,15 +86,33 @@ def euler_pid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     si[CMD_TORQUE + 2] = t2
 
 
+@njit_inline
+def se3_t(x, a, acc, jerk, snap, yaw, trig, vp, par):
+    """Eqs. (13)-(17) of one agent (lane form): rigid body R at ``x[6:15]``, omega at ``x[15:18]``, J at
+    ``vp[2:11]``; ``a`` the thrust vector (m/s^2), ``trig`` = (cos psi, sin psi).
+
+    Returns ``thrust f = m c`` (N), ``M (3)`` (N m), ``c`` (m/s^2), ``e_R (3)``, ``e_omega (3)``, ``Psi`` and
+    the guard flag (:func:`quadswarm.control.formation.se3_attitude_t`).
+    """
+    jm = (vp[2], vp[3], vp[4], vp[5], vp[6], vp[7], vp[8], vp[9], vp[10])
+    s = se3_attitude_t(x[6:15], x[15:18], a, acc, jerk, snap, yaw, trig[0], trig[1], vp[1], jm, par[0], par[1],
+                       int(par[2]))
+    return vp[0] * s[1], s[9], s[10], s[11], s[1], s[2], s[3], s[4], s[5], s[6], s[7], s[8], s[0]
+
+
 @njit
 def se3_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
-    """Eqs. (13)-(17) of agent ``i`` (rigid body: R at columns 6:15, omega at 15:18; J at vp[2:11])."""
-    xi = x[i]
+    """:func:`se3_t` of agent ``i``."""
     si = sg[i]
-    se3_attitude(xi[6:15], xi[15:18], si[REF_ACC:REF_ACC + 3], si[REF_JERK:REF_JERK + 3], si[REF_SNAP:REF_SNAP + 3],
-                 si[PLAN_YAW:PLAN_YAW + 3], si[PLAN_YAW_TRIG], si[PLAN_YAW_TRIG + 1], vp[1], vp[2:11], par[0], par[1],
-                 int(par[2]), wk, si, CMD_A, ATT_ER, CMD_C, CMD_TORQUE, ATT_GUARD)
-    si[CMD_THRUST] = vp[0] * si[CMD_C]
+    o = se3_t(x[i], si[CMD_A:CMD_A + 3], si[REF_ACC:REF_ACC + 3], si[REF_JERK:REF_JERK + 3], si[REF_SNAP:REF_SNAP + 3],
+              si[PLAN_YAW:PLAN_YAW + 3], si[PLAN_YAW_TRIG:PLAN_YAW_TRIG + 2], vp, par)
+    si[CMD_THRUST] = o[0]
+    for k in range(3):
+        si[CMD_TORQUE + k] = o[1 + k]
+    si[CMD_C] = o[4]
+    for k in range(7):
+        si[ATT_ER + k] = o[5 + k]
+    si[ATT_GUARD] = o[12]
 
 
 register(Component(
@@ -114,4 +132,8 @@ register(Component(
     channels={"thrust": "command.thrust", "torque": "command.torque", "thrust_acceleration": "command.thrust_accel",
               "attitude_error": "attitude.error", "rate_error": "attitude.rate_error",
               "attitude_error_psi": "attitude.psi"},
-    requires=("rotation", "wrench"), equations="paper 002 eqs. (13)-(17)"))
+    requires=("rotation", "wrench"), equations="paper 002 eqs. (13)-(17)",
+    lane=LaneLaw(fn=se3_t, inputs=("x", "command.thrust_vector", "reference.acceleration", "reference.jerk",
+                                   "reference.snap", "plan.yaw", "plan.yaw_trig", "vpar", "par"),
+                 outputs=("command.thrust", "command.torque", "command.thrust_accel", "attitude.error",
+                          "attitude.rate_error", "attitude.psi", "attitude.guard"))))

@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit, njit_inline
 
 YAW_EXACT = 0
 YAW_MELLINGER = 1
@@ -46,7 +46,8 @@ def flat_agent(acc, jerk, snap, psi, dpsi, ddpsi, g, jm, yaw_mode, out):
 
 @njit
 def flat_agent_trig(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode, out):
-    """Eqs. (9)-(11) for one agent from its flat derivatives and the yaw's cosine and sine.
+    """Eqs. (9)-(11) for one agent from its flat derivatives and the yaw's cosine and sine
+    (:func:`flat_agent_t` written into ``out``).
 
     Parameters
     ----------
@@ -71,20 +72,29 @@ def flat_agent_trig(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode, out
     bool
         False where Assumption 4 fails (``c_vec = 0`` or ``z_B || x_C``); ``out`` is then NaN.
     """
+    f = flat_agent_t(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode)
+    for k in range(N_FLAT):
+        out[k] = f[1 + k]
+    return f[0] != 0.0
+
+
+@njit_inline
+def flat_agent_t(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode):
+    """Eqs. (9)-(11) of one agent as a branch-free function of scalars (the lane form).
+
+    Arguments as :func:`flat_agent_trig` (any indexables: array rows or tuples of lane values).
+    Returns a tuple of ``1 + N_FLAT`` floats: ``ok`` (1.0, or 0.0 where Assumption 4 fails and the
+    rest is NaN), then R (9, row-major), omega (3, rad/s), omega_dot (3, rad/s^2), c (m/s^2),
+    M (3, N m).
+    """
+    exact = yaw_mode == YAW_EXACT
     cx, cy, cz = acc[0], acc[1], acc[2] + g
     c = math.sqrt(cx * cx + cy * cy + cz * cz)
-    if c == 0.0:
-        for k in range(N_FLAT):
-            out[k] = np.nan
-        return False
     zx, zy, zz = cx / c, cy / c, cz / c
     # y_B = z_B x x_C / |.|, x_C = (cps, sps, 0)
     yx, yy, yz = -zz * sps, zz * cps, zx * sps - zy * cps
     ny = math.sqrt(yx * yx + yy * yy + yz * yz)
-    if ny < 1e-12:
-        for k in range(N_FLAT):
-            out[k] = np.nan
-        return False
+    bad = (c == 0.0) | (ny < 1e-12)
     yx, yy, yz = yx / ny, yy / ny, yz / ny
     # x_B = y_B x z_B
     xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
@@ -96,10 +106,7 @@ def flat_agent_trig(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode, out
     zxc = zx * cps + zy * sps          # z_B . x_C
     xxc = xx * cps + xy * sps          # x_B . x_C
     yyc = -yx * sps + yy * cps         # y_B . y_C
-    if yaw_mode == YAW_EXACT:
-        r = (p * zxc + dpsi * yyc) / xxc
-    else:
-        r = dpsi * zz
+    r = (p * zxc + dpsi * yyc) / xxc if exact else dpsi * zz
     # w_W = p x_B + q y_B + r z_B
     wx = p * xx + q * yx + r * zx
     wy = p * xy + q * yy + r * zy
@@ -116,32 +123,30 @@ def flat_agent_trig(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode, out
     dhz = (sz - k1 * zz - 2.0 * zj * hz) / c - (wz * wz_dot - zz * ww)
     dp = -(dhx * yx + dhy * yy + dhz * yz)
     dq = dhx * xx + dhy * xy + dhz * xz
-    if yaw_mode == YAW_EXACT:
-        # x_B_dot = w_W x x_B etc.; x_C_dot = dpsi y_C; y_C_dot = -dpsi x_C
-        # (only the x, y components enter, since x_C and y_C lie in the horizontal plane)
-        dzx, dzy = wy * zz - wz * zy, wz * zx - wx * zz
-        dxx, dxy = wy * xz - wz * xy, wz * xx - wx * xz
-        dyx, dyy = wy * yz - wz * yy, wz * yx - wx * yz
-        dzxc = dzx * cps + dzy * sps + dpsi * (-zx * sps + zy * cps)      # d/dt (z_B . x_C)
-        dyyc = -dyx * sps + dyy * cps - dpsi * (yx * cps + yy * sps)      # d/dt (y_B . y_C)
-        dxxc = dxx * cps + dxy * sps + dpsi * (-xx * sps + xy * cps)      # d/dt (x_B . x_C)
-        dr = (dp * zxc + p * dzxc + ddpsi * yyc + dpsi * dyyc - r * dxxc) / xxc
-    else:
-        dr = ddpsi * zz
-    # R = [x_B y_B z_B] (columns), row-major
-    out[0], out[1], out[2] = xx, yx, zx
-    out[3], out[4], out[5] = xy, yy, zy
-    out[6], out[7], out[8] = xz, yz, zz
-    out[9], out[10], out[11] = p, q, r
-    out[12], out[13], out[14] = dp, dq, dr
-    out[15] = c
+    # exact yaw rate: x_B_dot = w_W x x_B etc.; x_C_dot = dpsi y_C; y_C_dot = -dpsi x_C
+    # (only the x, y components enter, since x_C and y_C lie in the horizontal plane)
+    dzx, dzy = wy * zz - wz * zy, wz * zx - wx * zz
+    dxx, dxy = wy * xz - wz * xy, wz * xx - wx * xz
+    dyx, dyy = wy * yz - wz * yy, wz * yx - wx * yz
+    dzxc = dzx * cps + dzy * sps + dpsi * (-zx * sps + zy * cps)      # d/dt (z_B . x_C)
+    dyyc = -dyx * sps + dyy * cps - dpsi * (yx * cps + yy * sps)      # d/dt (y_B . y_C)
+    dxxc = dxx * cps + dxy * sps + dpsi * (-xx * sps + xy * cps)      # d/dt (x_B . x_C)
+    dr = (dp * zxc + p * dzxc + ddpsi * yyc + dpsi * dyyc - r * dxxc) / xxc if exact else ddpsi * zz
     jw0 = jm[0] * p + jm[1] * q + jm[2] * r
     jw1 = jm[3] * p + jm[4] * q + jm[5] * r
     jw2 = jm[6] * p + jm[7] * q + jm[8] * r
-    out[16] = jm[0] * dp + jm[1] * dq + jm[2] * dr + (q * jw2 - r * jw1)
-    out[17] = jm[3] * dp + jm[4] * dq + jm[5] * dr + (r * jw0 - p * jw2)
-    out[18] = jm[6] * dp + jm[7] * dq + jm[8] * dr + (p * jw1 - q * jw0)
-    return True
+    m0 = jm[0] * dp + jm[1] * dq + jm[2] * dr + (q * jw2 - r * jw1)
+    m1 = jm[3] * dp + jm[4] * dq + jm[5] * dr + (r * jw0 - p * jw2)
+    m2 = jm[6] * dp + jm[7] * dq + jm[8] * dr + (p * jw1 - q * jw0)
+    nan = np.nan
+    # R = [x_B y_B z_B] (columns), row-major
+    return ((0.0 if bad else 1.0),
+            (nan if bad else xx), (nan if bad else yx), (nan if bad else zx),
+            (nan if bad else xy), (nan if bad else yy), (nan if bad else zy),
+            (nan if bad else xz), (nan if bad else yz), (nan if bad else zz),
+            (nan if bad else p), (nan if bad else q), (nan if bad else r),
+            (nan if bad else dp), (nan if bad else dq), (nan if bad else dr),
+            (nan if bad else c), (nan if bad else m0), (nan if bad else m1), (nan if bad else m2))
 
 
 @njit

@@ -20,9 +20,9 @@ import math
 
 import numpy as np
 
-from .._jit import njit
-from .flatness import F_C, F_OMEGA, F_OMEGA_DOT, N_FLAT, flat_agent_trig
-from .geometric import attitude_errors, desired_attitude, geometric_torque
+from .._jit import njit, njit_inline
+from .flatness import F_C, N_FLAT, flat_agent_t
+from .geometric import attitude_errors_t, desired_attitude_t, geometric_torque
 
 # columns of a gain row
 G_KP = 0
@@ -44,15 +44,31 @@ C_GUARD = 20    # Assumption-4 guard flag (0 none)
 N_CTRL = 21
 
 
+@njit_inline
+def formation_pair_t(pi, vi, hpi, hvi, pj, vj, hpj, hvj):
+    """Neighbour term of eq. (18): ``((p_i - h_i*) - (p_j - h_j*), (v_i - h_i*') - (v_j - h_j*'))`` (6 floats)."""
+    return ((pi[0] - hpi[0]) - (pj[0] - hpj[0]), (pi[1] - hpi[1]) - (pj[1] - hpj[1]),
+            (pi[2] - hpi[2]) - (pj[2] - hpj[2]),
+            (vi[0] - hvi[0]) - (vj[0] - hvj[0]), (vi[1] - hvi[1]) - (vj[1] - hvj[1]),
+            (vi[2] - hvi[2]) - (vj[2] - hvj[2]))
+
+
+@njit_inline
+def thrust_vector_t(ep, ev, acc, kp, kv, g):
+    """``A = -kp e_p - kv e_v + acc + g e3`` (eq. 18) from the errors; returns ``A (3), e_p (3), e_v (3)``."""
+    return (-kp * ep[0] - kv * ev[0] + acc[0], -kp * ep[1] - kv * ev[1] + acc[1],
+            -kp * ep[2] - kv * ev[2] + (acc[2] + g), ep[0], ep[1], ep[2], ev[0], ev[1], ev[2])
+
+
 @njit
 def formation_thrust_vector(i, x, pos, vel, hp, hv, ref_p, ref_v, acc, indptr, indices, weights, kp, kv, g, out,
                             oep, oev, oa):
     """Eq. (18): the errors ``e_p, e_v`` and the thrust vector ``A`` of agent ``i``.
 
     Follower ``i >= 1``: ``e_p = sum_j a_ij [(p_i - h_i*) - (p_j - h_j*)]`` (neighbours only, the
-    leader j = 0 with ``h_0* = 0`` and its actual state), ``e_v`` likewise with velocities.
-    Leader ``i = 0`` (the single-agent tracking law): ``e_p = p_0 - ref_p``, ``e_v = v_0 - ref_v``.
-    Then ``A = -kp e_p - kv e_v + acc + g e3``.
+    leader j = 0 with ``h_0* = 0`` and its actual state; :func:`formation_pair_t`), ``e_v`` likewise
+    with velocities.  Leader ``i = 0`` (the single-agent tracking law): ``e_p = p_0 - ref_p``,
+    ``e_v = v_0 - ref_v``.  Then ``A = -kp e_p - kv e_v + acc + g e3`` (:func:`thrust_vector_t`).
 
     Parameters
     ----------
@@ -76,27 +92,49 @@ def formation_thrust_vector(i, x, pos, vel, hp, hv, ref_p, ref_v, acc, indptr, i
         Output offsets (``C_EP, C_EV, C_A`` of the controller vector, or signal-bus columns).
     """
     xi = x[i]
+    if i == 0:
+        e = (xi[pos] - ref_p[0], xi[pos + 1] - ref_p[1], xi[pos + 2] - ref_p[2],
+             xi[vel] - ref_v[0], xi[vel + 1] - ref_v[1], xi[vel + 2] - ref_v[2])
+    else:
+        e = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        for n in range(indptr[i], indptr[i + 1]):
+            j = indices[n]
+            w = weights[n]
+            xj = x[j]
+            d = formation_pair_t(xi[pos:pos + 3], xi[vel:vel + 3], hp[i], hv[i], xj[pos:pos + 3], xj[vel:vel + 3],
+                                 hp[j], hv[j])
+            e = (e[0] + w * d[0], e[1] + w * d[1], e[2] + w * d[2], e[3] + w * d[3], e[4] + w * d[4],
+                 e[5] + w * d[5])
+    a = thrust_vector_t(e[0:3], e[3:6], acc, kp, kv, g)
     for k in range(3):
-        if i == 0:
-            ep = xi[pos + k] - ref_p[k]
-            ev = xi[vel + k] - ref_v[k]
-        else:
-            ep = 0.0
-            ev = 0.0
-            for n in range(indptr[i], indptr[i + 1]):
-                j = indices[n]
-                w = weights[n]
-                ep += w * ((xi[pos + k] - hp[i, k]) - (x[j, pos + k] - hp[j, k]))
-                ev += w * ((xi[vel + k] - hv[i, k]) - (x[j, vel + k] - hv[j, k]))
-        out[oep + k] = ep
-        out[oev + k] = ev
-        cstar = acc[k] + (g if k == 2 else 0.0)
-        out[oa + k] = -kp * ep - kv * ev + cstar                   # eq. (18)
+        out[oep + k] = a[3 + k]
+        out[oev + k] = a[6 + k]
+        out[oa + k] = a[k]
+
+
+@njit_inline
+def se3_attitude_t(r, w, a, acc, jerk, snap, psi, cps, sps, g, jm, k_r, k_w, yaw_mode):
+    """Eqs. (13)-(17) for one agent as a function of scalars (the lane form of :func:`se3_attitude`).
+
+    Arguments as :func:`se3_attitude` (indexables: array rows or tuples of lane values), with the
+    thrust vector ``a (3)`` (m/s^2).  Returns ``(guard, c, e_R (3), e_omega (3), Psi, M (3))``:
+    the Assumption-4 guard flag, ``c = A . z_B`` (m/s^2), the errors and the torque (N m).
+    """
+    # flatness feed-forward of the references: omega*, omega_dot* (eqs. 10-11)
+    ff = flat_agent_t(acc, jerk, snap, cps, sps, psi[1], psi[2], g, jm, yaw_mode)
+    d = desired_attitude_t(a[0], a[1], a[2], cps, sps, acc[0], acc[1], acc[2] + g, g)
+    # c_i = A_i . z_B (third column of the actual R)
+    c = a[0] * r[2] + a[1] * r[5] + a[2] * r[8]
+    # (literal slices: a tuple is sliced at compile time; ff[10:13] is omega*, ff[13:16] omega_dot*, after ok)
+    err = attitude_errors_t(r, d[1:10], w, ff[10:13], ff[13:16])
+    m0, m1, m2 = geometric_torque(err, w, jm, k_r, k_w)
+    return d[0], c, err[0], err[1], err[2], err[3], err[4], err[5], err[6], m0, m1, m2
 
 
 @njit
 def se3_attitude(r, w, acc, jerk, snap, psi, cps, sps, g, jm, k_r, k_w, yaw_mode, work, out, oa, oer, oc, om, og):
-    """Eqs. (13)-(17) for one agent: ``R*`` from ``A = out[C_A:C_A+3]``, ``c``, errors and torque.
+    """Eqs. (13)-(17) for one agent: ``R*`` from ``A = out[oa:oa+3]``, ``c``, errors and torque
+    (:func:`se3_attitude_t`).
 
     Parameters
     ----------
@@ -113,27 +151,19 @@ def se3_attitude(r, w, acc, jerk, snap, psi, cps, sps, g, jm, k_r, k_w, yaw_mode
         ``cos psi[0]``, ``sin psi[0]``.
     g, jm, k_r, k_w, yaw_mode
         Gravity (m/s^2), inertia (9, row-major, kg m^2), gains (N m, N m s), yaw-rate formula.
-    work : (>= N_FLAT + 22,) float
-        Scratch.
+    work
+        Unused (kept for the callers' signature).
     out : float array
         Reads ``A`` at ``oa``; writes ``e_R`` at ``oer``, ``e_omega`` at ``oer + 3``, ``Psi`` at
         ``oer + 6``, ``c`` at ``oc``, ``M`` at ``om`` (N m) and the guard flag at ``og`` (the controller
         vector's ``C_*`` or signal-bus columns).
     """
-    ff = work[0:N_FLAT]
-    rd = work[N_FLAT + 9:N_FLAT + 18]
-    err = work[N_FLAT + 18:N_FLAT + 31]
-    # flatness feed-forward of the references: omega*, omega_dot* (eqs. 10-11)
-    flat_agent_trig(acc, jerk, snap, cps, sps, psi[1], psi[2], g, jm, yaw_mode, ff)
-    out[og] = desired_attitude(out[oa], out[oa + 1], out[oa + 2], cps, sps, acc[0], acc[1], acc[2] + g, g, rd)
-    # c_i = A_i . z_B (third column of the actual R)
-    out[oc] = out[oa] * r[2] + out[oa + 1] * r[5] + out[oa + 2] * r[8]
-    attitude_errors(r, rd, w, ff[F_OMEGA:F_OMEGA + 3], ff[F_OMEGA_DOT:F_OMEGA_DOT + 3], err)
-    for k in range(3):
-        out[oer + k] = err[k]
-        out[oer + 3 + k] = err[3 + k]
-    out[oer + 6] = err[6]
-    out[om], out[om + 1], out[om + 2] = geometric_torque(err, w, jm, k_r, k_w)
+    s = se3_attitude_t(r, w, out[oa:oa + 3], acc, jerk, snap, psi, cps, sps, g, jm, k_r, k_w, yaw_mode)
+    out[og] = s[0]
+    out[oc] = s[1]
+    for k in range(7):
+        out[oer + k] = s[2 + k]
+    out[om], out[om + 1], out[om + 2] = s[9], s[10], s[11]
 
 
 @njit

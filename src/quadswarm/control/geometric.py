@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import math
 
-from .._jit import njit
+from .._jit import njit, njit_inline
 from ..rotations import mat3_tn9
 
 
-@njit
-def desired_attitude(ax, ay, az, cps, sps, fbx, fby, fbz, g, out):
-    """``R*`` from the thrust vector ``A`` and the yaw (cos, sin), written into ``out`` (9).
+@njit_inline
+def desired_attitude_t(ax, ay, az, cps, sps, fbx, fby, fbz, g):
+    """``R*`` from the thrust vector ``A`` and the yaw (cos, sin), branch-free (the lane form).
 
     Assumption 4 guards (docs/paper-002.md, RECONSTRUCTED as memoryless): when ``|A|`` is
     below ``0.05 g`` (``g`` in m/s^2) the fallback direction ``(fbx, fby, fbz)`` (the reference thrust
@@ -26,68 +26,82 @@ def desired_attitude(ax, ay, az, cps, sps, fbx, fby, fbz, g, out):
 
     Returns
     -------
-    int
-        0 normal, 1 thrust-direction fallback used, 2 y_C construction used.
+    tuple of 10 float
+        The guard flag (0 normal, 1 thrust-direction fallback used, 2 y_C construction used) and
+        the 9 entries of ``R*`` (row-major).
     """
-    flag = 0
     na = math.sqrt(ax * ax + ay * ay + az * az)
-    if na < 0.05 * g:
-        ax, ay, az = fbx, fby, fbz
-        na = math.sqrt(ax * ax + ay * ay + az * az)
-        flag = 1
+    small = na < 0.05 * g
+    ax, ay, az = (fbx if small else ax), (fby if small else ay), (fbz if small else az)
+    nb = math.sqrt(ax * ax + ay * ay + az * az)
+    na = nb if small else na
     zx, zy, zz = ax / na, ay / na, az / na
     yx, yy, yz = -zz * sps, zz * cps, zx * sps - zy * cps   # z x x_C
     ny = math.sqrt(yx * yx + yy * yy + yz * yz)
-    if ny >= 1e-3:
-        yx, yy, yz = yx / ny, yy / ny, yz / ny
-        xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
-    else:
-        # x_B = y_C x z_B / |.|, y_C = (-sps, cps, 0); y_B = z_B x x_B
-        xx, xy, xz = cps * zz, sps * zz, -sps * zy - cps * zx
-        nx = math.sqrt(xx * xx + xy * xy + xz * xz)
-        xx, xy, xz = xx / nx, xy / nx, xz / nx
-        yx, yy, yz = zy * xz - zz * xy, zz * xx - zx * xz, zx * xy - zy * xx
-        flag = 2
-    out[0], out[1], out[2] = xx, yx, zx
-    out[3], out[4], out[5] = xy, yy, zy
-    out[6], out[7], out[8] = xz, yz, zz
-    return flag
+    normal = ny >= 1e-3
+    yx, yy, yz = yx / ny, yy / ny, yz / ny
+    xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
+    # y_C construction: x_B = y_C x z_B / |.|, y_C = (-sps, cps, 0); y_B = z_B x x_B
+    ux, uy, uz = cps * zz, sps * zz, -sps * zy - cps * zx
+    nx = math.sqrt(ux * ux + uy * uy + uz * uz)
+    ux, uy, uz = ux / nx, uy / nx, uz / nx
+    vx, vy, vz = zy * uz - zz * uy, zz * ux - zx * uz, zx * uy - zy * ux
+    xx, xy, xz = (xx if normal else ux), (xy if normal else uy), (xz if normal else uz)
+    yx, yy, yz = (yx if normal else vx), (yy if normal else vy), (yz if normal else vz)
+    flag = 2.0 if not normal else (1.0 if small else 0.0)
+    return flag, xx, yx, zx, xy, yy, zy, xz, yz, zz
 
 
 @njit
-def attitude_errors(r, rd, w, wd, wdd, out):
-    """Errors (13)-(16) and the feed-forward terms of (17).
+def desired_attitude(ax, ay, az, cps, sps, fbx, fby, fbz, g, out):
+    """:func:`desired_attitude_t` with ``R*`` written into ``out`` (9); returns the guard flag as an int."""
+    d = desired_attitude_t(ax, ay, az, cps, sps, fbx, fby, fbz, g)
+    for k in range(9):
+        out[k] = d[1 + k]
+    return int(d[0])
+
+
+@njit_inline
+def attitude_errors_t(r, rd, w, wd, wdd):
+    """Errors (13)-(16) and the feed-forward terms of (17), as a tuple (the lane form).
 
     Parameters
     ----------
-    r, rd : (9,) float
+    r, rd : (9,) indexable of float
         Actual and desired rotations (row-major).
-    w, wd, wdd : (3,) float
+    w, wd, wdd : (3,) indexable of float
         Body rate, desired body rate and its derivative (rad/s, rad/s^2).
-    out : (13,) float
-        Written: ``e_R (3), e_w (3), Psi, q = R^T R* w* (3), s = R^T R* w*_dot (3)``.
+
+    Returns
+    -------
+    tuple of 13 float
+        ``e_R (3), e_w (3, rad/s), Psi, q = R^T R* w* (3), s = R^T R* w*_dot (3)``.
     """
     # E = R*^T R
     e00, e01, e02, e10, e11, e12, e20, e21, e22 = mat3_tn9(rd, r)
-    # e_R = 1/2 vee(E - E^T)
-    out[0] = 0.5 * (e21 - e12)
-    out[1] = 0.5 * (e02 - e20)
-    out[2] = 0.5 * (e10 - e01)
     # R^T R* = E^T
     q0 = e00 * wd[0] + e10 * wd[1] + e20 * wd[2]
     q1 = e01 * wd[0] + e11 * wd[1] + e21 * wd[2]
     q2 = e02 * wd[0] + e12 * wd[1] + e22 * wd[2]
-    out[3] = w[0] - q0
-    out[4] = w[1] - q1
-    out[5] = w[2] - q2
-    out[6] = 0.5 * (3.0 - (e00 + e11 + e22))
-    out[7], out[8], out[9] = q0, q1, q2
-    out[10] = e00 * wdd[0] + e10 * wdd[1] + e20 * wdd[2]
-    out[11] = e01 * wdd[0] + e11 * wdd[1] + e21 * wdd[2]
-    out[12] = e02 * wdd[0] + e12 * wdd[1] + e22 * wdd[2]
+    # e_R = 1/2 vee(E - E^T)
+    return (0.5 * (e21 - e12), 0.5 * (e02 - e20), 0.5 * (e10 - e01),
+            w[0] - q0, w[1] - q1, w[2] - q2,
+            0.5 * (3.0 - (e00 + e11 + e22)),
+            q0, q1, q2,
+            e00 * wdd[0] + e10 * wdd[1] + e20 * wdd[2],
+            e01 * wdd[0] + e11 * wdd[1] + e21 * wdd[2],
+            e02 * wdd[0] + e12 * wdd[1] + e22 * wdd[2])
 
 
 @njit
+def attitude_errors(r, rd, w, wd, wdd, out):
+    """:func:`attitude_errors_t` written into ``out`` (13)."""
+    e = attitude_errors_t(r, rd, w, wd, wdd)
+    for k in range(13):
+        out[k] = e[k]
+
+
+@njit_inline
 def geometric_torque(err, w, jm, k_r, k_w):
     """Torque law (17) from the output of :func:`attitude_errors`; ``jm`` row-major (9), N m."""
     wx, wy, wz = w[0], w[1], w[2]

@@ -23,11 +23,11 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field
 
-from .._jit import njit
-from ..components import Component, StateBlock, register
+from .._jit import njit, njit_inline
+from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
 from ..signals import CMD_A, CMD_ACC, CMD_EP, CMD_EV, PLAN_OFF, PLAN_OFF_VEL, REF_ACC, REF_POS, REF_VEL
-from .formation import formation_thrust_vector
+from .formation import formation_pair_t, formation_thrust_vector, thrust_vector_t
 from .pid import TRACKING_PRESETS, TrackingGains, pid_position, thrust_vector
 
 __all__ = ["PidPosition", "FormationPosition", "Se3Position", "pid_gains", "pid_row", "N_PID"]
@@ -121,6 +121,39 @@ def pid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     si[CMD_A + 2] = bz
 
 
+@njit_inline
+def _tracking_out(ep, ev, ra, par, vp):
+    """``A`` (18) from the errors; outputs ``U = A - g e3, A, e_p, e_v`` (12 floats)."""
+    a = thrust_vector_t(ep, ev, ra, par[0], par[1], vp[1])
+    return (a[0] - 0.0, a[1] - 0.0, a[2] - vp[1], a[0], a[1], a[2], a[3], a[4], a[5], a[6], a[7], a[8])
+
+
+@njit_inline
+def tracking_t(x, rp, rv, ra, par, vp):
+    """``A = -kp (p - p_ref) - kv (v - v_ref) + a_ref + g e3`` (lane form); outputs as :func:`formation_t`."""
+    return _tracking_out((x[0] - rp[0], x[1] - rp[1], x[2] - rp[2]), (x[3] - rv[0], x[4] - rv[1], x[5] - rv[2]),
+                         ra, par, vp)
+
+
+@njit_inline
+def formation_t(x, rp, rv, ra, pair, par, vp):
+    """Eq. (18) of a follower (lane form) from its weighted neighbour sums ``pair = (e_p, e_v)``
+    (:func:`formation_pair_lane`); returns ``U (3), A (3), e_p (3), e_v (3)``."""
+    return _tracking_out(pair[0:3], pair[3:6], ra, par, vp)
+
+
+@njit_inline
+def formation_leader_t(x, rp, rv, ra, pair, par, vp):
+    """The tracked leader's law of ``distributed-formation`` (inputs as :func:`formation_t`): :func:`tracking_t`."""
+    return tracking_t(x, rp, rv, ra, par, vp)
+
+
+@njit_inline
+def formation_pair_lane(xi, hpi, hvi, xj, hpj, hvj):
+    """The neighbour term of eq. (18) from two lanes' state rows and formation references (:func:`formation_pair_t`)."""
+    return formation_pair_t(xi[0:3], xi[3:6], hpi, hvi, xj[0:3], xj[3:6], hpj, hvj)
+
+
 @njit
 def formation_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     """Eq. (18) of agent ``i`` (follower: neighbour errors; leader: its own tracking error)."""
@@ -134,13 +167,14 @@ def formation_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
 
 @njit
 def se3_tracking_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
-    """``A = -kp (p - p_ref) - kv (v - v_ref) + a_ref + g e3`` of agent ``i`` (the leader branch of (18))."""
+    """:func:`tracking_t` of agent ``i`` (the leader branch of (18))."""
     si = sg[i]
-    formation_thrust_vector(0, x[i:i + 1], 0, 3, sg[:1, PLAN_OFF:PLAN_OFF + 3], sg[:1, PLAN_OFF_VEL:PLAN_OFF_VEL + 3],
-                            si[REF_POS:REF_POS + 3], si[REF_VEL:REF_VEL + 3], si[REF_ACC:REF_ACC + 3], indptr,
-                            indices, weights, par[0], par[1], vp[1], si, CMD_EP, CMD_EV, CMD_A)
+    o = tracking_t(x[i], si[REF_POS:REF_POS + 3], si[REF_VEL:REF_VEL + 3], si[REF_ACC:REF_ACC + 3], par, vp)
     for k in range(3):
-        si[CMD_ACC + k] = si[CMD_A + k] - (vp[1] if k == 2 else 0.0)
+        si[CMD_ACC + k] = o[k]
+        si[CMD_A + k] = o[3 + k]
+        si[CMD_EP + k] = o[6 + k]
+        si[CMD_EV + k] = o[9 + k]
 
 
 _REF = ("reference.position", "reference.velocity", "reference.acceleration")
@@ -163,11 +197,15 @@ register(Component(
     leader_fn=se3_tracking_lane, reads=_REF + ("plan.offset", "plan.offset_velocity"), writes=_OUT,
     channels={"position_error_local": "command.position_error", "velocity_error_local": "command.velocity_error",
               "thrust_vector": "command.thrust_vector"},
-    equations="paper 002 eq. (18)"))
+    equations="paper 002 eq. (18)",
+    lane=LaneLaw(fn=formation_t, leader_fn=formation_leader_t,
+                 inputs=("x",) + _REF + ("pair", "par", "vpar"), outputs=_OUT,
+                 pair=formation_pair_lane, pair_inputs=("x", "plan.offset", "plan.offset_velocity"), pair_width=6)))
 
 register(Component(
     stage="position", name="se3-tracking", config=Se3Position, row=_kp_kv, fn=se3_tracking_lane,
     leader_fn=se3_tracking_lane, reads=_REF, writes=_OUT,
     channels={"position_error_local": "command.position_error", "velocity_error_local": "command.velocity_error",
               "thrust_vector": "command.thrust_vector"},
-    equations="paper 002 eq. (18), leader branch (single-agent tracking, Lee et al. 2010)"))
+    equations="paper 002 eq. (18), leader branch (single-agent tracking, Lee et al. 2010)",
+    lane=LaneLaw(fn=tracking_t, inputs=("x",) + _REF + ("par", "vpar"), outputs=_OUT)))

@@ -24,8 +24,8 @@ from typing import Literal
 import numpy as np
 from pydantic import field_validator, model_validator
 
-from .._jit import njit
-from ..components import Component, StateBlock, register
+from .._jit import njit, njit_inline
+from ..components import Component, LaneLaw, StateBlock, register
 from ..config import PositiveFloat, Strict, UnitInterval
 from ..signals import (
     PLAN_ACC,
@@ -170,6 +170,13 @@ def consensus_prescribe(i, t, x, sg, par, s0, vp, wk):
         x[i, s0 + 3 + k] = sg[i, PLAN_VEL + k]
 
 
+@njit_inline
+def plan_reference_t(pos, vel, acc, jerk, snap):
+    """The reference is the formation target (lane form): ``reference.* = plan.*``, position .. snap (15 floats)."""
+    return (pos[0], pos[1], pos[2], vel[0], vel[1], vel[2], acc[0], acc[1], acc[2], jerk[0], jerk[1], jerk[2],
+            snap[0], snap[1], snap[2])
+
+
 @njit
 def plan_reference_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     """The reference is the formation target: ``reference.* = plan.*`` (position .. snap)."""
@@ -198,4 +205,6 @@ for _name, _cfg, _eq in (("fixed-time", FixedTimeCoordination, "paper 000 eqs. (
 register(Component(
     stage="coordinate", name="none", config=PlanReference, row=lambda cfg, ctx: np.zeros(1),
     fn=plan_reference_lane, reads=("plan.position", "plan.velocity", "plan.acceleration", "plan.jerk", "plan.snap"),
-    writes=_REF_SIGNALS, equations="paper 002 eq. (8): p_i* = p0* + h_i*"))
+    writes=_REF_SIGNALS, equations="paper 002 eq. (8): p_i* = p0* + h_i*",
+    lane=LaneLaw(fn=plan_reference_t, inputs=("plan.position", "plan.velocity", "plan.acceleration", "plan.jerk",
+                                              "plan.snap"), outputs=_REF_SIGNALS)))

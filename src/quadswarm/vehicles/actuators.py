@@ -14,8 +14,8 @@ from typing import Literal
 import numpy as np
 from pydantic import model_validator
 
-from .._jit import njit
-from ..components import Component, StateBlock, register
+from .._jit import njit, njit_inline
+from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
 from ..signals import ACT_ROTOR_RAW, ACT_THRUST, ACT_TORQUE, CMD_THRUST, CMD_TORQUE
 from .motors import M_TAU, RotorParams, command_speed, hover_rpm, mixer_squared, rotor_wrench
@@ -52,35 +52,53 @@ def rotor_params(a: RotorActuation, arm_length: float) -> RotorParams:
                        rpm_min=a.rpm_min, rpm_max=a.rpm_max)
 
 
+@njit_inline
+def ideal_t(thrust, tq):
+    """``actuator.thrust/torque = command.thrust/torque`` (lane form)."""
+    return thrust, tq[0], tq[1], tq[2]
+
+
 @njit
 def ideal_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
-    """``actuator.thrust/torque = command.thrust/torque``."""
+    """:func:`ideal_t` of agent ``i``."""
     si = sg[i]
-    si[ACT_THRUST] = si[CMD_THRUST]
+    a = ideal_t(si[CMD_THRUST], si[CMD_TORQUE:CMD_TORQUE + 3])
+    si[ACT_THRUST] = a[0]
     for k in range(3):
-        si[ACT_TORQUE + k] = si[CMD_TORQUE + k]
+        si[ACT_TORQUE + k] = a[1 + k]
 
 
-@njit
-def rotors_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
-    """Mixer -> clamped speed commands -> motor lag; the wrench from the actual rotor speeds."""
-    si = sg[i]
-    xi = x[i]
-    q0, q1, q2, q3 = mixer_squared(si[CMD_THRUST], si[CMD_TORQUE], si[CMD_TORQUE + 1], si[CMD_TORQUE + 2], par)
+@njit_inline
+def rotors_t(w, thrust, tq, par):
+    """Mixer -> clamped speed commands -> motor lag; the wrench from the actual rotor speeds (lane form).
+
+    ``w (4)`` rotor speeds (rpm), ``thrust`` (N), ``tq (3)`` (N m), ``par`` the rotor row.  Returns the
+    4 speed derivatives (rpm/s), the thrust (N) and torque (3, N m) of the actual speeds and the 4
+    unclamped speed commands (rpm).
+    """
+    q0, q1, q2, q3 = mixer_squared(thrust, tq[0], tq[1], tq[2], par)
     w0, r0 = command_speed(q0, par)
     w1, r1 = command_speed(q1, par)
     w2, r2 = command_speed(q2, par)
     w3, r3 = command_speed(q3, par)
-    si[ACT_ROTOR_RAW], si[ACT_ROTOR_RAW + 1], si[ACT_ROTOR_RAW + 2], si[ACT_ROTOR_RAW + 3] = r0, r1, r2, r3
     tau = par[M_TAU]
+    ft, tx, ty, tz = rotor_wrench(w[0], w[1], w[2], w[3], par)
+    return ((w0 - w[0]) / tau, (w1 - w[1]) / tau, (w2 - w[2]) / tau, (w3 - w[3]) / tau, ft, tx, ty, tz,
+            r0, r1, r2, r3)
+
+
+@njit
+def rotors_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
+    """:func:`rotors_t` of agent ``i`` (its rotor speeds at state columns ``s0:s0+4``)."""
+    si = sg[i]
     dxi = dx[i]
-    dxi[s0] = (w0 - xi[s0]) / tau
-    dxi[s0 + 1] = (w1 - xi[s0 + 1]) / tau
-    dxi[s0 + 2] = (w2 - xi[s0 + 2]) / tau
-    dxi[s0 + 3] = (w3 - xi[s0 + 3]) / tau
-    ft, tx, ty, tz = rotor_wrench(xi[s0], xi[s0 + 1], xi[s0 + 2], xi[s0 + 3], par)
-    si[ACT_THRUST] = ft
-    si[ACT_TORQUE], si[ACT_TORQUE + 1], si[ACT_TORQUE + 2] = tx, ty, tz
+    a = rotors_t(x[i, s0:s0 + 4], si[CMD_THRUST], si[CMD_TORQUE:CMD_TORQUE + 3], par)
+    for k in range(4):
+        dxi[s0 + k] = a[k]
+        si[ACT_ROTOR_RAW + k] = a[8 + k]
+    si[ACT_THRUST] = a[4]
+    for k in range(3):
+        si[ACT_TORQUE + k] = a[5 + k]
 
 
 @njit
@@ -106,11 +124,15 @@ def _rotor_init(cfg: RotorActuation, ctx, x0: np.ndarray) -> None:
 register(Component(
     stage="actuate", name="ideal", config=IdealActuation, row=lambda cfg, ctx: np.zeros(1), fn=ideal_lane,
     reads=("command.thrust", "command.torque"), writes=("actuator.thrust", "actuator.torque"),
-    equations="ideal actuation"))
+    equations="ideal actuation",
+    lane=LaneLaw(fn=ideal_t, inputs=("command.thrust", "command.torque"),
+                 outputs=("actuator.thrust", "actuator.torque"))))
 
 register(Component(
     stage="actuate", name="rotors", config=RotorActuation, row=_rotor_row, fn=rotors_lane,
     reads=("command.thrust", "command.torque"), writes=("actuator.thrust", "actuator.torque", "actuator.rotor_raw"),
     state=(StateBlock("rotor_speed", 4, "rpm", "rotor speeds"),), channels={"rotor_command_raw": "actuator.rotor_raw"},
     requires=("wrench",), equations="paper 002 Sec. 5 rotor chain (mixer, motor lag, rpm limits)",
-    init=_rotor_init, prescribe=rotors_prescribe))
+    init=_rotor_init, prescribe=rotors_prescribe,
+    lane=LaneLaw(fn=rotors_t, inputs=("state", "command.thrust", "command.torque", "par"),
+                 outputs=("dstate", "actuator.thrust", "actuator.torque", "actuator.rotor_raw"))))

@@ -22,10 +22,11 @@ from typing import Literal
 import numpy as np
 from pydantic import field_validator
 
-from .._jit import njit
-from ..components import Component, StateBlock, register
+from .._jit import njit, njit_inline
+from ..components import Component, LaneLaw, StateBlock, register
 from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict
 from ..control.flatness import F_C, F_M, F_OMEGA, F_R, YAW_EXACT, YAW_MELLINGER, flat_agent_trig
+from ..rotations import orthonormalize9_t
 from ..signals import (
     ACT_THRUST,
     ACT_TORQUE,
@@ -156,24 +157,45 @@ def rigid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
                       dx[i])
 
 
+@njit_inline
+def rigid_lane_t(x, ft, tq, bp):
+    """Eq. (3) of one vehicle under the body wrench (lane form): the 18 derivatives of p, v, R, omega."""
+    return B.body_derivative_t(x, ft, tq[0], tq[1], tq[2], bp[B.B_ARM], bp)
+
+
+@njit_inline
+def rigid_post_t(x, bp):
+    """After a step (lane form): ``R`` projected onto SO(3) (:func:`quadswarm.rotations.orthonormalize9_t`) and,
+    with the floor option, ``z = v_z = 0`` where the vehicle is below z = 0 and descending; the new 18 columns."""
+    r = orthonormalize9_t(x[6:15])    # R (literal slice: static on a tuple)
+    below = (bp[B.B_FLOOR] != 0.0) & (x[2] < 0.0) & (x[5] < 0.0)
+    return (x[0], x[1], 0.0 if below else x[2], x[3], x[4], 0.0 if below else x[5],
+            r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], x[15], x[16], x[17])
+
+
+@njit_inline
+def rigid_check_t(x, bp, lim):
+    """Run status (lane form): ``DIVERGED_ATTITUDE`` when the body z axis tilts beyond ``lim[L_ATTITUDE]``
+    from vertical (``R_33 < cos(limit)``: the vehicle has flipped), ``DIVERGED_BOUND`` when ``|p|`` exceeds
+    ``lim[L_POSITION]``, else ``RUNNING`` (as a float)."""
+    flipped = x[14] < math.cos(lim[L_ATTITUDE])
+    far = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > lim[L_POSITION]
+    return float(DIVERGED_ATTITUDE) if flipped else (float(DIVERGED_BOUND) if far else float(RUNNING))
+
+
 @njit
 def rigid_post(i, x, par):
-    """Re-orthonormalise R; the floor option."""
-    B.orthonormalize_inplace(x[i])
-    if par[B.B_FLOOR] != 0.0:
-        B.apply_floor(x[i])
+    """Re-orthonormalise R; the floor option (:func:`rigid_post_t`)."""
+    xi = x[i]
+    y = rigid_post_t(xi, par)
+    for k in range(18):
+        xi[k] = y[k]
 
 
 @njit
 def rigid_check(i, x, par, lim):
-    """``DIVERGED_ATTITUDE`` when the body z axis tilts beyond ``lim[L_ATTITUDE]`` from vertical
-    (``R_33 < cos(limit)``: the vehicle has flipped), ``DIVERGED_BOUND`` when ``|p|`` exceeds
-    ``lim[L_POSITION]``, else ``RUNNING``."""
-    if x[i, 14] < math.cos(lim[L_ATTITUDE]):
-        return DIVERGED_ATTITUDE
-    if math.sqrt(x[i, 0] ** 2 + x[i, 1] ** 2 + x[i, 2] ** 2) > lim[L_POSITION]:
-        return DIVERGED_BOUND
-    return RUNNING
+    """:func:`rigid_check_t` of agent ``i``, as an int status code."""
+    return int(rigid_check_t(x[i], par, lim))
 
 
 @njit
@@ -220,4 +242,6 @@ register(Component(
     state=(StateBlock("position", 3, "m"), StateBlock("velocity", 3, "m/s"),
            StateBlock("rotation", 9, "1 (body to world)"), StateBlock("angular_velocity", 3, "rad/s")),
     provides=("rotation", "wrench"), equations="paper 002 eq. (3)", init=_rigid_init, prescribe=rigid_prescribe,
-    post=rigid_post, check=rigid_check))
+    post=rigid_post, check=rigid_check,
+    lane=LaneLaw(fn=rigid_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "par"), outputs=("dstate",),
+                 post=rigid_post_t, check=rigid_check_t)))

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit_inline
 
 # columns of a rotor parameter row
 M_KF = 0      # thrust constant, N / rpm^2
@@ -47,7 +47,7 @@ class RotorParams:
         return np.array([self.kF, self.kM, self.arm_length, self.time_constant, self.rpm_min, self.rpm_max])
 
 
-@njit
+@njit_inline
 def rotor_wrench(w0, w1, w2, w3, rp):
     """Forward model: rotor speeds (rpm) -> ``(f, M_x, M_y, M_z)`` in N and N m."""
     kf, km, d = rp[M_KF], rp[M_KM], rp[M_ARM]
@@ -55,7 +55,7 @@ def rotor_wrench(w0, w1, w2, w3, rp):
     return (kf * (s0 + s1 + s2 + s3), kf * d * (s2 - s3), kf * d * (s1 - s0), km * (s0 + s1 - s2 - s3))
 
 
-@njit
+@njit_inline
 def mixer_squared(f, mx, my, mz, rp):
     """Inverse of :func:`rotor_wrench`: squared rotor speeds (rpm^2), before any clipping."""
     kf, km, d = rp[M_KF], rp[M_KM], rp[M_ARM]
@@ -66,7 +66,7 @@ def mixer_squared(f, mx, my, mz, rp):
     return a - by + c, a + by + c, a + bx - c, a - bx - c
 
 
-@njit
+@njit_inline
 def command_speed(w2, rp):
     """Commanded speed of one rotor from its squared speed: clip at 0, root, clamp to limits.
 

@@ -22,7 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit, njit_inline
 from ..rotations import orthonormalize9
 from .motors import M_ARM, M_TAU, RotorParams, rotor_wrench
 
@@ -71,63 +71,67 @@ def body_wrench(x, f, mx, my, mz, bp, rp):
     return f, mx, my, mz
 
 
-@njit
-def body_derivative(x, ft, tx, ty, tz, d, bp, out):
-    """Eq. (3) for one vehicle under the body wrench ``(ft, tx, ty, tz)`` (N, N m): columns 0:18.
+@njit_inline
+def body_derivative_t(x, ft, tx, ty, tz, d, bp):
+    """Eq. (3) for one vehicle under the body wrench ``(ft, tx, ty, tz)`` (N, N m), as a tuple.
 
     Parameters
     ----------
-    x : (>=18,) float
-        State (module docstring).
+    x : (>=18,) indexable of float
+        State (module docstring): an array row, or a tuple of lane values.
     ft, tx, ty, tz : float
         Thrust (N) along z_B and body torque (N m).
     d : float
         Arm length (m), the drag option's reference length.
     bp
-        Body parameter row.
-    out : (>=18,) float
-        Written: time derivative of p, v, R, omega.
+        Body parameter row (indexable).
+
+    Returns
+    -------
+    tuple of 18 float
+        Time derivative of p (m/s), v (m/s^2), R (row-major, 1/s) and omega (rad/s^2).
     """
     m = bp[B_MASS]
     a = ft / m
     vx, vy, vz = x[3], x[4], x[5]
-    out[0] = vx
-    out[1] = vy
-    out[2] = vz
     # thrust along z_B = third column of R
     ax = a * x[S_ROT + 2]
     ay = a * x[S_ROT + 5]
     az = a * x[S_ROT + 8] - bp[B_G]
-    if bp[B_DRAG] != 0.0:
-        sp = math.sqrt(vx * vx + vy * vy + vz * vz)
-        k = -0.1 * math.pi * d * d * sp / m
-        ax += k * vx
-        ay += k * vy
-        az += k * vz
-    out[3] = ax
-    out[4] = ay
-    out[5] = az
+    sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+    k = (-0.1 * math.pi * d * d * sp / m) if bp[B_DRAG] != 0.0 else 0.0
+    ax = ax + k * vx if bp[B_DRAG] != 0.0 else ax
+    ay = ay + k * vy if bp[B_DRAG] != 0.0 else ay
+    az = az + k * vz if bp[B_DRAG] != 0.0 else az
     wx, wy, wz = x[S_OMEGA], x[S_OMEGA + 1], x[S_OMEGA + 2]
     # R_dot = R hat(omega)
-    for r in range(3):
-        r0 = x[S_ROT + 3 * r]
-        r1 = x[S_ROT + 3 * r + 1]
-        r2 = x[S_ROT + 3 * r + 2]
-        out[S_ROT + 3 * r] = r1 * wz - r2 * wy
-        out[S_ROT + 3 * r + 1] = r2 * wx - r0 * wz
-        out[S_ROT + 3 * r + 2] = r0 * wy - r1 * wx
+    r00, r01, r02 = x[S_ROT], x[S_ROT + 1], x[S_ROT + 2]
+    r10, r11, r12 = x[S_ROT + 3], x[S_ROT + 4], x[S_ROT + 5]
+    r20, r21, r22 = x[S_ROT + 6], x[S_ROT + 7], x[S_ROT + 8]
     # J omega_dot = M - omega x J omega
-    j = bp[B_J:B_J + 9]
-    jw0 = j[0] * wx + j[1] * wy + j[2] * wz
-    jw1 = j[3] * wx + j[4] * wy + j[5] * wz
-    jw2 = j[6] * wx + j[7] * wy + j[8] * wz
+    j = bp
+    jw0 = j[B_J] * wx + j[B_J + 1] * wy + j[B_J + 2] * wz
+    jw1 = j[B_J + 3] * wx + j[B_J + 4] * wy + j[B_J + 5] * wz
+    jw2 = j[B_J + 6] * wx + j[B_J + 7] * wy + j[B_J + 8] * wz
     g0 = tx - (wy * jw2 - wz * jw1)
     g1 = ty - (wz * jw0 - wx * jw2)
     g2 = tz - (wx * jw1 - wy * jw0)
-    ji = bp[B_JINV:B_JINV + 9]
-    out[S_OMEGA] = ji[0] * g0 + ji[1] * g1 + ji[2] * g2
-    out[S_OMEGA + 1] = ji[3] * g0 + ji[4] * g1 + ji[5] * g2
-    out[S_OMEGA + 2] = ji[6] * g0 + ji[7] * g1 + ji[8] * g2
+    ji = B_JINV
+    return (vx, vy, vz, ax, ay, az,
+            r01 * wz - r02 * wy, r02 * wx - r00 * wz, r00 * wy - r01 * wx,
+            r11 * wz - r12 * wy, r12 * wx - r10 * wz, r10 * wy - r11 * wx,
+            r21 * wz - r22 * wy, r22 * wx - r20 * wz, r20 * wy - r21 * wx,
+            bp[ji] * g0 + bp[ji + 1] * g1 + bp[ji + 2] * g2,
+            bp[ji + 3] * g0 + bp[ji + 4] * g1 + bp[ji + 5] * g2,
+            bp[ji + 6] * g0 + bp[ji + 7] * g1 + bp[ji + 8] * g2)
+
+
+@njit
+def body_derivative(x, ft, tx, ty, tz, d, bp, out):
+    """:func:`body_derivative_t` written into ``out[0:18]`` (the reference engine's row form)."""
+    dx = body_derivative_t(x, ft, tx, ty, tz, d, bp)
+    for k in range(18):
+        out[k] = dx[k]
 
 
 @njit
