@@ -86,10 +86,13 @@ def steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
 
 
 def kernel_of(rs) -> str:
-    """``"sampled" | "lanes" | "hierarchical" | "composed"`` for a run set (module docstring)."""
+    """``"sampled" | "lanes" | "hierarchical" | "generated" | "composed"`` for a run set (module docstring)."""
+    from . import generated
     from .paper000_kernels import LANES_MIN_RUNS, eligible
     sim = rs.simulation
     fast = sim.backend == "auto" and not eligible(rs.composition, rs.runs[0].scenario)
+    if sim.backend == "auto" and sim.controller != "sampled" and not fast and generated.eligible(rs.composition):
+        return "generated"
     if sim.controller == "sampled":
         if not fast:
             raise ConfigError("simulation.controller", "'sampled' needs the paper-000 composition and backend auto")
@@ -114,7 +117,7 @@ def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], 
             raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
     chosen = [c for c in comp_ch if want == "all" or c[0] in want]
     derived: set[str] = set()
-    if kernel == "composed":
+    if kernel in ("composed", "generated"):
         n_state = rs.composition.n_state
         return [(n, (c if kind == "state" else n_state + c), w, u, lab) for n, kind, c, w, u, lab in chosen], derived
     from .hierarchical import SPEC
@@ -129,7 +132,7 @@ def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], 
     return out, derived
 
 
-KERNELS = ("sampled", "lanes", "hierarchical", "composed")
+KERNELS = ("sampled", "lanes", "hierarchical", "generated", "composed")
 
 
 def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = None) -> xr.Dataset:
@@ -145,7 +148,11 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         kernel = auto
     elif kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
-    elif kernel != "composed" and auto == "composed":
+    elif kernel == "generated":
+        from .generated import eligible as generated_eligible
+        if not generated_eligible(rs.composition) or sim.controller == "sampled":
+            raise ValueError("kernel 'generated' needs a composition whose components all have lane laws")
+    elif kernel != "composed" and auto in ("composed", "generated"):
         raise ValueError(f"kernel {kernel!r} cannot run this composition (only 'composed' can)")
     elif (kernel == "sampled") != (auto == "sampled"):
         raise ValueError("the sampled controller runs on the 'sampled' kernel only, and only it runs the sampled one")
@@ -184,6 +191,19 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 from .hierarchical import SPEC
                 model = K.model_tuple(K.view(rs))
                 integrate, n_diag, n_held, n_work = SPEC.integrate, SPEC.n_diag, SPEC.n_held, SPEC.n_work(n_agents)
+            elif kernel == "generated":
+                from ..signals import N_BUS
+                from .composed import N_HELD, work_size
+                from .generated import MAX_LANES, compiled_kernel
+                from .lane_support import groups, row_length
+                widths = {st: rs.params[st].shape[1] for st in ("coordinate", "position", "attitude", "actuate",
+                                                                 "vehicle")}
+                gptr, gruns = groups(rs.params, rs.limits, n_agents, MAX_LANES)
+                row = row_length(int(np.diff(gptr).max()) * n_agents)
+                integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row)
+                ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
+                model = _composed_model(rs) + (gptr, gruns, ht)
+                n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
             else:
                 from ..signals import N_BUS
                 from .composed import N_HELD, compiled_model, work_size

@@ -73,7 +73,7 @@ def command_speed(w2, rp):
     Returns ``(w_cmd, w_raw)`` where ``w_raw = sqrt(max(w2, 0))`` is the unclamped command
     (used for the saturation statistics).
     """
-    raw = math.sqrt(w2) if w2 > 0.0 else 0.0
+    raw = math.sqrt(w2 if w2 > 0.0 else 0.0)   # the select first: branch-free (sqrt speculated)
     return min(max(raw, rp[M_WMIN]), rp[M_WMAX]), raw
 
 

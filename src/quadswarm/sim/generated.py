@@ -1,0 +1,572 @@
+"""The generated backend: one lane-vectorised kernel per composition, composed from the components' lane laws.
+
+Every component of the rigid-body family supplies its law as a branch-free function of scalars
+(:class:`quadswarm.components.LaneLaw`); the reference engine (:mod:`quadswarm.sim.composed`) calls the
+same functions on array rows.  For a composition whose components all have one, this module writes
+the Python source of one kernel and compiles it with numba:
+
+* **lanes** -- a group of ``m`` runs with identical parameters is ``n = m (N+1)`` lanes (one agent of one
+  run each, padded to blocks of 8); a lane's state column ``c`` is row ``c`` of its block of the flat
+  array ``Z``, and so are its plan signals (``PL``), neighbour sums (``NB``), held commands and recorded
+  signals (the blocked layout of :mod:`quadswarm.sim.lane_support`: one alias check per pair of
+  arrays).  Parameters are loop-invariant tuples of scalars.
+* **one fused stage loop** (``derivs``, generated) -- for every lane: load its state row and plan rows,
+  then call the laws in pipeline order, coordinate -> position -> attitude -> (hold) -> actuate ->
+  vehicle, each law's outputs living in local variables that the next law reads, and store the stage
+  derivative.  Nothing per lane goes through memory between stages, and the loop is branch-free, so
+  LLVM keeps the lane's values in registers and vectorises across lanes.  A second copy
+  (``derivs_rec``) also stores the signals, used only at the first stage of a recorded step.
+* **neighbour pass** (``gather``, generated when a law couples agents) -- ``sum_j a_ij pair(lane i, lane j)``
+  over the CSR graph into the rows ``NB``, before the stage loop (the pair terms read only state
+  columns and plan signals, which every lane has before the loop).
+* **generic passes** -- plan rows once per distinct stage time, RK4 stage states and combination, the
+  vehicle's post-step projection and check (``post_check``, generated), the run status.
+* **the leader** -- tracked: its lane runs the leader laws (plan reference, ``leader_fn``) by select;
+  prescribed: its stage derivative is zero and the components' ``prescribe`` hooks set its state from
+  the plan at every stage (per run, as the reference does).
+
+The kernel has the signature of :func:`quadswarm.sim.engine.make_integrator`'s integrators, so the
+runner calls it the same way.  Modes: continuous (controller at every RK4 stage) and the
+zero-order hold of the commands between controller ticks (``control_rate_hz``), as the reference.
+Its source is written to the cache directory under a name derived from the composition's code hash
+and the parameter widths, so numba caches the compiled kernel on disk.
+
+Agreement with the reference is tested (``tests/sim/test_generated.py``): the arithmetic is the same
+functions in the same order; the results differ only by FMA contraction (~1e-15 m).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+from pathlib import Path
+
+from .._jit import cache_dir
+from ..components import N_WORK, STAGES
+from ..signals import N_BUS, SIGNALS
+
+__all__ = ["eligible", "compiled_kernel", "source"]
+
+#: lanes per group (one thread each): ~1000-4000 lanes keep a group's rows within L2
+MAX_LANES = 1024
+_ORDER = ("coordinate", "position", "attitude", "actuate", "vehicle")
+_HELD = ("command.thrust", "command.torque")
+
+
+def eligible(comp) -> bool:
+    """Whether every stage component of ``comp`` has a lane law (the generated backend can run it)."""
+    return all(comp.components[st].lane is not None for st in STAGES[1:])
+
+
+def _ident(name: str) -> str:
+    return name.replace(".", "_")
+
+
+class _Body:
+    """The source of the fused stage loop of one composition (the symbol table of the lane's values)."""
+
+    def __init__(self, comp, tracked: bool, row: int):
+        self.NL = row                             # row length (lanes): a compile-time constant
+        self.comp = comp
+        self.off = comp.offsets
+        self.S = comp.n_state
+        self.tracked = tracked
+        self.sig: dict[str, list[str]] = {}      # signal -> variable names of its columns
+        self.dstate: dict[int, str] = {}          # state column -> variable of its derivative
+        self.lines: list[str] = []
+        self.plan_used: set[int] = set()
+
+    # -- values of input names
+    def _plan(self, name: str) -> list[str]:
+        s = SIGNALS[name]
+        cols = list(range(s.offset, s.offset + s.width))
+        self.plan_used.update(cols)
+        return [f"pl{b}" for b in cols]
+
+    def value(self, name: str, stage: str) -> str:
+        c = self.comp.components[stage]
+        if name == "x":
+            return "(" + ", ".join(f"x{k}" for k in range(self.S)) + ",)"
+        if name == "state":
+            o = self.off[stage]
+            return "(" + ", ".join(f"x{k}" for k in range(o, o + c.n_state)) + ",)"
+        if name == "par":
+            return f"P_{stage}"
+        if name == "vpar":
+            return "P_vehicle"
+        if name == "t":
+            return "t"
+        if name == "pair":
+            return "(" + ", ".join(f"nb{k}" for k in range(c.lane.pair_width)) + ",)"
+        s = SIGNALS[name]
+        if name.startswith("plan."):
+            v = self._plan(name)
+        else:
+            v = self.sig.get(name, ["0.0"] * s.width)   # a signal nobody writes reads as 0 (the bus starts at 0)
+        return v[0] if s.width == 1 else "(" + ", ".join(v) + ",)"
+
+    def _outputs(self, stage: str, res: str) -> list[tuple[str, str]]:
+        """``(target variable, expression)`` of the law's outputs from its result tuple ``res``."""
+        c = self.comp.components[stage]
+        out, j = [], 0
+        for name in c.lane.outputs:
+            if name == "dstate":
+                o = self.off[stage]
+                for k in range(c.n_state):
+                    out.append((f"d{o + k}", f"{res}[{j}]"))
+                    j += 1
+            else:
+                base = _ident(name)
+                for k in range(SIGNALS[name].width):
+                    out.append((f"{base}_{k}", f"{res}[{j}]"))
+                    j += 1
+        return out
+
+    def _bind(self, stage: str) -> None:
+        c = self.comp.components[stage]
+        for name in c.lane.outputs:
+            if name == "dstate":
+                o = self.off[stage]
+                for k in range(c.n_state):
+                    self.dstate[o + k] = f"d{o + k}"
+            else:
+                self.sig[name] = [f"{_ident(name)}_{k}" for k in range(SIGNALS[name].width)]
+
+    def law(self, stage: str) -> None:
+        c = self.comp.components[stage]
+        args = ", ".join(self.value(n, stage) for n in c.lane.inputs)
+        L = self.lines
+        L.append(f"        # {stage}: {c.name} ({c.equations})")
+        L.append(f"        r_{stage} = LAW_{stage}({args})")
+        outs = self._outputs(stage, f"r_{stage}")
+        leader = None
+        if self.tracked and stage == "coordinate":
+            # a tracked leader's reference is its plan (reference.* = plan.*), its own coordinate state frozen
+            leader = {}
+            for tgt, _ in outs:
+                leader[tgt] = "0.0"
+            for nm in ("position", "velocity", "acceleration", "jerk", "snap"):
+                ref = f"reference_{nm}"
+                for a in range(3):
+                    leader[f"{ref}_{a}"] = self._plan(f"plan.{nm}")[a]
+        elif self.tracked and stage == "position" and c.lane.leader_fn is not None:
+            L.append(f"        l_{stage} = LEADER_{stage}({args})")
+            leader = {tgt: expr.replace(f"r_{stage}", f"l_{stage}") for tgt, expr in outs}
+        for tgt, expr in outs:
+            if leader is not None:
+                L.append(f"        {tgt} = {leader[tgt]} if lead else {expr}")
+            else:
+                L.append(f"        {tgt} = {expr}")
+        self._bind(stage)
+
+    def hold(self) -> None:
+        """The zero-order hold of the commands (mode 1 latches them, mode 2 applies the latched ones)."""
+        L = self.lines
+        h = 0
+        for name in _HELD:
+            for v in self.sig.get(name, []):
+                L.append(f"        hv = HELD[{h * self.NL} + q]")
+                L.append(f"        HELD[{h * self.NL} + q] = {v} if mode == 1 else hv")
+                L.append(f"        {v} = hv if mode == 2 else {v}")
+                h += 1
+
+    def build(self, record: bool) -> str:
+        pre = ["        lead = LEADF[q] > 0.5", "        live = LIVE[q] > 0.5"]
+        pre += [f"        x{k} = XS[{k * self.NL} + q]" for k in range(self.S)]
+        for st in _ORDER:
+            lane = self.comp.components[st].lane
+            if "pair" in lane.inputs:
+                pre += [f"        nb{k} = NB[{k * self.NL} + q]" for k in range(lane.pair_width)]
+        for st in _ORDER:
+            self.law(st)
+            if st == "attitude":
+                self.hold()
+        L = self.lines
+        for k in range(self.S):
+            d = self.dstate.get(k)
+            L.append(f"        K[{k * self.NL} + q] = {d if d else 0.0} if live else 0.0")
+        if record:
+            for name, vs in self.sig.items():
+                o = SIGNALS[name].offset
+                for k, v in enumerate(vs):
+                    L.append(f"        DG[{(o + k) * self.NL} + q] = {v}")
+        pre += [f"        pl{b} = PL[{b * self.NL} + q]" for b in sorted(self.plan_used)]
+        return "\n".join(pre + L)
+
+
+def _gather_source(comp) -> str:
+    """The neighbour pass (``sum_j a_ij pair(i, j)`` into the rows of ``NB``), or a no-op.
+
+    Slot by slot (the CSR order of each lane's neighbours; ``NBR``/``NW`` rows: neighbour lane and weight,
+    a lane with fewer neighbours has weight-0 slots pointing at itself, which add ``0 * d``): each slot is
+    one loop over lanes with indirect loads of the neighbour's rows, which LLVM vectorises with gathers.
+    The sums are the reference's, ``0 + a_i1 d_1 + a_i2 d_2 + ...`` in the same order.
+    """
+    coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
+    if not coupled:
+        return "@njit\ndef gather(XS, PL, NB, NBR, NW, n_slots, nl):\n    return\n"
+    if len(coupled) > 1:
+        raise ValueError("the generated backend supports one coupled (pair) law per composition")
+    st = coupled[0]
+    lane = comp.components[st].lane
+    S = comp.n_state
+
+    def vals(idx: str, tag: str) -> tuple[list[str], list[str]]:
+        lines, names = [], []
+        for a, name in enumerate(lane.pair_inputs):
+            if name == "x":
+                expr = "(" + ", ".join(f"XS[{k} * ROW + {idx}]" for k in range(S)) + ",)"
+            else:
+                s = SIGNALS[name]
+                cols = [f"PL[{b} * ROW + {idx}]" for b in range(s.offset, s.offset + s.width)]
+                expr = cols[0] if s.width == 1 else "(" + ", ".join(cols) + ",)"
+            lines.append(f"{tag}{a} = {expr}")
+            names.append(f"{tag}{a}")
+        return lines, names
+
+    own_l, own = vals("q", "a")
+    nbr_l, nbr = vals("j", "b")
+    W = lane.pair_width
+    ind = "            "
+    src = ["@njit", "def gather(XS, PL, NB, NBR, NW, n_slots, nl):",
+           f'    """Neighbour sums of the {st} law ({comp.components[st].name}): NB rows = sum_j a_ij pair(i, j)."""',
+           "    for k in range(max(n_slots, 1)):",
+           "        for q in range(nl):"]
+    src += [ind + "j = NBR[k * ROW + q] if n_slots > 0 else q", ind + "w = NW[k * ROW + q] if n_slots > 0 else 0.0"]
+    src += [ind + x for x in own_l + nbr_l]
+    src += [ind + f"dd = PAIR({', '.join(own + nbr)})"]
+    src += [ind + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]" for c in range(W)]
+    return "\n".join(src) + "\n"
+
+
+def _post_source(comp, row: int) -> str:
+    """The vehicle's post-step projection and check, and the finiteness of every state column."""
+    veh = comp.components["vehicle"]
+    lane = veh.lane
+    S = comp.n_state
+    nv = veh.n_state
+    L = ["@njit", "def post_check(Z, n, P_vehicle, LIM, LIVE, CHECKED, FLAG):",
+         '    """After a step: the vehicle post law (in place on live lanes), its check and the finiteness;'
+         ' FLAG = check code, or -1 non-finite.  Returns 1 when a checked live lane failed."""',
+         "    bad = 0", "    for q in range(n):", "        live = LIVE[q] > 0.5"]
+    L += [f"        x{k} = Z[{k * row} + q]" for k in range(S)]
+    state = "(" + ", ".join(f"x{k}" for k in range(nv)) + ",)"
+    if lane.post is not None:
+        args = ", ".join(state if a == "state" else "P_vehicle" for a in lane.post_inputs)
+        L.append(f"        y = POST({args})")
+        for k in range(nv):
+            L.append(f"        x{k} = y[{k}] if live else x{k}")
+            L.append(f"        Z[{k * row} + q] = x{k}")
+    new_state = "(" + ", ".join(f"x{k}" for k in range(nv)) + ",)"
+    L.append(f"        code = CHECK({new_state}, P_vehicle, LIM)" if lane.check is not None else "        code = 0.0")
+    tot = " + ".join(f"x{k}" for k in range(S))
+    L += [f"        tot = {tot}",
+          "        finite = abs(tot) <= 1.7976931348623157e308",
+          "        f = code if finite else -1.0",
+          "        FLAG[q] = f",
+          "        hit = (f != 0.0) & live & (CHECKED[q] > 0.5)",
+          "        bad = max(bad, 1 if hit else 0)",
+          "    return bad"]
+    return "\n".join(L) + "\n"
+
+
+_DRIVER = '''
+@njit_parallel
+def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_every, ctrl_every, chan_idx, rec,
+              status, status_time, status_agent):
+    """Advance every run from global step s0 to s1 (the engine's integrator contract, quadswarm.sim.engine)."""
+    (lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim, gptr, gruns, HT) = model
+    n1 = x.shape[1]
+    S = x.shape[2]
+    n_groups = gptr.size - 1
+    for g in prange(n_groups):
+        runs = gruns[gptr[g]:gptr[g + 1]]
+        m = runs.size
+        alive = 0
+        for k in range(m):
+            alive += 1 if status[runs[k]] == RUNNING else 0
+        if alive == 0:
+            continue
+        nl = m * n1
+        n = ROW
+        r0 = runs[0]
+{params}
+        Z = np.empty(S * n)
+        XS = np.empty(S * n)
+        K1 = np.empty(S * n)
+        K2 = np.empty(S * n)
+        K3 = np.empty(S * n)
+        K4 = np.empty(S * n)
+        PL = np.zeros(N_PLAN * n)
+        NB = np.zeros(max(N_PAIR, 1) * n)
+        HELD = np.empty(N_HELD * n)
+        DG = np.zeros(N_BUS * n)
+        LEADF = np.zeros(n)
+        LIVE = np.ones(n)
+        CHECKED = np.ones(n)
+        FLAG = np.zeros(n)
+        LEADBUS = np.zeros(m * N_BUS)
+        lead = np.empty((5, 3))
+        hbuf = np.empty((15, n1))
+        x1 = np.zeros((1, S))
+        bus1 = np.zeros((1, N_BUS))
+        wk = np.zeros(N_WORK)
+        n_slots = 0
+        for i in range(n1):
+            n_slots = max(n_slots, indptr[i + 1] - indptr[i])
+        NBR = np.zeros(max(n_slots, 1) * n, dtype=np.int64)
+        NW = np.zeros(max(n_slots, 1) * n)
+        neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW)
+        pack(Z, x, runs, m, n1, n, S)
+        plan_static(yaw, runs, m, n1, n, PL)
+        pack(HELD, held_all, runs, m, n1, n, N_HELD)
+        for k in range(m):
+            LEADF[k * n1] = 1.0
+            if PRESCRIBED:
+                LIVE[k * n1] = 0.0
+                CHECKED[k * n1] = 0.0
+            if status[runs[k]] != RUNNING:
+                for i in range(n1):
+                    LIVE[k * n1 + i] = 0.0
+        t_plan = np.nan
+        h2 = 0.5 * dt
+        for s in range(s0, s1):
+            t = t0 + s * dt
+            if ctrl_every == 1:
+                m1 = 0
+                m2 = 0
+            elif s % ctrl_every == 0:
+                m1 = 1
+                m2 = 2
+            else:
+                m1 = 2
+                m2 = 2
+            recording = s % rec_every == 0
+            # stage 1
+            if not t == t_plan:
+                plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                t_plan = t
+            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
+            gather(Z, PL, NB, NBR, NW, n_slots, nl)
+            if recording:
+                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, m1, nl{pargs})
+                leader_signals(DG, LEADBUS, m, n1, n)
+                record_group(rec, s // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
+            else:
+                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, m1, nl{pargs})
+            # stages 2-4
+            stage_state(XS, Z, K1, h2, S, nl, n)
+            if not (t + h2) == t_plan:
+                plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                t_plan = t + h2
+            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
+            gather(XS, PL, NB, NBR, NW, n_slots, nl)
+            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
+            stage_state(XS, Z, K2, h2, S, nl, n)
+            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
+            gather(XS, PL, NB, NBR, NW, n_slots, nl)
+            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
+            stage_state(XS, Z, K3, dt, S, nl, n)
+            if not (t + dt) == t_plan:
+                plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                t_plan = t + dt
+            prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
+            gather(XS, PL, NB, NBR, NW, n_slots, nl)
+            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
+            rk4_combine(Z, K1, K2, K3, K4, dt, S, nl, n)
+            bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
+            prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
+            if bad:
+                alive = run_status(FLAG, LIVE, CHECKED, runs, m, n1, t + dt, status, status_time, status_agent)
+                if alive == 0:
+                    break
+        if s1 == n_total and n_total % rec_every == 0:
+            t = t0 + n_total * dt
+            if not t == t_plan:
+                plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
+            gather(Z, PL, NB, NBR, NW, n_slots, nl)
+            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, 1 if ctrl_every > 1 else 0, nl{pargs})
+            leader_signals(DG, LEADBUS, m, n1, n)
+            record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
+        unpack(Z, x, runs, m, n1, n, S)
+        unpack(HELD, held_all, runs, m, n1, n, N_HELD)
+
+
+@njit
+def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status):
+    """The leader of every run of the group from its plan (the components' prescribe hooks, per run)."""
+    if not (PRESCRIBED or HAS_COORD_PRESCRIBE):
+        return
+    for k in range(m):
+        r = runs[k]
+        if status[r] != RUNNING:
+            continue
+        q = k * n1
+        for c in range(S):
+            x1[0, c] = XS[c * ROW + q]
+        for b in range(N_BUS):
+            bus1[0, b] = 0.0
+        for b in range(N_PLAN):
+            bus1[0, b] = PL[b * ROW + q]
+        if PRESCRIBED:
+            VEH_PRESCRIBE(0, t, x1, bus1, pv[r], 0, pv[r], wk)
+        COORD_PRESCRIBE(0, t, x1, bus1, pc[r], lay[0], pv[r], wk)
+        if PRESCRIBED:
+            ACT_PRESCRIBE(0, t, x1, bus1, pu[r], lay[3], pv[r], wk)
+        for c in range(S):
+            XS[c * ROW + q] = x1[0, c]
+        for b in range(N_BUS):
+            LEADBUS[k * N_BUS + b] = bus1[0, b]
+
+
+@njit
+def neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW):
+    """Slot ``k`` of lane ``q``: its ``k``-th CSR neighbour's lane and weight, or itself with weight 0."""
+    for k in range(m):
+        for i in range(n1):
+            q = k * n1 + i
+            deg = indptr[i + 1] - indptr[i]
+            for sl in range(NBR.size // n):
+                if sl < deg:
+                    NBR[sl * n + q] = k * n1 + indices[indptr[i] + sl]
+                    NW[sl * n + q] = weights[indptr[i] + sl]
+                else:
+                    NBR[sl * n + q] = q
+                    NW[sl * n + q] = 0.0
+
+
+@njit
+def leader_signals(DG, LEADBUS, m, n1, n):
+    """A prescribed leader's recorded signals: its plan and flat wrench, the rest zero (as the reference's bus)."""
+    if not PRESCRIBED:
+        return
+    for k in range(m):
+        q = k * n1
+        for b in range(N_BUS):
+            DG[b * ROW + q] = LEADBUS[k * N_BUS + b]
+
+
+@njit
+def run_status(FLAG, LIVE, CHECKED, runs, m, n1, t, status, status_time, status_agent):
+    """The status of the runs with a failed lane (the reference's order: the first agent that fails the
+    vehicle check, unless some agent is non-finite: then the first such); their lanes stop.  Returns the
+    number of runs still running."""
+    alive = 0
+    for k in range(m):
+        r = runs[k]
+        if status[r] != RUNNING:
+            continue
+        code = RUNNING
+        agent = -1
+        nonfinite = -1
+        for i in range(n1):
+            q = k * n1 + i
+            f = FLAG[q]
+            if f == -1.0 and nonfinite < 0:
+                nonfinite = i
+            elif f > 0.0 and CHECKED[q] > 0.5 and agent < 0:
+                code = int(f)
+                agent = i
+        if nonfinite >= 0:
+            code = DIVERGED_NONFINITE
+            agent = nonfinite
+        if code != RUNNING:
+            status[r] = code
+            status_time[r] = t
+            status_agent[r] = agent
+            for i in range(n1):
+                LIVE[k * n1 + i] = 0.0
+        else:
+            alive += 1
+    return alive
+'''
+
+
+def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
+    """The Python source of the generated kernel of ``comp`` (``widths``: parameter-row length of every stage;
+    ``row``: the row length in lanes, :func:`quadswarm.sim.lane_support.row_length`)."""
+    tracked = comp.leader_mode != "prescribed"
+    head = ['"""Generated by quadswarm.sim.generated for the composition ' +
+            " ".join(f"{st}={comp.components[st].name}" for st in _ORDER) +
+            f' (leader {comp.leader_mode}).  Do not edit: regenerated from the components."""',
+            "import numpy as np", "from numba import prange",
+            "from quadswarm._jit import njit, njit_parallel",
+            "from quadswarm.sim.lane_support import (N_PLAN, pack, plan_lanes, plan_static, record_group,\n"
+            "                                        rk4_combine, stage_state, unpack)",
+            "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
+            f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}",
+            f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",
+            f"PRESCRIBED = {not tracked}",
+            f"HAS_COORD_PRESCRIBE = {comp.components['coordinate'].prescribe is not None}", ""]
+    pnames = [f"P_{st}" for st in _ORDER]
+    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, mode, n, " + ", ".join(pnames)
+    body = []
+    for rec in (False, True):
+        b = _Body(comp, tracked, row)
+        name = "derivs_rec" if rec else "derivs"
+        body += ["@njit", f"def {name}({sig}):",
+                 '    """One RK4 stage of every lane: the laws in pipeline order'
+                 + (", and the signals into DG" if rec else "") + '."""',
+                 "    for q in range(n):", b.build(rec), ""]
+    par_lines = []
+    arrays = {"coordinate": "pc", "position": "pp", "attitude": "pa", "actuate": "pu", "vehicle": "pv"}
+    for st in _ORDER:
+        w = widths[st]
+        par_lines.append(f"        P_{st} = (" + ", ".join(f"{arrays[st]}[r0, {k}]" for k in range(w)) + ",)")
+    par_lines.append("        LIM = (" + ", ".join(f"lim[r0, {k}]" for k in range(n_limits)) + ",)")
+    driver = _DRIVER.replace("{params}", "\n".join(par_lines)).replace("{pargs}", ", " + ", ".join(pnames))
+    return "\n".join(head + body) + "\n\n" + _gather_source(comp) + "\n\n" + _post_source(comp, row) + driver
+
+
+_KERNELS: dict[str, object] = {}
+
+
+def _globals(comp) -> dict:
+    from .composed import _noop_hook
+    c = comp.components
+    g = {f"LAW_{st}": c[st].lane.fn for st in _ORDER}
+    g.update({f"LEADER_{st}": (c[st].lane.leader_fn or c[st].lane.fn) for st in _ORDER})
+    pair = [c[st].lane.pair for st in _ORDER if c[st].lane.pair is not None]
+    g["PAIR"] = pair[0] if pair else None
+    g["POST"] = c["vehicle"].lane.post
+    g["CHECK"] = c["vehicle"].lane.check
+    g["VEH_PRESCRIBE"] = c["vehicle"].prescribe or _noop_hook
+    g["COORD_PRESCRIBE"] = c["coordinate"].prescribe or _noop_hook
+    g["ACT_PRESCRIBE"] = c["actuate"].prescribe or _noop_hook
+    return g
+
+
+def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int):
+    """The compiled integrator of ``comp`` (cached per process, and on disk when every component is the package's)."""
+    from .composed import _in_package
+    key = comp.key + "_" + "_".join(str(widths[st]) for st in _ORDER) + f"_{n_limits}_{row}"
+    if key in _KERNELS:
+        return _KERNELS[key]
+    g = _globals(comp)
+    in_package = all(f is None or _in_package(f) for f in g.values())
+    src = source(comp, widths, n_limits, row)
+    name = f"quadswarm_generated_{key}"
+    if in_package:
+        d = Path(cache_dir()) / "generated"
+        d.mkdir(parents=True, exist_ok=True)
+        path = d / f"{name}.py"
+        if not path.exists() or path.read_text() != src:
+            tmp = path.with_suffix(f".{id(src)}.tmp")
+            tmp.write_text(src)
+            tmp.replace(path)             # atomic: a concurrent process sees the old file or the new one
+        spec = importlib.util.spec_from_file_location(name, path)
+        mod = importlib.util.module_from_spec(spec)
+        mod.__dict__.update(g)
+        sys.modules[name] = mod
+        spec.loader.exec_module(mod)
+    else:                                  # components from elsewhere: compiled in this process only
+        import types
+        mod = types.ModuleType(name)
+        mod.__dict__.update(g)
+        src = src.replace("@njit_parallel", "@njit_parallel_nocache").replace("@njit\n", "@njit(cache=False)\n")
+        from .._jit import njit_parallel
+        mod.__dict__["njit_parallel_nocache"] = lambda f: njit_parallel(f, cache=False)
+        exec(compile(src, f"<{name}>", "exec"), mod.__dict__)
+    _KERNELS[key] = mod.integrate
+    return mod.integrate

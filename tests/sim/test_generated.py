@@ -1,0 +1,82 @@
+"""The generated backend (quadswarm.sim.generated) against the reference engine (the composed per-run loop).
+
+Both call the same lane laws in the same order; what differs is the layout (lanes x rows against
+per-run rows) and FMA contraction, so they agree to rounding.  The tolerance of 1e-9 m (and 1e-9
+relative on the other channels) is the issue's agreement bound; the differences measured are ~1e-14.
+"""
+
+import numpy as np
+import pytest
+
+from quadswarm.scenarios import build_run_set
+from quadswarm.scenarios.loader import load_scenario, with_overrides
+from quadswarm.sim.generated import eligible
+from quadswarm.sim.runner import kernel_of, simulate
+from quadswarm.sim.status import DIVERGED_BOUND, RUNNING
+
+
+def _groups(name: str, over: dict):
+    s = with_overrides(load_scenario(name), {"simulation.duration": 1.0, "simulation.record": "all", **over})
+    return [g for g in build_run_set(s).groups if eligible(g.composition)]
+
+
+def _assert_agree(a, r):
+    assert (a.status.values == r.status.values).all()
+    for v in r.data_vars:
+        if r[v].dtype.kind != "f" or v.startswith(("plan_", "formation_")):
+            continue
+        x, y = a[v].values, r[v].values
+        assert (np.isnan(x) == np.isnan(y)).all(), v
+        ok = ~np.isnan(y)
+        np.testing.assert_allclose(x[ok], y[ok], rtol=1e-9, atol=1e-9, err_msg=v)
+
+
+@pytest.mark.parametrize("name,over", [
+    ("paper-002-open", {}),                                               # tracked leader, both presets
+    ("paper-002-open", {"formation.yaw": 0.7, "attitude_law.yaw_rate_mode": "mellinger"}),
+    ("paper-002-open", {"simulation.control_rate_hz": 100.0}),             # zero-order hold between ticks
+    ("methods-on-rigid-body", {}),                                         # prescribed leader (distributed group)
+    ("distributed-law-piecewise-leader", {}),                              # a moving formation (piecewise h_i*)
+])
+def test_generated_agrees_with_reference(name, over):
+    groups = _groups(name, over)
+    assert groups
+    for g in groups:
+        assert kernel_of(g) == "generated"
+        a = simulate(g)
+        r = simulate(g, kernel="composed")
+        assert a.kernel.values[0] == "generated" and r.kernel.values[0] == "composed"
+        _assert_agree(a, r)
+        assert np.abs(a.position.values - r.position.values).max() < 1e-9
+
+
+def test_generated_divergence_status_matches_reference():
+    # |p| bound of 16 m: the followers starting at x = -17 / -18 m are beyond it at once, the leader later
+    g = _groups("paper-002-open", {"simulation.position_bound_m": 16.0})[0]
+    a = simulate(g)
+    r = simulate(g, kernel="composed")
+    assert (a.status.values == DIVERGED_BOUND).all()
+    np.testing.assert_array_equal(a.status_time.values, r.status_time.values)
+    np.testing.assert_array_equal(a.status_agent.values, r.status_agent.values)
+    _assert_agree(a, r)
+
+
+def test_generated_is_independent_of_batch_and_chunks():
+    """The same run gives the same bits alone, in a batch of identical-parameter runs, and in any chunking."""
+    g = _groups("paper-002-open", {})[0]
+    one = g.subset(np.array([0]))
+    alone = simulate(one)
+    batch = g.subset(np.array([0, 0, 0]))
+    rng = np.random.default_rng(5)
+    batch.x0[1:, 1:, 0:2] += rng.uniform(-0.2, 0.2, (2, batch.n_agents - 1, 2))
+    many = simulate(batch, chunks=7)
+    assert many.status.values.tolist() == [RUNNING] * 3
+    np.testing.assert_array_equal(many.position.values[:, 0], alone.position.values[:, 0])
+    np.testing.assert_array_equal(simulate(one, chunks=3).rotor_speed.values, alone.rotor_speed.values)
+    assert not np.array_equal(many.position.values[:, 1], many.position.values[:, 0])
+
+
+def test_reference_backend_keeps_the_composed_engine():
+    s = with_overrides(load_scenario("paper-002-open"), {"simulation.duration": 0.1, "simulation.backend": "reference"})
+    g = build_run_set(s).groups[0]
+    assert kernel_of(g) == "composed"
