@@ -131,10 +131,10 @@ class LaneLaw:
     leader_fn
         The law of a tracked leader (same inputs and outputs), if it differs (``Component.leader_fn``).
     pair
-        Neighbour coupling: ``pair(*own, *neighbour) -> tuple`` of ``pair_width`` floats, summed over
-        the CSR neighbours with weights ``a_ij`` into the input ``"pair"``; its arguments are the
-        values of ``pair_inputs`` (state columns ``"x"`` and plan signals only, which every lane has
-        before the stage loop) for the agent, then for the neighbour.
+        Neighbour coupling: ``pair(*own, *neighbour, par) -> tuple`` of ``pair_width`` floats, summed
+        over the CSR neighbours with weights ``a_ij`` into the input ``"pair"``; its arguments are the
+        values of ``pair_inputs`` (``"x"``, ``"state"`` and plan signals only, which every lane has
+        before the stage loop) for the agent, then for the neighbour, then the parameter row.
     pair_inputs, pair_width
         See ``pair``.
     post, post_inputs
@@ -255,8 +255,8 @@ class Component:
         if "pair" in lane.inputs and (lane.pair is None or lane.pair_width <= 0):
             raise ValueError(f"component {self.name!r}: lane input 'pair' needs a pair function and pair_width > 0")
         for n in lane.pair_inputs:
-            if n != "x" and not n.startswith("plan."):
-                raise ValueError(f"component {self.name!r}: pair input {n!r} must be 'x' or a plan.* signal")
+            if n not in ("x", "state") and not n.startswith("plan."):
+                raise ValueError(f"component {self.name!r}: pair input {n!r} must be 'x', 'state' or a plan.* signal")
         for n in lane.outputs:
             if n == "dstate":
                 continue

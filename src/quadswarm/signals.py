@@ -20,6 +20,7 @@ plan.offset_accel      3      m/s^2      ``h_i*''(t)``
 plan.yaw               3      rad, /s..  ``psi_i*, psi_i*', psi_i*''``
 plan.leader_velocity   3      m/s        ``p0*'(t)`` (the same in every row)
 plan.yaw_trig          2      1          ``cos psi_i*, sin psi_i*`` (evaluated once, not per law)
+plan.leader_accel      3      m/s^2      ``p0*''(t)`` (the same in every row)
 reference.position     3      m          what the agent's position law tracks (coordinate)
 reference.velocity     3      m/s        its velocity (coordinate)
 reference.acceleration 3      m/s^2      feed-forward acceleration (coordinate)
@@ -88,6 +89,7 @@ _SPEC = (
     ("plan.yaw", 3, "rad, rad/s, rad/s^2", "yaw reference psi_i* and its derivatives"),
     ("plan.leader_velocity", 3, "m/s", "leader plan velocity p0*'(t)"),
     ("plan.yaw_trig", 2, "1", "cos and sin of the yaw reference psi_i*"),
+    ("plan.leader_accel", 3, "m/s^2", "leader plan acceleration p0*''(t)"),
     ("reference.position", 3, "m", "position tracked by the position law"),
     ("reference.velocity", 3, "m/s", "velocity tracked by the position law"),
     ("reference.acceleration", 3, "m/s^2", "feed-forward acceleration"),
@@ -146,6 +148,7 @@ PLAN_OFF_ACC = SIGNALS["plan.offset_accel"].offset
 PLAN_YAW = SIGNALS["plan.yaw"].offset
 PLAN_LEAD_VEL = SIGNALS["plan.leader_velocity"].offset
 PLAN_YAW_TRIG = SIGNALS["plan.yaw_trig"].offset
+PLAN_LEAD_ACC = SIGNALS["plan.leader_accel"].offset
 REF_POS = SIGNALS["reference.position"].offset
 REF_VEL = SIGNALS["reference.velocity"].offset
 REF_ACC = SIGNALS["reference.acceleration"].offset

@@ -149,7 +149,7 @@ def formation_leader_t(x, rp, rv, ra, pair, par, vp):
 
 
 @njit_inline
-def formation_pair_lane(xi, hpi, hvi, xj, hpj, hvj):
+def formation_pair_lane(xi, hpi, hvi, xj, hpj, hvj, par):
     """The neighbour term of eq. (18) from two lanes' state rows and formation references (:func:`formation_pair_t`)."""
     return formation_pair_t(xi[0:3], xi[3:6], hpi, hvi, xj[0:3], xj[3:6], hpj, hvj)
 

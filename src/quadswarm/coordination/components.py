@@ -51,7 +51,7 @@ N_CONSENSUS = P.N_COORD + 1
 _REF_SIGNALS = ("reference.position", "reference.velocity", "reference.acceleration", "reference.jerk",
                 "reference.snap")
 _PLAN_READS = ("plan.position", "plan.velocity", "plan.acceleration", "plan.offset", "plan.offset_velocity",
-               "plan.offset_accel")
+               "plan.offset_accel", "plan.leader_accel")
 
 
 class _Consensus(Strict):
@@ -162,6 +162,33 @@ def consensus_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
         sg[i, REF_SNAP + k] = jm * sg[i, PLAN_SNAP + k]
 
 
+@njit_inline
+def consensus_pair_t(si, hi, hvi, sj, hj, hvj, cp):
+    """The neighbour terms of the consensus laws (lane form): for each axis ``k``, :func:`consensus_terms
+    <quadswarm.coordination.protocols.consensus_terms>` of ``dp = (p_hat_i - h_i) - (p_hat_j - h_j)`` and
+    ``dv = (v_hat_i - h_i') - (v_hat_j - h_j')`` (``s = (p_hat, v_hat)``; the leader ``j = 0`` has
+    ``p_hat_0 = p0*``, ``v_hat_0 = p0*'`` and ``h_0 = 0``); 12 floats, axis-major."""
+    proto = int(cp[P.C_PROTOCOL])
+    a = P.consensus_terms((si[0] - hi[0]) - (sj[0] - hj[0]), (si[3] - hvi[0]) - (sj[3] - hvj[0]), proto, cp)
+    b = P.consensus_terms((si[1] - hi[1]) - (sj[1] - hj[1]), (si[4] - hvi[1]) - (sj[4] - hvj[1]), proto, cp)
+    c = P.consensus_terms((si[2] - hi[2]) - (sj[2] - hj[2]), (si[5] - hvi[2]) - (sj[5] - hvj[2]), proto, cp)
+    return a[0], a[1], a[2], a[3], b[0], b[1], b[2], b[3], c[0], c[1], c[2], c[3]
+
+
+@njit_inline
+def consensus_t(s, sums, off_acc, lead_acc, jerk, snap, cp):
+    """The virtual layer of one follower (lane form) from its neighbour sums (:func:`consensus_pair_t`):
+    ``p_hat_dot, v_hat_dot`` (:func:`consensus_rates <quadswarm.coordination.protocols.consensus_rates>`)
+    and the reference signals ``p_hat, v_hat, v_hat_dot`` and jerk/snap (the formation target's or 0)."""
+    proto = int(cp[P.C_PROTOCOL])
+    px, vx = P.consensus_rates(s[3], sums[0], sums[1], sums[2], sums[3], lead_acc[0], off_acc[0], proto, cp)
+    py, vy = P.consensus_rates(s[4], sums[4], sums[5], sums[6], sums[7], lead_acc[1], off_acc[1], proto, cp)
+    pz, vz = P.consensus_rates(s[5], sums[8], sums[9], sums[10], sums[11], lead_acc[2], off_acc[2], proto, cp)
+    jm = cp[C_JERK_MODE]
+    return (px, py, pz, vx, vy, vz, s[0], s[1], s[2], s[3], s[4], s[5], vx, vy, vz,
+            jm * jerk[0], jm * jerk[1], jm * jerk[2], jm * snap[0], jm * snap[1], jm * snap[2])
+
+
 @njit
 def consensus_prescribe(i, t, x, sg, par, s0, vp, wk):
     """A prescribed agent's virtual state is its plan: ``p_hat = p0* + h*``, ``v_hat`` its derivative."""
@@ -200,7 +227,11 @@ for _name, _cfg, _eq in (("fixed-time", FixedTimeCoordination, "paper 000 eqs. (
         stage="coordinate", name=_name, config=_cfg, row=consensus_row, fn=consensus_lane,
         reads=_PLAN_READS + ("plan.jerk", "plan.snap"), writes=_REF_SIGNALS, state=VIRTUAL_STATE,
         channels={"virtual_acceleration": "reference.acceleration"}, equations=_eq, init=init_virtual_state,
-        prescribe=consensus_prescribe, kernel_key="coordinate:consensus"))
+        prescribe=consensus_prescribe, kernel_key="coordinate:consensus",
+        lane=LaneLaw(fn=consensus_t, inputs=("state", "pair", "plan.offset_accel", "plan.leader_accel", "plan.jerk",
+                                             "plan.snap", "par"),
+                     outputs=("dstate",) + _REF_SIGNALS, pair=consensus_pair_t,
+                     pair_inputs=("state", "plan.offset", "plan.offset_velocity"), pair_width=12)))
 
 register(Component(
     stage="coordinate", name="none", config=PlanReference, row=lambda cfg, ctx: np.zeros(1),

@@ -48,13 +48,13 @@ C_LEADER_FF = 10  # 1.0: every follower adds the leader acceleration a_0 to v_ha
 N_COORD = 11
 
 
-@njit
+@njit_inline
 def sig(x: float, gamma: float) -> float:
     """``sig^gamma(x) = sign(x) |x|^gamma``: odd, and exactly 0 at 0 (docs/paper-000.md)."""
     return math.copysign(abs(x) ** gamma, x) if x != 0.0 else 0.0
 
 
-@njit
+@njit_inline
 def sig_pair(x: float, mu: float) -> tuple[float, float]:
     """``(sig^mu(x), sig^(2-mu)(x))`` with one power evaluation.
 
@@ -84,6 +84,45 @@ def sig_select(x: float, gamma: float) -> float:
     return x * vm.pow_pos(max(abs(x), 1e-300), gamma - 1.0)
 
 
+@njit_inline
+def consensus_terms(dp, dv, proto, cp):
+    """The terms one neighbour adds to the protocol's sums, for one axis: ``(t_p, t_p2, t_v, t_v2)``.
+
+    ``dp``, ``dv`` are the position and velocity disagreements with the neighbour (m, m/s); the sums
+    are ``S_p = sum_j a_ij t_p`` etc. (:func:`consensus_rates`): fixed-time (8) ``sig^mu``, ``sig^(2-mu)``
+    of both, finite-time (34) ``sig^gamma1(dp)``, ``sig^gamma2(dv)``, (34-B) ``sig^gamma`` of both, linear
+    ``dp``, ``dv``; unused terms are 0.
+    """
+    if proto == FIXED_TIME:
+        a1, a2 = sig_pair(dp, cp[C_MU])
+        b1, b2 = sig_pair(dv, cp[C_MU])
+        return a1, a2, b1, b2
+    if proto == FINITE_TIME:
+        return sig(dp, cp[C_GAMMA1]), 0.0, sig(dv, cp[C_GAMMA2]), 0.0
+    if proto == FINITE_TIME_B:
+        return sig(dp, cp[C_GAMMA1]), 0.0, sig(dv, cp[C_GAMMA1]), 0.0
+    return dp, 0.0, dv, 0.0
+
+
+@njit_inline
+def consensus_rates(vh, sp, sp2, sv, sv2, a0, off_acc, proto, cp):
+    """``(p_hat_dot, v_hat_dot)`` of one axis from the sums of :func:`consensus_terms` (eqs. (8), (34), (34-B),
+    linear), plus the leader's acceleration ``a0`` when ``C_LEADER_FF`` is set and the formation's
+    acceleration ``off_acc`` (m/s^2, 0 for a constant formation).  Branch-free (selects on ``proto``)."""
+    v_fixed = -cp[C_GV_MU] * sv - cp[C_GV_NU] * sv2
+    p_fixed = vh - cp[C_GP_MU] * sp - cp[C_GP_NU] * sp2
+    v_fin = -cp[C_K1] * sp - cp[C_K2] * sv
+    v_finb = -cp[C_K1] * sv
+    p_finb = vh - cp[C_K2] * sp
+    v_lin = -cp[C_GV_MU] * sv
+    p_lin = vh - cp[C_GP_MU] * sp
+    fixed, fin, finb = proto == FIXED_TIME, proto == FINITE_TIME, proto == FINITE_TIME_B
+    vdot = v_fixed if fixed else (v_fin if fin else (v_finb if finb else v_lin))
+    pdot = p_fixed if fixed else (vh if fin else (p_finb if finb else p_lin))
+    vdot = vdot + a0 if cp[C_LEADER_FF] != 0.0 else vdot
+    return pdot, vdot + off_acc
+
+
 @njit
 def coordinate_agent(i, phat, vhat, offsets, p0, v0, a0, indptr, indices, weights, cp, out):
     """Right-hand side of follower ``i``'s virtual state for the selected protocol.
@@ -106,15 +145,15 @@ def coordinate_agent(i, phat, vhat, offsets, p0, v0, a0, indptr, indices, weight
     cp : (N_COORD,) float
         Coordination parameter row.
     out : (6,) float
-        Written: ``[p_hat_dot (3), v_hat_dot (3)]``.
+        Written: ``[p_hat_dot (3), v_hat_dot (3)]``: :func:`consensus_terms` summed over the
+        neighbours, then :func:`consensus_rates`.
     """
     proto = int(cp[C_PROTOCOL])
-    mu = cp[C_MU]
     moving = offsets.shape[1] >= 9
     for k in range(3):
-        acc_p = 0.0  # position-layer sum
-        acc_v = 0.0  # velocity-layer sum
+        acc_p = 0.0  # position-layer sums
         acc_p2 = 0.0
+        acc_v = 0.0  # velocity-layer sums
         acc_v2 = 0.0
         for n in range(indptr[i], indptr[i + 1]):
             j = indices[n]
@@ -128,38 +167,13 @@ def coordinate_agent(i, phat, vhat, offsets, p0, v0, a0, indptr, indices, weight
                     dv = (vhat[i, k] - offsets[i, 3 + k]) - (vhat[j, k] - offsets[j, 3 + k])
                 else:
                     dv = vhat[i, k] - vhat[j, k]
-            if proto == FIXED_TIME:
-                s1, s2 = sig_pair(dp, mu)
-                acc_p += w * s1
-                acc_p2 += w * s2
-                s1, s2 = sig_pair(dv, mu)
-                acc_v += w * s1
-                acc_v2 += w * s2
-            elif proto == FINITE_TIME:
-                acc_p += w * sig(dp, cp[C_GAMMA1])
-                acc_v += w * sig(dv, cp[C_GAMMA2])
-            elif proto == FINITE_TIME_B:
-                acc_p += w * sig(dp, cp[C_GAMMA1])
-                acc_v += w * sig(dv, cp[C_GAMMA1])
-            else:  # LINEAR
-                acc_p += w * dp
-                acc_v += w * dv
-        if proto == FIXED_TIME:
-            vdot = -cp[C_GV_MU] * acc_v - cp[C_GV_NU] * acc_v2
-            pdot = vhat[i, k] - cp[C_GP_MU] * acc_p - cp[C_GP_NU] * acc_p2
-        elif proto == FINITE_TIME:
-            vdot = -cp[C_K1] * acc_p - cp[C_K2] * acc_v
-            pdot = vhat[i, k]
-        elif proto == FINITE_TIME_B:
-            vdot = -cp[C_K1] * acc_v
-            pdot = vhat[i, k] - cp[C_K2] * acc_p
-        else:
-            vdot = -cp[C_GV_MU] * acc_v
-            pdot = vhat[i, k] - cp[C_GP_MU] * acc_p
-        if cp[C_LEADER_FF] != 0.0:
-            vdot += a0[k]
-        if moving:
-            vdot += offsets[i, 6 + k]
+            t = consensus_terms(dp, dv, proto, cp)
+            acc_p += w * t[0]
+            acc_p2 += w * t[1]
+            acc_v += w * t[2]
+            acc_v2 += w * t[3]
+        pdot, vdot = consensus_rates(vhat[i, k], acc_p, acc_p2, acc_v, acc_v2, a0[k],
+                                     offsets[i, 6 + k] if moving else 0.0, proto, cp)
         out[k] = pdot
         out[3 + k] = vdot
 

@@ -42,6 +42,7 @@ from ..signals import (
     CMD_THRUST,
     CMD_TORQUE,
     N_BUS,
+    PLAN_LEAD_ACC,
     PLAN_LEAD_VEL,
     PLAN_OFF,
     PLAN_OFF_ACC,
@@ -106,6 +107,7 @@ def plan_row(t, row, i, lead, h_b, h_c, yaw_r, h):
         row[PLAN_OFF_ACC + k] = h[2, k]
         row[PLAN_YAW + k] = yaw_r[i, k]
         row[PLAN_LEAD_VEL + k] = lead[1, k]
+        row[PLAN_LEAD_ACC + k] = lead[2, k]
     row[PLAN_YAW_TRIG] = yaw_r[i, 3]
     row[PLAN_YAW_TRIG + 1] = yaw_r[i, 4]
 

@@ -15,7 +15,9 @@ the Python source of one kernel and compiles it with numba:
   vehicle, each law's outputs living in local variables that the next law reads, and store the stage
   derivative.  Nothing per lane goes through memory between stages, and the loop is branch-free, so
   LLVM keeps the lane's values in registers and vectorises across lanes.  A second copy
-  (``derivs_rec``) also stores the signals, used only at the first stage of a recorded step.
+  (``derivs_rec``) also stores the signals a result can record (the composition's bus channels), used
+  only at the first stage of a recorded step (one copy storing them at every stage compiled in the
+  same time but ran at half the speed: 1.3 against 2.6 M agent-steps/s at 1000 agents).
 * **neighbour pass** (``gather``, generated when a law couples agents) -- ``sum_j a_ij pair(lane i, lane j)``
   over the CSR graph into the rows ``NB``, before the stage loop (the pair terms read only state
   columns and plan signals, which every lane has before the loop).
@@ -186,10 +188,13 @@ class _Body:
             d = self.dstate.get(k)
             L.append(f"        K[{k * self.NL} + q] = {d if d else 0.0} if live else 0.0")
         if record:
+            # the signals a result can record (the composition's bus channels; the plan ones come from PL)
+            cols = {c for _, kind, c0, w, _, _ in self.comp.channels() if kind == "bus" for c in range(c0, c0 + w)}
             for name, vs in self.sig.items():
                 o = SIGNALS[name].offset
                 for k, v in enumerate(vs):
-                    L.append(f"        DG[{(o + k) * self.NL} + q] = {v}")
+                    if o + k in cols:
+                        L.append(f"        DG[{(o + k) * self.NL} + q] = {v}")
         pre += [f"        pl{b} = PL[{b * self.NL} + q]" for b in sorted(self.plan_used)]
         return "\n".join(pre + L)
 
@@ -204,18 +209,21 @@ def _gather_source(comp) -> str:
     """
     coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
     if not coupled:
-        return "@njit\ndef gather(XS, PL, NB, NBR, NW, n_slots, nl):\n    return\n"
+        head = "def gather(XS, PL, NB, NBR, NW, n_slots, nl, " + ", ".join(f"P_{s}" for s in _ORDER) + "):"
+        return "@njit\n" + head + "\n    return\n"
     if len(coupled) > 1:
         raise ValueError("the generated backend supports one coupled (pair) law per composition")
     st = coupled[0]
     lane = comp.components[st].lane
     S = comp.n_state
+    o0 = comp.offsets[st]
 
     def vals(idx: str, tag: str) -> tuple[list[str], list[str]]:
         lines, names = [], []
         for a, name in enumerate(lane.pair_inputs):
-            if name == "x":
-                expr = "(" + ", ".join(f"XS[{k} * ROW + {idx}]" for k in range(S)) + ",)"
+            if name in ("x", "state"):
+                cols = range(S) if name == "x" else range(o0, o0 + comp.components[st].n_state)
+                expr = "(" + ", ".join(f"XS[{k} * ROW + {idx}]" for k in cols) + ",)"
             else:
                 s = SIGNALS[name]
                 cols = [f"PL[{b} * ROW + {idx}]" for b in range(s.offset, s.offset + s.width)]
@@ -228,13 +236,13 @@ def _gather_source(comp) -> str:
     nbr_l, nbr = vals("j", "b")
     W = lane.pair_width
     ind = "            "
-    src = ["@njit", "def gather(XS, PL, NB, NBR, NW, n_slots, nl):",
+    src = ["@njit", "def gather(XS, PL, NB, NBR, NW, n_slots, nl, " + ", ".join(f"P_{s}" for s in _ORDER) + "):",
            f'    """Neighbour sums of the {st} law ({comp.components[st].name}): NB rows = sum_j a_ij pair(i, j)."""',
            "    for k in range(max(n_slots, 1)):",
            "        for q in range(nl):"]
     src += [ind + "j = NBR[k * ROW + q] if n_slots > 0 else q", ind + "w = NW[k * ROW + q] if n_slots > 0 else 0.0"]
     src += [ind + x for x in own_l + nbr_l]
-    src += [ind + f"dd = PAIR({', '.join(own + nbr)})"]
+    src += [ind + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
     src += [ind + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]" for c in range(W)]
     return "\n".join(src) + "\n"
 
@@ -347,7 +355,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(Z, PL, NB, NBR, NW, n_slots, nl)
+            gather(Z, PL, NB, NBR, NW, n_slots, nl{pargs})
             if recording:
                 derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, m1, nl{pargs})
                 leader_signals(DG, LEADBUS, m, n1, n)
@@ -360,18 +368,18 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + h2
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(XS, PL, NB, NBR, NW, n_slots, nl)
+            gather(XS, PL, NB, NBR, NW, n_slots, nl{pargs})
             derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
             stage_state(XS, Z, K2, h2, S, nl, n)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(XS, PL, NB, NBR, NW, n_slots, nl)
+            gather(XS, PL, NB, NBR, NW, n_slots, nl{pargs})
             derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
             stage_state(XS, Z, K3, dt, S, nl, n)
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
             prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(XS, PL, NB, NBR, NW, n_slots, nl)
+            gather(XS, PL, NB, NBR, NW, n_slots, nl{pargs})
             derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
             rk4_combine(Z, K1, K2, K3, K4, dt, S, nl, n)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
@@ -385,7 +393,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(Z, PL, NB, NBR, NW, n_slots, nl)
+            gather(Z, PL, NB, NBR, NW, n_slots, nl{pargs})
             derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, 1 if ctrl_every > 1 else 0, nl{pargs})
             leader_signals(DG, LEADBUS, m, n1, n)
             record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
@@ -507,7 +515,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
         name = "derivs_rec" if rec else "derivs"
         body += ["@njit", f"def {name}({sig}):",
                  '    """One RK4 stage of every lane: the laws in pipeline order'
-                 + (", and the signals into DG" if rec else "") + '."""',
+                 + (", and the recordable signals into DG" if rec else "") + '."""',
                  "    for q in range(n):", b.build(rec), ""]
     par_lines = []
     arrays = {"coordinate": "pc", "position": "pp", "attitude": "pa", "actuate": "pu", "vehicle": "pv"}

@@ -20,14 +20,25 @@ import numpy as np
 
 from .._jit import njit
 from ..planning.polynomial import pp_eval
-from ..signals import PLAN_LEAD_VEL, PLAN_OFF, PLAN_OFF_ACC, PLAN_OFF_VEL, PLAN_POS, PLAN_YAW, PLAN_YAW_TRIG
+from ..signals import (
+    PLAN_LEAD_ACC,
+    PLAN_LEAD_VEL,
+    PLAN_OFF,
+    PLAN_OFF_ACC,
+    PLAN_OFF_VEL,
+    PLAN_POS,
+    PLAN_YAW,
+    PLAN_YAW_TRIG,
+    SIGNALS,
+)
 from .status import RUNNING
 
 __all__ = ["N_PLAN", "ROW_QUANTUM", "row_length", "plan_static", "offsets_eval", "plan_lanes", "stage_state",
            "rk4_combine", "pack", "unpack", "record_group", "groups"]
 
-#: the plan signals are the first N_PLAN bus columns (plan.position .. plan.yaw_trig)
-N_PLAN = PLAN_YAW_TRIG + 2
+#: the plan signals are the first N_PLAN bus columns (plan.position .. plan.leader_accel)
+N_PLAN = max(s.offset + s.width for n, s in SIGNALS.items() if n.startswith("plan."))
+assert sum(s.width for n, s in SIGNALS.items() if n.startswith("plan.")) == N_PLAN   # contiguous from 0
 #: granularity of the row length (lanes) of a generated kernel
 ROW_QUANTUM = 1024
 
@@ -112,13 +123,16 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H):
         for a in range(3):
             o0, o1, o2 = (PLAN_OFF + a) * n + q0, (PLAN_OFF_VEL + a) * n + q0, (PLAN_OFF_ACC + a) * n + q0
             o3 = (PLAN_LEAD_VEL + a) * n + q0
+            o4 = (PLAN_LEAD_ACC + a) * n + q0
             h0, h1, h2 = H[a], H[3 + a], H[6 + a]
             lv = lead[1, a]
+            la = lead[2, a]
             for i in range(n1):
                 PL[o0 + i] = h0[i]
                 PL[o1 + i] = h1[i]
                 PL[o2 + i] = h2[i]
                 PL[o3 + i] = lv
+                PL[o4 + i] = la
 
 
 @njit
