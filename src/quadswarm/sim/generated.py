@@ -14,10 +14,9 @@ the Python source of one kernel and compiles it with numba:
   then call the laws in pipeline order, coordinate -> position -> attitude -> (hold) -> actuate ->
   vehicle, each law's outputs living in local variables that the next law reads, and store the stage
   derivative.  Nothing per lane goes through memory between stages, and the loop is branch-free, so
-  LLVM keeps the lane's values in registers and vectorises across lanes.  A second copy
-  (``derivs_rec``) also stores the signals a result can record (the composition's bus channels), used
-  only at the first stage of a recorded step (one copy storing them at every stage compiled in the
-  same time but ran at half the speed: 1.3 against 2.6 M agent-steps/s at 1000 agents).
+  LLVM keeps the lane's values in registers and vectorises across lanes.  It also stores the signals a
+  result can record (the composition's bus channels), at every stage (:data:`ONE_COPY`: a second copy
+  without those stores compiles ~20 s longer and runs up to 25 % faster).
 * **neighbour pass** (``gather``, generated when a law couples agents) -- ``sum_j a_ij pair(lane i, lane j)``
   over the CSR graph into the rows ``NB``, before the stage loop (the pair terms read only state
   columns and plan signals, which every lane has before the loop).
@@ -40,6 +39,7 @@ functions in the same order; the results differ only by FMA contraction (~1e-15 
 from __future__ import annotations
 
 import importlib.util
+import os
 import sys
 from pathlib import Path
 
@@ -52,6 +52,11 @@ __all__ = ["eligible", "compiled_kernel", "source"]
 #: lanes per group (one thread each): ~1000-4000 lanes keep a group's rows within L2
 MAX_LANES = 1024
 _ORDER = ("coordinate", "position", "attitude", "actuate", "vehicle")
+#: one copy of the fused loop, which stores the recordable signals at every stage (False: a second copy
+#: without those stores runs the unrecorded stages).  Measured interleaved (2026-12-20, paper-002 loop):
+#: one copy compiles in 65 s against 83 s (cold, the composition's whole kernel) and runs 0-25 % slower
+#: (1000 agents 1.24-1.55 against 1.68-1.74 M agent-steps/s); compile time is what the test suite pays.
+ONE_COPY = True
 _HELD = ("command.thrust", "command.torque")
 
 
@@ -510,13 +515,16 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
     pnames = [f"P_{st}" for st in _ORDER]
     sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, mode, n, " + ", ".join(pnames)
     body = []
-    for rec in (False, True):
+    copies = (True,) if ONE_COPY else (False, True)
+    for rec in copies:
         b = _Body(comp, tracked, row)
         name = "derivs_rec" if rec else "derivs"
         body += ["@njit", f"def {name}({sig}):",
                  '    """One RK4 stage of every lane: the laws in pipeline order'
                  + (", and the recordable signals into DG" if rec else "") + '."""',
                  "    for q in range(n):", b.build(rec), ""]
+    if ONE_COPY:
+        body += ["derivs = derivs_rec", ""]
     par_lines = []
     arrays = {"coordinate": "pc", "position": "pp", "attitude": "pa", "actuate": "pu", "vehicle": "pv"}
     for st in _ORDER:
@@ -560,7 +568,7 @@ def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int):
         d.mkdir(parents=True, exist_ok=True)
         path = d / f"{name}.py"
         if not path.exists() or path.read_text() != src:
-            tmp = path.with_suffix(f".{id(src)}.tmp")
+            tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(src)
             tmp.replace(path)             # atomic: a concurrent process sees the old file or the new one
         spec = importlib.util.spec_from_file_location(name, path)
