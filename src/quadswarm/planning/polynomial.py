@@ -14,9 +14,38 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit, njit_inline
 
 __all__ = ["PiecewisePolynomial", "pp_eval", "pp_eval_many", "piecewise_constant_acceleration"]
+
+
+@njit_inline
+def pp_piece(breaks, npc, t):
+    """``(k, tau, hold)``: the piece of ``t`` among ``npc`` pieces, the time into it (s), and whether ``t`` is
+    past the end (the last piece's end value is held, its derivatives are 0)."""
+    hold = False
+    if t <= breaks[0]:
+        k = 0
+        tau = 0.0
+    elif t >= breaks[npc]:
+        k = npc - 1
+        tau = breaks[npc] - breaks[k]
+        hold = True
+    else:
+        k = 0
+        while k < npc - 1 and t >= breaks[k + 1]:
+            k += 1
+        tau = t - breaks[k]
+    return k, tau, hold
+
+
+@njit_inline
+def falling_start(deg, d):
+    """``deg! / (deg - d)!``: the falling factorial of the highest power's ``d``-th derivative."""
+    f0 = 1.0
+    for m in range(deg - d + 1, deg + 1):
+        f0 *= m
+    return f0
 
 
 @njit
@@ -38,19 +67,7 @@ def pp_eval(breaks, coeffs, t, order, out):
     """
     npc = coeffs.shape[0]
     deg = coeffs.shape[2] - 1
-    hold = False
-    if t <= breaks[0]:
-        k = 0
-        tau = 0.0
-    elif t >= breaks[npc]:
-        k = npc - 1
-        tau = breaks[npc] - breaks[k]
-        hold = True
-    else:
-        k = 0
-        while k < npc - 1 and t >= breaks[k + 1]:
-            k += 1
-        tau = t - breaks[k]
+    k, tau, hold = pp_piece(breaks, npc, t)
     for d in range(order + 1):
         if d > deg or (hold and d > 0):
             for a in range(3):
@@ -58,9 +75,7 @@ def pp_eval(breaks, coeffs, t, order, out):
             continue
         # Horner on the d-th derivative: sum_{n>=d} c_n n!/(n-d)! tau^(n-d), the falling
         # factorial updated downwards: f(n-1) = f(n) (n-d)/n
-        f0 = 1.0
-        for m in range(deg - d + 1, deg + 1):
-            f0 *= m
+        f0 = falling_start(deg, d)
         for a in range(3):
             f = f0
             s = 0.0

@@ -62,6 +62,17 @@ def _all_finite(x) -> int:
     return -1
 
 
+@njit
+def control_modes(s, ctrl_every):
+    """``(mode of stage 1, mode of stages 2-4)`` of step ``s`` (module docstring): ``(0, 0)`` continuous,
+    ``(1, 2)`` on a controller tick (latch, then hold), ``(2, 2)`` between ticks."""
+    if ctrl_every == 1:
+        return 0, 0
+    if s % ctrl_every == 0:
+        return 1, 2
+    return 2, 2
+
+
 # placeholders: make_integrator() binds the model's compiled functions to these names
 RHS = None
 POST_STEP = None
@@ -113,15 +124,7 @@ def _integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total,
         h2 = 0.5 * dt
         for s in range(s0, s1):
             t = t0 + s * dt
-            if ctrl_every == 1:
-                m1 = 0
-                m2 = 0
-            elif s % ctrl_every == 0:
-                m1 = 1
-                m2 = 2
-            else:
-                m1 = 2
-                m2 = 2
+            m1, m2 = control_modes(s, ctrl_every)
             RHS(t, xr, k1, diag, held, m1, work, r, model)
             if s % rec_every == 0:
                 _record(rec, s // rec_every, r, xr, diag, chan_idx)

@@ -345,15 +345,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         h2 = 0.5 * dt
         for s in range(s0, s1):
             t = t0 + s * dt
-            if ctrl_every == 1:
-                m1 = 0
-                m2 = 0
-            elif s % ctrl_every == 0:
-                m1 = 1
-                m2 = 2
-            else:
-                m1 = 2
-                m2 = 2
+            m1, m2 = control_modes(s, ctrl_every)
             recording = s % rec_every == 0
             # stage 1
             if not t == t_plan:
@@ -507,6 +499,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             "from quadswarm._jit import njit, njit_parallel",
             "from quadswarm.sim.lane_support import (N_PLAN, pack, plan_lanes, plan_static, record_group,\n"
             "                                        rk4_combine, stage_state, unpack)",
+            "from quadswarm.sim.engine import control_modes",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
             f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import njit
-from ..planning.polynomial import pp_eval
+from ..planning.polynomial import falling_start, pp_eval, pp_piece
 from ..signals import (
     PLAN_LEAD_ACC,
     PLAN_LEAD_VEL,
@@ -68,19 +68,7 @@ def offsets_eval(h_b, HT, t, H):
     npc = HT.shape[0]
     deg = HT.shape[2] - 1
     n1 = HT.shape[3]
-    hold = False
-    if t <= h_b[0]:
-        k = 0
-        tau = 0.0
-    elif t >= h_b[npc]:
-        k = npc - 1
-        tau = h_b[npc] - h_b[k]
-        hold = True
-    else:
-        k = 0
-        while k < npc - 1 and t >= h_b[k + 1]:
-            k += 1
-        tau = t - h_b[k]
+    k, tau, hold = pp_piece(h_b, npc, t)
     for d in range(5):
         if d > deg or (hold and d > 0):
             for a in range(3):
@@ -88,9 +76,7 @@ def offsets_eval(h_b, HT, t, H):
                 for i in range(n1):
                     row[i] = 0.0
             continue
-        f0 = 1.0
-        for mm in range(deg - d + 1, deg + 1):
-            f0 *= mm
+        f0 = falling_start(deg, d)
         for a in range(3):
             row = H[3 * d + a]
             for i in range(n1):
