@@ -13,7 +13,7 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
 * ``paper-000-batch``: the paper's formation (4 followers + virtual leader = 5 agents)
   batched over runs so that agents x runs = 5, 100, 1000, 10000, 100000, once with the
   continuous-time controller (``controller: continuous``, evaluated at every RK4 stage: the
-  per-run kernel for 1 run, the run-vectorised kernel otherwise) and once with the sampled
+  generated kernel, ``sim/generated.py``) and once with the sampled
   digital controller at the step rate (``controller: sampled``, 500 Hz at dt = 2 ms: the
   run x agent kernel of ``sim/hierarchical_sampled.py``);
 * ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations, both

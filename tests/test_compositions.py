@@ -96,16 +96,18 @@ def test_distributed_law_behind_the_piecewise_acceleration_leader():
     assert fe[t >= 25.0].max() < 0.02 and fe[t <= 1.0].max() > 0.5
 
 
-def test_composed_engine_equals_the_specialised_paper000_kernel():
-    """The paper-000 composition on the composed reference engine and on its hand-written kernel:
-    the same stage functions in the same order, bit for bit up to FMA contraction (observed 1e-16 m)."""
+def test_composed_engine_equals_the_generated_paper000_kernel():
+    """The paper-000 composition on the composed reference engine and on the generated kernel: the same lane laws
+    in the same order, equal up to FMA contraction (observed 2e-17 m after 1 s); torques (~700 N m at the start,
+    gain 500 on rounding-level attitude differences) to 1e-12 relative."""
     s = qs.load("paper-000-feasibility", {"simulation.duration": 2.0})
     from quadswarm.sim.runner import simulate
     rs = qs.build(s)
-    a = simulate(rs, kernel="hierarchical")
+    a = simulate(rs, kernel="generated")
     b = simulate(rs, kernel="composed")
+    assert a.kernel.values[0] == "generated" and qs.simulate(rs).kernel.values[0] == "generated"   # backend auto
     for v in ("position", "attitude", "virtual_position", "thrust", "torque"):
-        np.testing.assert_allclose(b[v].values, a[v].values, atol=1e-12, rtol=0, err_msg=v)
+        np.testing.assert_allclose(b[v].values, a[v].values, atol=1e-12, rtol=1e-12, err_msg=v)
 
 
 def test_a_moving_formation_on_the_consensus_layer():
@@ -115,7 +117,7 @@ def test_a_moving_formation_on_the_consensus_layer():
     s = qs.load("paper-000-feasibility", {"formation.transition": {"start": 6.0, "end": 9.0, "to": small},
                                           "simulation.duration": 14.0})
     ds = qs.simulate(qs.build(s))
-    assert ds.kernel.values[0] == "composed"                          # the specialised kernels need fixed offsets
+    assert ds.kernel.values[0] == "generated"                         # a moving formation: plan rows per stage
     t = ds.time.values
     p = ds.position.values[:, 0]
     side = np.linalg.norm(p[:, 1] - p[:, 2], axis=-1)

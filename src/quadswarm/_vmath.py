@@ -2,8 +2,8 @@
 
 numba's PyPI wheels ship llvmlite without SVML, so ``math.exp``/``log``/``pow``/``sin``/
 ``cos``/``asin``/``atan2`` compile to scalar libm calls, which stop LLVM from vectorising a
-loop.  The batched paper-000 kernel (:mod:`quadswarm.sim.hierarchical_lanes`) loops over
-runs innermost and uses these instead.  They use only arithmetic, selects and bit
+loop.  The lane laws of the generated kernel (:mod:`quadswarm.sim.generated`) and the sampled
+paper-000 kernel use these instead.  They use only arithmetic, selects and bit
 reinterpretation.  Accuracy (tests/test_vmath.py, against numpy): exp, log, sin, cos within a
 few ulp; pow_pos within ~1e-15 relative for |b log a| < 50; atan2, asin within a few ulp.
 

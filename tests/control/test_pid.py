@@ -6,11 +6,22 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from quadswarm.control.pid import TRACKING_PRESETS, TrackingGains, thrust_and_attitude, torques, track_agent
+from quadswarm.control.attitude_laws import euler_pid_t
+from quadswarm.control.pid import TRACKING_PRESETS, TrackingGains, pid_thrust_vector_t, thrust_angles_t, torques
+from quadswarm.control.position_laws import pid_t
 from quadswarm.vehicles.euler_drag import EulerDragParams, derivative
 
 VEH = EulerDragParams()
 VP = VEH.row()
+
+
+def thrust_and_attitude(ux, uy, uz, vx, vy, vz, vp, row):
+    """Eqs. (10)-(12) of the lane laws with a tracking row (gains, safeguards, yaw)."""
+    m = vp[0]
+    b = pid_thrust_vector_t(ux, uy, uz, vx, vy, vz, vp[5] / m, vp[6] / m, vp[7] / m, vp[1], row[8], row[7] > 0.0,
+                            row[12])
+    return thrust_angles_t(*b, m, row[13], row[14])
+
 
 acc = st.floats(-6.0, 6.0)
 
@@ -55,8 +66,18 @@ PH, VH, IP, IA = 12, 15, 18, 21  # column offsets of the closed-loop state row
 
 
 def _track(state, vhat_dot, row):
-    cmd, dx = np.empty(10), np.zeros(24)
-    track_agent(state, PH, VH, np.asarray(vhat_dot, float), IP, IA, VP, row, cmd, dx)
+    """The pid and euler-pid lane laws (position_laws.pid_t, attitude_laws.euler_pid_t) on a closed-loop state row:
+    ``cmd = [U (3), u, eta_d (3), tau (3)]`` and the integrator rates at ``IP``, ``IA``."""
+    m = VP[0]
+    prow = np.array([row[0], row[1], row[2], row[3], row[7], row[8], row[9], row[12], VP[5] / m, VP[6] / m, VP[7] / m])
+    arow = np.array([row[4], row[5], row[6], row[11]])
+    o = pid_t(state, state[IP:IP + 3], state[PH:PH + 3], state[VH:VH + 3], np.asarray(vhat_dot, float), prow, VP)
+    a = euler_pid_t(state, state[IA:IA + 3], np.array(o[3:6]), np.array([row[10], 0.0, 0.0]),
+                    np.array([row[13], row[14]]), VP, arow)
+    cmd = np.array([*o[0:3], a[0], *a[4:7], *a[1:4]])
+    dx = np.zeros(24)
+    dx[IP:IP + 3] = o[6:9]
+    dx[IA:IA + 3] = a[7:10]
     return cmd, dx
 
 
@@ -111,7 +132,7 @@ def test_tilt_cone_holds_without_the_thrust_floor():
 
 _WRAP_HUGE = """
 import math, sys
-from quadswarm.control.pid import wrap
+from quadswarm.rotations import wrap
 for a in (1e300, -1e300, 2.0 ** 60, 1e20, -7e16):
     w = wrap(a)
     assert -math.pi < w <= math.pi, (a, w)
@@ -136,7 +157,7 @@ def test_wrap_terminates_for_huge_angles():
 @given(st.floats(-3 * math.pi, 3 * math.pi))
 def test_wrap_is_unchanged_near_the_range(a):
     """For |a| <= 3 pi wrap is the plain loop it always was (bit for bit): no result of a normal run moves."""
-    from quadswarm.control.pid import wrap
+    from quadswarm.rotations import wrap
 
     ref = a
     while ref > math.pi:
@@ -144,3 +165,15 @@ def test_wrap_is_unchanged_near_the_range(a):
     while ref <= -math.pi:
         ref += 2.0 * math.pi
     assert wrap(a) == ref
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-1e4, 1e4))
+def test_wrap_select_is_the_wrapped_angle(a):
+    """The lane laws' branch-free yaw-error wrap: in (-pi, pi] and congruent to ``a`` mod 2 pi (to the rounding of
+    ``a`` itself: |a| <= 1e4 rad, 4e-12 rad)."""
+    from quadswarm.rotations import wrap_select
+    w = wrap_select(a)
+    assert -math.pi < w <= math.pi
+    k = round((a - w) / (2.0 * math.pi))
+    assert abs(a - w - 2.0 * math.pi * k) <= 4e-12

@@ -18,7 +18,7 @@ from reference_numpy import simulate_reference  # noqa: E402
 DURATION = 0.3   # s
 
 
-@pytest.mark.parametrize("kernel", ["hierarchical", "composed"])
+@pytest.mark.parametrize("kernel", ["generated", "composed"])
 @pytest.mark.parametrize("protocol", ["fixed-time", "finite-time", "linear"])
 def test_kernel_matches_numpy_reference(protocol, kernel):
     s = restrict(with_draws(load_scenario("paper-000-comparison"), 0), protocol=[protocol])
@@ -28,7 +28,7 @@ def test_kernel_matches_numpy_reference(protocol, kernel):
     s = with_overrides(s, {"simulation.duration": DURATION, "simulation.record": "all",
                            "simulation.record_dtype": "float64", "simulation.record_rate_hz": 10.0})
     rs = build_run_set(s).groups[0]
-    ds = simulate(rs, kernel=kernel)  # the per-run kernels (libm, like numpy); lanes: test_lanes.py
+    ds = simulate(rs, kernel=kernel)
     dt = rs.simulation.dt                 # the group's own step (each preset sets one)
     steps = int(round(DURATION / dt))
     ref = simulate_reference(view(rs), steps, dt)

@@ -12,7 +12,6 @@
 
 from __future__ import annotations
 
-import math
 from typing import Literal
 
 import numpy as np
@@ -20,6 +19,7 @@ import numpy as np
 from .._jit import njit, njit_inline
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
+from ..rotations import wrap_select
 from ..signals import (
     ATT_ER,
     ATT_GUARD,
@@ -34,9 +34,10 @@ from ..signals import (
     REF_JERK,
     REF_SNAP,
 )
+from ..vehicles.euler_drag import V_MASS
 from .flatness import YAW_EXACT, YAW_MELLINGER
 from .formation import se3_attitude_t
-from .pid import euler_attitude_pid, thrust_and_angles
+from .pid import clamped_rate, thrust_angles_t, torques
 
 __all__ = ["EulerPidAttitude", "Se3Attitude"]
 
@@ -68,22 +69,43 @@ def _se3_row(cfg: Se3Attitude, ctx) -> np.ndarray:
     return np.array([cfg.kR, cfg.kw, float(YAW_EXACT if cfg.yaw_rate_mode == "exact" else YAW_MELLINGER)])
 
 
+@njit_inline
+def euler_pid_t(x, ia, a, yaw, trig, vp, par):
+    """Eqs. (11)-(14) of one agent (lane form): thrust, desired Euler angles, attitude PID and torques.
+
+    ``x`` the lane's state row (Euler angles at 6:9 rad, rates at 9:12 rad/s), ``ia`` the attitude
+    integrator (rad s), ``a`` the thrust vector ``U_bar`` (m/s^2), ``yaw`` the plan's yaw (rad, at 0),
+    ``trig`` its ``(cos, sin)``, ``vp`` the Euler-angle vehicle row, ``par = (k'_p, k'_i, k'_d, clamp)``.
+    ``u = m |U_bar|`` (11), ``phi_d, theta_d`` (12) (:func:`quadswarm.control.pid.thrust_angles_t`), the PID
+    (13) with derivative on measurement on ``eta_d - eta`` (yaw error wrapped to (-pi, pi]) and the torque
+    inversion (14) (:func:`quadswarm.control.pid.torques`).  Returns ``u`` (N), ``tau (3)``,
+    ``eta_d (3)`` (rad) and the integrator rates (3; conditional integration when clamped).
+    """
+    psi_d = yaw[0]
+    u, phi_d, theta_d = thrust_angles_t(a[0], a[1], a[2], vp[V_MASS], trig[0], trig[1])
+    e0 = phi_d - x[6]
+    e1 = theta_d - x[7]
+    e2 = wrap_select(psi_d - x[8])
+    kpa, kia, kda, aclamp = par[0], par[1], par[2], par[3]
+    t0, t1, t2 = torques(kpa * e0 + kia * ia[0] - kda * x[9],       # eq. (13), derivative on measurement
+                         kpa * e1 + kia * ia[1] - kda * x[10],
+                         kpa * e2 + kia * ia[2] - kda * x[11], x[9], x[10], x[11], vp)
+    return (u, t0, t1, t2, phi_d, theta_d, psi_d,
+            clamped_rate(ia[0], e0, aclamp), clamped_rate(ia[1], e1, aclamp), clamped_rate(ia[2], e2, aclamp))
+
+
 @njit
 def euler_pid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
-    """Eqs. (11)-(14) of agent ``i``: thrust, desired Euler angles, torques, attitude integrator rates."""
+    """:func:`euler_pid_t` of agent ``i``: thrust, torques, desired Euler angles, attitude integrator rates."""
     xi = x[i]
     si = sg[i]
-    psi_d = si[PLAN_YAW]
-    u, phi_d, theta_d = thrust_and_angles(si[CMD_A], si[CMD_A + 1], si[CMD_A + 2], vp[0], math.cos(psi_d),
-                                          math.sin(psi_d))
-    si[CMD_THRUST] = u
-    si[CMD_ATT] = phi_d
-    si[CMD_ATT + 1] = theta_d
-    si[CMD_ATT + 2] = psi_d
-    t0, t1, t2 = euler_attitude_pid(xi, s0, phi_d, theta_d, psi_d, par[0], par[1], par[2], par[3], vp, dx[i])
-    si[CMD_TORQUE] = t0
-    si[CMD_TORQUE + 1] = t1
-    si[CMD_TORQUE + 2] = t2
+    o = euler_pid_t(xi, xi[s0:s0 + 3], si[CMD_A:CMD_A + 3], si[PLAN_YAW:PLAN_YAW + 3],
+                    si[PLAN_YAW_TRIG:PLAN_YAW_TRIG + 2], vp, par)
+    si[CMD_THRUST] = o[0]
+    for k in range(3):
+        si[CMD_TORQUE + k] = o[1 + k]
+        si[CMD_ATT + k] = o[4 + k]
+        dx[i, s0 + k] = o[7 + k]
 
 
 @njit_inline
@@ -117,11 +139,15 @@ def se3_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
 
 register(Component(
     stage="attitude", name="euler-pid", config=EulerPidAttitude, row=_euler_row, fn=euler_pid_lane,
-    reads=("command.thrust_vector", "plan.yaw"), writes=("command.thrust", "command.torque", "command.attitude"),
+    reads=("command.thrust_vector", "plan.yaw", "plan.yaw_trig"),
+    writes=("command.thrust", "command.torque", "command.attitude"),
     state=(StateBlock("attitude_integral", 3, "rad s", "integral of eta_d - eta"),),
     channels={"thrust": "command.thrust", "torque": "command.torque", "attitude_desired": "command.attitude"},
     requires=("euler", "euler-torque"), equations="paper 000 eqs. (11)-(14)",
-    channel_units={"torque": "N m (eq. 4 units)"}, axis_labels={"attitude_desired": ("phi_d", "theta_d", "psi_d")}))
+    channel_units={"torque": "N m (eq. 4 units)"}, axis_labels={"attitude_desired": ("phi_d", "theta_d", "psi_d")},
+    lane=LaneLaw(fn=euler_pid_t, inputs=("x", "state", "command.thrust_vector", "plan.yaw", "plan.yaw_trig", "vpar",
+                                         "par"),
+                 outputs=("command.thrust", "command.torque", "command.attitude", "dstate"))))
 
 register(Component(
     stage="attitude", name="se3", config=Se3Attitude, row=_se3_row, fn=se3_lane,

@@ -18,21 +18,16 @@ import numpy as np
 
 from .. import _vmath as vm
 from .._jit import njit, njit_inline
-from ..rotations import wrap, wrap_select
+from ..rotations import wrap_select
 from ..vehicles.euler_drag import (
     V_ARM,
     V_CYAW,
-    V_G,
     V_IX,
     V_IY,
     V_IZ,
-    V_K1,
-    V_K2,
-    V_K3,
     V_K4,
     V_K5,
     V_K6,
-    V_MASS,
 )
 
 # columns of a tracking parameter row
@@ -92,70 +87,7 @@ def clamped_rate(integral: float, error: float, clamp: float) -> float:
     return 0.0 if (abs(integral) >= clamp and integral * error > 0.0) else error
 
 
-@njit
-def thrust_vector(ux, uy, uz, vx, vy, vz, k1d, k2d, k3d, g, uz_min, tilt_on, tan_tilt):
-    """Eq. (10) with the safeguards: the thrust vector ``U_bar`` (m/s^2) that realises ``U`` on model (3).
-
-    ``U_bar = U + (K/m) v + g e3`` (drag compensation ``k1d, k2d, k3d = K1/m, K2/m, K3/m``, 1/s),
-    then the floor ``U_bar_z >= uz_min`` and, when ``tilt_on``, the tilt cone
-    ``sqrt(U_bar_x^2 + U_bar_y^2) <= tan_tilt U_bar_z`` by scaling the horizontal part.
-
-    Returns
-    -------
-    (bx, by, bz) : the safeguarded thrust vector, m/s^2.
-    """
-    bx = ux + k1d * vx
-    by = uy + k2d * vy
-    bz = uz + g + k3d * vz
-    if bz < uz_min:
-        bz = uz_min
-    h2 = bx * bx + by * by
-    if tilt_on and bz < 1e-6:
-        bz = 1e-6  # the cone needs an upward component (matters only with the thrust floor off)
-    hmax = tan_tilt * bz  # tilt cone: sqrt(bx^2 + by^2) <= tan(tilt_max) bz
-    if tilt_on and h2 > hmax * hmax:
-        s = hmax / math.sqrt(h2)
-        bx *= s
-        by *= s
-    return bx, by, bz
-
-
-@njit
-def thrust_and_angles(bx, by, bz, m, cps, sps):
-    """Eqs. (11)-(12): thrust ``u = m |U_bar|`` (N) and desired roll/pitch (rad) for yaw ``(cos, sin)``."""
-    nb = math.sqrt(bx * bx + by * by + bz * bz)
-    u = m * nb  # eq. (11)
-    sphi = (bx * sps - by * cps) / nb if nb > 0.0 else 0.0
-    sphi = min(1.0, max(-1.0, sphi))
-    return u, math.asin(sphi), math.atan2(bx * cps + by * sps, bz)  # eq. (12), quadrant-safe
-
-
-@njit
-def thrust_and_attitude(ux, uy, uz, vx, vy, vz, vp, tp):
-    """Eqs. (10)-(12): thrust and desired roll/pitch that realise ``U`` on model (3).
-
-    :func:`thrust_vector` then :func:`thrust_and_angles`, with the rows of the per-run kernel.
-
-    Parameters
-    ----------
-    ux, uy, uz : float
-        Virtual input ``U`` (m/s^2), the commanded acceleration.
-    vx, vy, vz : float
-        Real velocity (m/s), for the drag compensation of (11).
-    vp, tp
-        Vehicle and tracking parameter rows (desired yaw ``psi_d`` from ``tp``).
-
-    Returns
-    -------
-    (u, phi_d, theta_d) : thrust (N) and desired roll, pitch (rad).
-    """
-    m = vp[V_MASS]
-    bx, by, bz = thrust_vector(ux, uy, uz, vx, vy, vz, vp[V_K1] / m, vp[V_K2] / m, vp[V_K3] / m, vp[V_G],
-                               tp[T_UZ_MIN], tp[T_TILT_MAX] > 0.0, tp[T_TAN_TILT])
-    return thrust_and_angles(bx, by, bz, m, tp[T_COS_PSI_D], tp[T_SIN_PSI_D])
-
-
-@njit
+@njit_inline
 def torques(u_phi, u_theta, u_psi, p, q, r, vp):
     """Eq. (14): torques that make eq. (4) produce ``eta_ddot = U_eta``.
 
@@ -177,102 +109,6 @@ def torques(u_phi, u_theta, u_psi, p, q, r, vp):
             iz / vp[V_CYAW] * (u_psi - (ix - iy) / iz * p * q + vp[V_K6] / iz * r))
 
 
-@njit
-def pid_position(x, ref_pos, ref_vel, ref_acc, ip, kp, ki, kd, ff, clamp, u_out, dx):
-    """Eq. (9), the position PID on the reference (the virtual state of paper 000).
-
-    Parameters
-    ----------
-    x : (S,) float
-        The agent's state row (position at 0:3 m, velocity at 3:6 m/s, integrator at ``ip:ip+3`` m s).
-    ref_pos, ref_vel, ref_acc : (3,) float
-        Reference position (m), velocity (m/s, the D-reference) and acceleration (m/s^2, the
-        feed-forward, weighted by ``ff``).
-    ip : int
-        Column of the position integrator.
-    kp, ki, kd, ff, clamp : float
-        Gains (1/s^2, 1/s^3, 1/s), feed-forward weight (0 or 1) and integrator clamp (m s).
-    u_out : (3,) float
-        Written: the virtual input ``U`` (m/s^2).
-    dx : (S,) float
-        Written: integrator rates at ``ip:ip+3`` (conditional integration when clamped).
-    """
-    for k in range(3):
-        e = ref_pos[k] - x[k]                 # e = p_hat - p (docs/paper-000.md)
-        ed = ref_vel[k] - x[3 + k]            # D-reference: v_hat (docs/paper-000.md)
-        u_out[k] = kp * e + ki * x[ip + k] + kd * ed + ff * ref_acc[k]  # eq. (9)
-        dx[ip + k] = clamped_rate(x[ip + k], e, clamp)
-
-
-@njit
-def euler_attitude_pid(x, ia, phi_d, theta_d, psi_d, kpa, kia, kda, aclamp, vp, dx):
-    """Eqs. (13)-(14): attitude PID (derivative on measurement) and the torque inversion of (4).
-
-    Parameters
-    ----------
-    x : (S,) float
-        The agent's state row (Euler angles at 6:9 rad, rates at 9:12 rad/s, integrator at ``ia:ia+3`` rad s).
-    phi_d, theta_d, psi_d : float
-        Desired Euler angles (rad); the yaw error is wrapped to (-pi, pi].
-    kpa, kia, kda, aclamp : float
-        Attitude gains and integrator clamp (rad s).
-    vp
-        Vehicle parameter row (:mod:`quadswarm.vehicles.euler_drag`).
-    dx : (S,) float
-        Written: integrator rates at ``ia:ia+3``.
-
-    Returns
-    -------
-    (tau_phi, tau_theta, tau_psi) : torques of eq. (4).
-    """
-    e0 = phi_d - x[6]
-    e1 = theta_d - x[7]
-    e2 = wrap(psi_d - x[8])
-    dx[ia] = clamped_rate(x[ia], e0, aclamp)
-    dx[ia + 1] = clamped_rate(x[ia + 1], e1, aclamp)
-    dx[ia + 2] = clamped_rate(x[ia + 2], e2, aclamp)
-    # eq. (13) with derivative on measurement (docs/paper-000.md)
-    u0 = kpa * e0 + kia * x[ia] - kda * x[9]
-    u1 = kpa * e1 + kia * x[ia + 1] - kda * x[10]
-    u2 = kpa * e2 + kia * x[ia + 2] - kda * x[11]
-    return torques(u0, u1, u2, x[9], x[10], x[11], vp)
-
-
-@njit
-def track_agent(x, ph, vh, vhat_dot, ip, ia, vp, tp, cmd, dx):
-    """Tracking layer (9)-(14) of one follower: :func:`pid_position`, :func:`thrust_and_attitude`,
-    :func:`euler_attitude_pid`.
-
-    Parameters
-    ----------
-    x : (S,) float
-        The agent's state row: real state in columns 0:12 (see
-        :mod:`quadswarm.vehicles.euler_drag`); virtual position at ``ph:ph+3`` (m), virtual
-        velocity at ``vh:vh+3`` (m/s), position/attitude integrators at ``ip:ip+3``, ``ia:ia+3``.
-    ph, vh, ip, ia : int
-        Column offsets in ``x``.
-    vhat_dot : (3,) float
-        Virtual acceleration (m/s^2), for the feed-forward of (9).
-    vp, tp
-        Vehicle and tracking parameter rows.
-    cmd : (10,) float
-        Written: ``[U (3), u, phi_d, theta_d, psi_d, tau (3)]``.
-    dx : (S,) float
-        Written: integrator derivatives at ``ip:ip+3`` and ``ia:ia+3`` (conditional
-        integration when clamped).
-    """
-    pid_position(x, x[ph:ph + 3], x[vh:vh + 3], vhat_dot, ip, tp[T_KP], tp[T_KI], tp[T_KD], tp[T_FF],
-                 tp[T_INT_CLAMP], cmd[0:3], dx)
-    psi_d = tp[T_PSI_D]
-    u, phi_d, theta_d = thrust_and_attitude(cmd[0], cmd[1], cmd[2], x[3], x[4], x[5], vp, tp)
-    cmd[3] = u
-    cmd[4] = phi_d
-    cmd[5] = theta_d
-    cmd[6] = psi_d
-    cmd[7], cmd[8], cmd[9] = euler_attitude_pid(x, ia, phi_d, theta_d, psi_d, tp[T_KP_ATT], tp[T_KI_ATT],
-                                                tp[T_KD_ATT], tp[T_ATT_INT_CLAMP], vp, dx)
-
-
 N_SCALAR = 15
 
 
@@ -287,10 +123,39 @@ def scalar_params(tp):
 
 
 @njit_inline
+def pid_thrust_vector_t(ux, uy, uz, vx, vy, vz, k1d, k2d, k3d, g, uz_min, tilt_on, tan_tilt):
+    """Eq. (10) with the safeguards, branch-free (selects): the thrust vector ``U_bar`` (m/s^2).
+
+    The law of :func:`thrust_vector` (``U_bar = U + (K/m) v + g e3``, floor ``U_bar_z >= uz_min``,
+    tilt cone ``sqrt(U_bar_x^2 + U_bar_y^2) <= tan_tilt U_bar_z`` by scaling the horizontal part when
+    ``tilt_on``) in the form the vectorised kernels inline.  Returns ``(bx, by, bz)``.
+    """
+    bx = ux + k1d * vx
+    by = uy + k2d * vy
+    bz = max(uz + g + k3d * vz, uz_min)
+    bz = max(bz, 1e-6) if tilt_on else bz    # the cone needs an upward component (thrust floor off)
+    h2 = bx * bx + by * by
+    hmax = tan_tilt * bz
+    sc = hmax / math.sqrt(max(h2, 1e-300)) if (tilt_on and h2 > hmax * hmax) else 1.0
+    return bx * sc, by * sc, bz
+
+
+@njit_inline
+def thrust_angles_t(bx, by, bz, m, cps, sps):
+    """Eqs. (11)-(12), branch-free: thrust ``u = m |U_bar|`` (N) and desired roll/pitch (rad) for yaw
+    ``(cos, sin)``; ``phi_d = asin(sr / |U_bar|)`` as ``atan2(sr, sqrt(|U_bar|^2 - sr^2))`` (no division),
+    ``theta_d = atan2(bx cps + by sps, bz)`` (quadrant-safe).  Returns ``(u, phi_d, theta_d)``."""
+    n2 = bx * bx + by * by + bz * bz
+    sr = bx * sps - by * cps                      # |U_bar| sin(phi_d)
+    phi_d = vm.atan2(sr, math.sqrt(max(n2 - sr * sr, 0.0)))
+    return m * math.sqrt(n2), phi_d, vm.atan2(bx * cps + by * sps, bz)
+
+
+@njit_inline
 def position_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy, vdz, ts, vs):
     """Eqs. (9)-(12) on scalars: virtual input ``U``, thrust ``u`` and desired roll/pitch.
 
-    Branch-free and inlinable (safeguards as selects, :mod:`quadswarm._vmath`); arguments as
+    Branch-free and inlinable (:func:`pid_thrust_vector_t`, :func:`thrust_angles_t`); arguments as
     :func:`track_scalar`.  Returns ``(U_x, U_y, U_z, u, phi_d, theta_d)``.
     """
     kp, ki, kd, ff, _, _, _, _, _, uz_min, tilt_on, tan_tilt, cps, sps, _ = ts
@@ -298,22 +163,9 @@ def position_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, v
     ux = kp * ex + ki * ipx + kd * evx + ff * vdx     # eq. (9)
     uy = kp * ey + ki * ipy + kd * evy + ff * vdy
     uz = kp * ez + ki * ipz + kd * evz + ff * vdz
-    # eqs. (10)-(12) with the safeguards (thrust floor, tilt cone)
-    bx = ux + k1d * vx
-    by = uy + k2d * vy
-    bz = max(uz + g + k3d * vz, uz_min)
-    on = tilt_on > 0.0
-    bz = max(bz, 1e-6) if on else bz
-    h2 = bx * bx + by * by
-    hmax = tan_tilt * bz
-    sc = hmax / math.sqrt(max(h2, 1e-300)) if (on and h2 > hmax * hmax) else 1.0
-    bx *= sc
-    by *= sc
-    n2 = bx * bx + by * by + bz * bz
-    sr = bx * sps - by * cps                      # |U_bar| sin(phi_d)
-    phi_d = vm.atan2(sr, math.sqrt(max(n2 - sr * sr, 0.0)))  # asin(sr / |U_bar|) without a division
-    theta_d = vm.atan2(bx * cps + by * sps, bz)
-    return ux, uy, uz, m * math.sqrt(n2), phi_d, theta_d
+    bx, by, bz = pid_thrust_vector_t(ux, uy, uz, vx, vy, vz, k1d, k2d, k3d, g, uz_min, tilt_on > 0.0, tan_tilt)
+    u, phi_d, theta_d = thrust_angles_t(bx, by, bz, m, cps, sps)
+    return ux, uy, uz, u, phi_d, theta_d
 
 
 @njit_inline
@@ -343,9 +195,9 @@ def track_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy,
                  phi, theta, psi, dphi, dtheta, dpsi, ia0, ia1, ia2, ts, vs):
     """Tracking layer (9)-(14) of one follower on scalars: branch-free and inlinable.
 
-    The same law as :func:`track_agent` (safeguards as selects, elementary functions from
-    :mod:`quadswarm._vmath`) for the vectorised kernels: :func:`position_scalar`, then
-    :func:`attitude_scalar`, and the integrator rates.
+    The law of the components ``pid`` + ``euler-pid`` (:func:`quadswarm.control.position_laws.pid_t`,
+    :func:`quadswarm.control.attitude_laws.euler_pid_t`) in the sampled kernel's arguments:
+    :func:`position_scalar`, then :func:`attitude_scalar`, and the integrator rates.
 
     Parameters
     ----------

@@ -28,7 +28,7 @@ from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
 from ..signals import CMD_A, CMD_ACC, CMD_EP, CMD_EV, PLAN_OFF, PLAN_OFF_VEL, REF_ACC, REF_POS, REF_VEL
 from .formation import formation_pair_t, formation_thrust_vector, thrust_vector_t
-from .pid import TRACKING_PRESETS, TrackingGains, pid_position, thrust_vector
+from .pid import TRACKING_PRESETS, TrackingGains, clamped_rate, pid_thrust_vector_t
 
 __all__ = ["PidPosition", "FormationPosition", "Se3Position", "pid_gains", "pid_row", "N_PID"]
 
@@ -106,19 +106,38 @@ def pid_row(cfg: PidPosition, ctx) -> np.ndarray:
     ])
 
 
+@njit_inline
+def pid_t(x, ip, rp, rv, ra, par, vp):
+    """Eqs. (9)-(10) of one agent (lane form): the position PID on the reference and the thrust vector.
+
+    ``x`` the lane's state row (p at 0:3 m, v at 3:6 m/s), ``ip`` the integrator ``int e`` (m s),
+    ``rp, rv, ra`` the reference position (m), velocity (m/s, the D-reference) and acceleration (m/s^2,
+    the feed-forward weighted by ``par[Q_FF]``), ``par`` the pid row, ``vp`` the vehicle row (g at 1).
+    ``U = kp e + ki int e + kd e_dot + ff a_ref`` with ``e = p_ref - p`` (9), then
+    :func:`quadswarm.control.pid.pid_thrust_vector_t` (10).  Returns ``U (3)``, ``A (3)`` and the
+    integrator rates (3; conditional integration, :func:`quadswarm.control.pid.clamped_rate`).
+    """
+    kp, ki, kd, ff, clamp = par[Q_KP], par[Q_KI], par[Q_KD], par[Q_FF], par[Q_CLAMP]
+    ex, ey, ez = rp[0] - x[0], rp[1] - x[1], rp[2] - x[2]          # e = p_hat - p (docs/paper-000.md)
+    ux = kp * ex + ki * ip[0] + kd * (rv[0] - x[3]) + ff * ra[0]   # eq. (9), D-reference v_hat
+    uy = kp * ey + ki * ip[1] + kd * (rv[1] - x[4]) + ff * ra[1]
+    uz = kp * ez + ki * ip[2] + kd * (rv[2] - x[5]) + ff * ra[2]
+    bx, by, bz = pid_thrust_vector_t(ux, uy, uz, x[3], x[4], x[5], par[Q_K1D], par[Q_K2D], par[Q_K3D], vp[1],
+                                     par[Q_UZ_MIN], par[Q_TILT] > 0.0, par[Q_TAN_TILT])
+    return (ux, uy, uz, bx, by, bz,
+            clamped_rate(ip[0], ex, clamp), clamped_rate(ip[1], ey, clamp), clamped_rate(ip[2], ez, clamp))
+
+
 @njit
 def pid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
-    """Eqs. (9)-(10) of agent ``i``: ``U`` (command.acceleration), ``A`` (command.thrust_vector), integrator rates."""
+    """:func:`pid_t` of agent ``i``: ``U`` (command.acceleration), ``A`` (command.thrust_vector), integrator rates."""
     xi = x[i]
     si = sg[i]
-    u = si[CMD_ACC:CMD_ACC + 3]
-    pid_position(xi, si[REF_POS:REF_POS + 3], si[REF_VEL:REF_VEL + 3], si[REF_ACC:REF_ACC + 3], s0, par[Q_KP],
-                 par[Q_KI], par[Q_KD], par[Q_FF], par[Q_CLAMP], u, dx[i])
-    bx, by, bz = thrust_vector(u[0], u[1], u[2], xi[3], xi[4], xi[5], par[Q_K1D], par[Q_K2D], par[Q_K3D], vp[1],
-                               par[Q_UZ_MIN], par[Q_TILT] > 0.0, par[Q_TAN_TILT])
-    si[CMD_A] = bx
-    si[CMD_A + 1] = by
-    si[CMD_A + 2] = bz
+    o = pid_t(xi, xi[s0:s0 + 3], si[REF_POS:REF_POS + 3], si[REF_VEL:REF_VEL + 3], si[REF_ACC:REF_ACC + 3], par, vp)
+    for k in range(3):
+        si[CMD_ACC + k] = o[k]
+        si[CMD_A + k] = o[3 + k]
+        dx[i, s0 + k] = o[6 + k]
 
 
 @njit_inline
@@ -190,7 +209,9 @@ register(Component(
     reads=_REF, writes=("command.acceleration", "command.thrust_vector"),
     state=(StateBlock("position_integral", 3, "m s", "integral of p_ref - p"),),
     channels={"virtual_input": "command.acceleration"},
-    equations="paper 000 eqs. (9)-(10)"))
+    equations="paper 000 eqs. (9)-(10)",
+    lane=LaneLaw(fn=pid_t, inputs=("x", "state") + _REF + ("par", "vpar"),
+                 outputs=("command.acceleration", "command.thrust_vector", "dstate"))))
 
 register(Component(
     stage="position", name="distributed-formation", config=FormationPosition, row=_kp_kv, fn=formation_lane,

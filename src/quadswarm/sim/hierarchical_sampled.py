@@ -15,7 +15,7 @@ A flight computer runs the hierarchical controller once per tick of period ``h``
   held inputs.
 
 This is the discretisation a real implementation of the paper's controller has; it differs
-from the continuous-time closed loop of :mod:`quadswarm.sim.hierarchical` by ``O(h)``
+from the continuous-time closed loop (the generated kernel) by ``O(h)``
 (``tests/sim/test_sampled.py`` measures the first-order convergence and the Table 2 settling
 times against the continuous loop).
 
@@ -47,7 +47,7 @@ from ..coordination import protocols as P
 from ..planning.polynomial import pp_eval
 from ..vehicles import euler_drag as V
 from .engine import DIVERGED_ATTITUDE, DIVERGED_NONFINITE, RUNNING
-from .hierarchical import D_ETA_D, D_REF_POS, D_REF_VEL, D_TAU, D_THRUST, D_U, D_VHAT_DOT, N_STATE, X_PHAT, X_POS
+from .paper000_kernels import D_ETA_D, D_REF_POS, D_REF_VEL, D_TAU, D_THRUST, D_U, D_VHAT_DOT, N_STATE, X_PHAT, X_POS
 
 W = 4               # lane padding (one 256-bit vector of float64; 512-bit loops vectorise their remainder)
 GROUP_LANES = 1024  # target lanes per group (one thread; ~1 MB of state and work arrays, within L2)

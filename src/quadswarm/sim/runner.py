@@ -7,10 +7,10 @@ Python decides, the kernel computes: this module picks a kernel for every group 
 
 Kernel choice (:func:`kernel_of`, ``simulation.backend``):
 
-* ``auto`` -- the paper-000 composition runs on its specialised kernels
-  (:mod:`quadswarm.sim.paper000_kernels`: ``sampled`` for a digital controller, ``lanes`` for
-  batches of at least 8 runs, else ``hierarchical``); every other composition on the composed
-  reference engine (:mod:`quadswarm.sim.composed`);
+* ``auto`` -- a composition whose components all have lane laws runs on the generated kernel
+  (:mod:`quadswarm.sim.generated`); the paper-000 composition with ``simulation.controller:
+  sampled`` on its digital-controller kernel (:mod:`quadswarm.sim.paper000_kernels`); every other
+  composition on the composed reference engine (:mod:`quadswarm.sim.composed`);
 * ``reference`` -- the composed engine for every composition (the oracle of agreement tests).
 """
 
@@ -86,21 +86,17 @@ def steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
 
 
 def kernel_of(rs) -> str:
-    """``"sampled" | "lanes" | "hierarchical" | "generated" | "composed"`` for a run set (module docstring)."""
+    """``"sampled" | "generated" | "composed"`` for a run set (module docstring)."""
     from . import generated
-    from .paper000_kernels import LANES_MIN_RUNS, eligible
+    from .paper000_kernels import eligible
     sim = rs.simulation
-    fast = sim.backend == "auto" and not eligible(rs.composition, rs.runs[0].scenario)
-    if sim.backend == "auto" and sim.controller != "sampled" and not fast and generated.eligible(rs.composition):
-        return "generated"
     if sim.controller == "sampled":
-        if not fast:
+        if sim.backend != "auto" or eligible(rs.composition, rs.runs[0].scenario):
             raise ConfigError("simulation.controller", "'sampled' needs the paper-000 composition and backend auto")
         return "sampled"
-    if not fast:
-        return "composed"
-    ctrl_every = 1 if sim.control_rate_hz is None else max(1, int(round(1.0 / (sim.control_rate_hz * sim.dt))))
-    return "lanes" if (rs.n_runs >= LANES_MIN_RUNS and ctrl_every == 1) else "hierarchical"
+    if sim.backend == "auto" and generated.eligible(rs.composition):
+        return "generated"
+    return "composed"
 
 
 def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], set[str]]:
@@ -120,7 +116,7 @@ def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], 
     if kernel in ("composed", "generated"):
         n_state = rs.composition.n_state
         return [(n, (c if kind == "state" else n_state + c), w, u, lab) for n, kind, c, w, u, lab in chosen], derived
-    from .hierarchical import SPEC
+    from .paper000_kernels import SPEC
     out = []
     for n, _kind, _c, w, u, lab in chosen:
         if n in SPEC.state_channels:
@@ -132,7 +128,7 @@ def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], 
     return out, derived
 
 
-KERNELS = ("sampled", "lanes", "hierarchical", "generated", "composed")
+KERNELS = ("sampled", "generated", "composed")
 
 
 def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = None) -> xr.Dataset:
@@ -152,8 +148,6 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         from .generated import eligible as generated_eligible
         if not generated_eligible(rs.composition) or sim.controller == "sampled":
             raise ValueError("kernel 'generated' needs a composition whose components all have lane laws")
-    elif kernel != "composed" and auto in ("composed", "generated"):
-        raise ValueError(f"kernel {kernel!r} cannot run this composition (only 'composed' can)")
     elif (kernel == "sampled") != (auto == "sampled"):
         raise ValueError("the sampled controller runs on the 'sampled' kernel only, and only it runs the sampled one")
     layout, derived = _channels(rs, kernel)
@@ -175,23 +169,13 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         bar = tqdm(total=n_total, unit="step", desc=f"{name} ({n_runs} runs)", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
     with compile_notice(progress, bar):
-        if kernel in ("sampled", "lanes"):
+        if kernel == "sampled":
             from . import paper000_kernels as K
-            v = K.view(rs)
-            if kernel == "sampled":
-                from .hierarchical_sampled import run_sampled
-                run_sampled(v, x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
-                            status_agent, bar)
-            else:
-                from .hierarchical_lanes import run_lanes
-                run_lanes(v, x, rec, chan_idx, dt, n_total, rec_every, bounds, status, status_time, status_agent, bar)
+            from .hierarchical_sampled import run_sampled
+            run_sampled(K.view(rs), x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
+                        status_agent, bar)
         else:
-            if kernel == "hierarchical":
-                from . import paper000_kernels as K
-                from .hierarchical import SPEC
-                model = K.model_tuple(K.view(rs))
-                integrate, n_diag, n_held, n_work = SPEC.integrate, SPEC.n_diag, SPEC.n_held, SPEC.n_work(n_agents)
-            elif kernel == "generated":
+            if kernel == "generated":
                 from ..signals import N_BUS
                 from .composed import N_HELD, work_size
                 from .generated import MAX_LANES, compiled_kernel
@@ -378,7 +362,7 @@ def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | No
     chunks
         Number of kernel calls the horizon is split into (only affects the progress bar).
     kernel
-        Force a kernel (``"lanes"``, ``"hierarchical"``, ``"composed"``) instead of :func:`kernel_of`'s
+        Force a kernel (``"generated"``, ``"composed"``) instead of :func:`kernel_of`'s
         choice, for agreement tests and benchmarks.
     strict
         Raise :class:`~quadswarm.errors.DivergenceError` (naming the first failed run, its agent and

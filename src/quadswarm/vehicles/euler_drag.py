@@ -10,7 +10,6 @@ simplification, docs/paper-000.md).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -55,46 +54,52 @@ class EulerDragParams:
                          *self.drag_rotational, self.arm_length, self.yaw_torque_coefficient])
 
 
-@njit
-def derivative(x, u, tau_phi, tau_theta, tau_psi, vp, out):
-    """Right-hand side of eqs. (3)-(4) for one vehicle.
+@njit_inline
+def derivative_t(x, u, tau, vp):
+    """Right-hand side of eqs. (3)-(4) for one vehicle (lane form, branch-free, inlinable).
 
     Parameters
     ----------
-    x : (>=12,) float
+    x : (>=12,) float (array row or tuple)
         State (see module docstring); only columns 0:12 are read.
     u : float
         Total thrust, N.
-    tau_phi, tau_theta, tau_psi : float
-        Torques of eq. (4).
+    tau : (3,) float
+        Torques ``(tau_phi, tau_theta, tau_psi)`` of eq. (4).
     vp : (N_VEHICLE,) float
         Vehicle parameter row.
-    out : (>=12,) float
-        Written: time derivative of ``x`` in columns 0:12.
+
+    Returns
+    -------
+    The 12 derivatives ``(v, a, eta_dot, eta_ddot)`` (m/s, m/s^2, rad/s, rad/s^2).  The sines and
+    cosines come from :func:`quadswarm._vmath.sincos` (a libm call would keep the loops scalar).
     """
     m = vp[V_MASS]
     ix, iy, iz = vp[V_IX], vp[V_IY], vp[V_IZ]
     l_arm = vp[V_ARM]
-    phi, theta, psi = x[6], x[7], x[8]
     dphi, dtheta, dpsi = x[9], x[10], x[11]
-    cph, sph = math.cos(phi), math.sin(phi)
-    cth, sth = math.cos(theta), math.sin(theta)
-    cps, sps = math.cos(psi), math.sin(psi)
+    sph, cph = vm.sincos(x[6])
+    sth, cth = vm.sincos(x[7])
+    sps, cps = vm.sincos(x[8])
     um = u / m
-    out[0] = x[3]
-    out[1] = x[4]
-    out[2] = x[5]
-    # eq. (3): thrust along the third column of R (eq. 1), linear drag
-    out[3] = um * (cph * sth * cps + sph * sps) - vp[V_K1] / m * x[3]
-    out[4] = um * (cph * sth * sps - sph * cps) - vp[V_K2] / m * x[4]
-    out[5] = um * cph * cth - vp[V_G] - vp[V_K3] / m * x[5]
-    out[6] = dphi
-    out[7] = dtheta
-    out[8] = dpsi
-    # eq. (4)
-    out[9] = (iy - iz) / ix * dtheta * dpsi - vp[V_K4] * l_arm / ix * dphi + l_arm / ix * tau_phi
-    out[10] = (iz - ix) / iy * dphi * dpsi - vp[V_K5] * l_arm / iy * dtheta + l_arm / iy * tau_theta
-    out[11] = (ix - iy) / iz * dphi * dtheta - vp[V_K6] / iz * dpsi + vp[V_CYAW] / iz * tau_psi
+    return (x[3], x[4], x[5],
+            # eq. (3): thrust along the third column of R (eq. 1), linear drag
+            um * (cph * sth * cps + sph * sps) - vp[V_K1] / m * x[3],
+            um * (cph * sth * sps - sph * cps) - vp[V_K2] / m * x[4],
+            um * cph * cth - vp[V_G] - vp[V_K3] / m * x[5],
+            dphi, dtheta, dpsi,
+            # eq. (4)
+            (iy - iz) / ix * dtheta * dpsi - vp[V_K4] * l_arm / ix * dphi + l_arm / ix * tau[0],
+            (iz - ix) / iy * dphi * dpsi - vp[V_K5] * l_arm / iy * dtheta + l_arm / iy * tau[1],
+            (ix - iy) / iz * dphi * dtheta - vp[V_K6] / iz * dpsi + vp[V_CYAW] / iz * tau[2])
+
+
+@njit
+def derivative(x, u, tau_phi, tau_theta, tau_psi, vp, out):
+    """:func:`derivative_t` into ``out`` (columns 0:12) for one vehicle (array form)."""
+    d = derivative_t(x, u, (tau_phi, tau_theta, tau_psi), vp)
+    for k in range(12):
+        out[k] = d[k]
 
 
 N_SCALAR = 18

@@ -117,9 +117,27 @@ def rigid_body_params(s) -> B.RigidBodyParams:
 # --------------------------------------------------------------------------- euler-drag
 @njit
 def euler_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
-    """Eqs. (3)-(4) under ``actuator.thrust`` (N) and ``actuator.torque`` (eq. (4) units)."""
+    """Eqs. (3)-(4) under ``actuator.thrust`` (N) and ``actuator.torque`` (eq. (4) units): :func:`euler_lane_t`."""
     si = sg[i]
-    E.derivative(x[i], si[ACT_THRUST], si[ACT_TORQUE], si[ACT_TORQUE + 1], si[ACT_TORQUE + 2], par, dx[i])
+    d = euler_lane_t(x[i], si[ACT_THRUST], si[ACT_TORQUE:ACT_TORQUE + 3], par)
+    for k in range(12):
+        dx[i, k] = d[k]
+
+
+@njit_inline
+def euler_lane_t(x, ft, tq, ep):
+    """Eqs. (3)-(4) of one vehicle (lane form): :func:`quadswarm.vehicles.euler_drag.derivative_t`."""
+    return E.derivative_t(x, ft, tq, ep)
+
+
+@njit_inline
+def euler_check_t(x, ep, lim):
+    """Run status (lane form): ``DIVERGED_ATTITUDE`` when ``|phi|`` or ``|theta|`` exceeds ``lim[L_ATTITUDE]``,
+    ``DIVERGED_BOUND`` when ``|p|`` exceeds ``lim[L_POSITION]``, else ``RUNNING`` (as a float)."""
+    a = lim[L_ATTITUDE]
+    tilted = (abs(x[6]) > a) | (abs(x[7]) > a)
+    far = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > lim[L_POSITION]
+    return float(DIVERGED_ATTITUDE) if tilted else (float(DIVERGED_BOUND) if far else float(RUNNING))
 
 
 @njit
@@ -132,14 +150,8 @@ def euler_prescribe(i, t, x, sg, par, s0, vp, wk):
 
 @njit
 def euler_check(i, x, par, lim):
-    """``DIVERGED_ATTITUDE`` when ``|phi|`` or ``|theta|`` exceeds ``lim[L_ATTITUDE]``, ``DIVERGED_BOUND``
-    when ``|p|`` exceeds ``lim[L_POSITION]``, else ``RUNNING``."""
-    a = lim[L_ATTITUDE]
-    if abs(x[i, 6]) > a or abs(x[i, 7]) > a:
-        return DIVERGED_ATTITUDE
-    if math.sqrt(x[i, 0] ** 2 + x[i, 1] ** 2 + x[i, 2] ** 2) > lim[L_POSITION]:
-        return DIVERGED_BOUND
-    return RUNNING
+    """:func:`euler_check_t` of agent ``i``, as an int status code."""
+    return int(euler_check_t(x[i], par, lim))
 
 
 @njit
@@ -232,6 +244,8 @@ register(Component(
            StateBlock("attitude_rate", 3, "rad/s")),
     provides=("euler", "euler-torque"), equations="paper 000 eqs. (3)-(4)", prescribe=euler_prescribe,
     post=no_post, check=euler_check,
+    lane=LaneLaw(fn=euler_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "par"), outputs=("dstate",),
+                 check=euler_check_t),
     axis_labels={"attitude": ("roll phi", "pitch theta", "yaw psi"),
                  "attitude_rate": ("phi_dot", "theta_dot", "psi_dot")}))
 
