@@ -6,7 +6,7 @@ import numpy as np
 from hypothesis import given
 from hypothesis import strategies as st
 
-from quadswarm.coordination.protocols import sig, sig_np, sig_pair
+from quadswarm.coordination.protocols import sig, sig_np
 
 finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False)
 gammas = st.floats(min_value=0.05, max_value=1.95)
@@ -24,16 +24,6 @@ def test_sig_exact_at_zero_and_real_for_negative_arguments():
     assert sig(-8.0, 1.0 / 3.0) == -2.0 or abs(sig(-8.0, 1.0 / 3.0) + 2.0) < 1e-15
     # numpy's power would give NaN here; sig must not
     assert np.all(np.isfinite(sig_np(np.array([-3.0, -1e-9, 0.0]), 0.2)))
-
-
-@given(finite, st.sampled_from([(4, 5), (2, 5), (2, 3), (6, 7), (6, 49)]))
-def test_sig_pair_equals_two_separate_powers(x, pq):
-    p, q = pq
-    mu, nu = 1 - p / q, 1 + p / q
-    a, b = sig_pair(x, mu)
-    # relative tolerance: a few ulps of one pow and one division
-    assert a == (0.0 if x == 0 else math.copysign(abs(x) ** mu, x)) or abs(a - sig(x, mu)) <= 1e-14 * abs(a)
-    assert abs(b - sig(x, nu)) <= 1e-13 * max(abs(b), 1e-300)
 
 
 def test_odd_odd_exponent_equals_real_power():

@@ -67,14 +67,31 @@ def test_a_paper002_run_with_nan_diagnostics_is_not_ok():
 
 
 def test_a_paper000_run_beyond_1e6_m_is_not_ok():
-    # the whole formation 2000 km from the origin: a finite, well-behaved flight the kernel calls ok
+    # the whole formation 2000 km from the origin, with the kernel's own state bound raised beyond it: a
+    # finite, well-behaved flight the kernel calls ok, which the final check marks
     s = load_scenario("paper-000-feasibility")
     far = 2 * POSITION_BOUND_M
     pos = [[p[0] + far, p[1], p[2]] for p in s.initial.positions]
     s = with_overrides(s, {"initial.positions": pos, "leader.position": [far, 0.0, 0.0],
-                           "simulation.duration": 0.05})
+                           "simulation.duration": 0.05, "simulation.position_bound_m": 10 * far})
     ds = simulate(build_run_set(s))
     assert int(ds.status.values[0]) == engine.DIVERGED_POSITION
     assert float(ds.status_time.values[0]) == 0.0 and int(ds.status_agent.values[0]) == 0   # the leader first
     assert np.isfinite(ds.position.values).all()
     _ok_runs_are_clean(ds)
+
+
+def test_a_paper000_run_beyond_the_state_bound_stops_in_the_kernel():
+    # the same flight under the default state bound (simulation.position_bound_m, 1e4 m): the kernel's own
+    # check stops it at the first step (every agent is beyond it; which one is reported first is the kernel's
+    # scan order)
+    s = load_scenario("paper-000-feasibility")
+    far = 2 * POSITION_BOUND_M
+    pos = [[p[0] + far, p[1], p[2]] for p in s.initial.positions]
+    s = with_overrides(s, {"initial.positions": pos, "leader.position": [far, 0.0, 0.0],
+                           "simulation.duration": 0.05})
+    assert far > s.simulation.position_bound_m
+    ds = simulate(build_run_set(s))
+    assert int(ds.status.values[0]) == engine.DIVERGED_BOUND
+    assert 0 <= int(ds.status_agent.values[0]) < ds.sizes["agent"]
+    assert float(ds.status_time.values[0]) <= s.simulation.dt

@@ -55,22 +55,9 @@ def sig(x: float, gamma: float) -> float:
 
 
 @njit_inline
-def sig_pair(x: float, mu: float) -> tuple[float, float]:
-    """``(sig^mu(x), sig^(2-mu)(x))`` with one power evaluation.
-
-    The exponents of (7)-(8) are ``1 -/+ p/q``, which always sum to 2, so
-    ``|x|^nu = |x| (|x| / |x|^mu)``, ordered so that ``x^2`` cannot underflow.
-    """
-    a = abs(x)
-    if a == 0.0:
-        return 0.0, 0.0
-    am = a**mu
-    return math.copysign(am, x), math.copysign(a * (a / am), x)
-
-
-@njit_inline
 def sig_pair_select(x: float, mu: float) -> tuple[float, float]:
-    """:func:`sig_pair` branch-free, for vectorised loops: with ``w = |x|^(mu - 1)`` (one power),
+    """``(sig^mu(x), sig^(2-mu)(x))`` with one power, branch-free (the exponents of (7)-(8) are ``1 -/+ p/q``,
+    which sum to 2): with ``w = |x|^(mu - 1)`` (:func:`quadswarm._vmath.pow_pos`, vectorisable),
     ``sig^mu(x) = x w`` and ``sig^(2-mu)(x) = x / w`` -- no sign selects, and ``x = 0`` gives exact
     zeros (``|x|`` is floored at 1e-300 inside the power, where ``w`` stays finite for ``0 <= mu <= 2``)."""
     w = vm.pow_pos(max(abs(x), 1e-300), mu - 1.0)
@@ -89,19 +76,19 @@ def consensus_terms(dp, dv, proto, cp):
     """The terms one neighbour adds to the protocol's sums, for one axis: ``(t_p, t_p2, t_v, t_v2)``.
 
     ``dp``, ``dv`` are the position and velocity disagreements with the neighbour (m, m/s); the sums
-    are ``S_p = sum_j a_ij t_p`` etc. (:func:`consensus_rates`): fixed-time (8) ``sig^mu``, ``sig^(2-mu)``
-    of both, finite-time (34) ``sig^gamma1(dp)``, ``sig^gamma2(dv)``, (34-B) ``sig^gamma`` of both, linear
-    ``dp``, ``dv``; unused terms are 0.
+    are ``S_p = sum_j a_ij t_p`` etc. (:func:`consensus_rates`).  One branch-free formula for every
+    protocol: ``t_p, t_p2 = sig^ep(dp), sig^(2-ep)(dp)`` and ``t_v, t_v2 = sig^ev(dv), sig^(2-ev)(dv)``
+    (:func:`sig_pair_select`, one vectorisable power each) with the exponents fixed-time (8)
+    ``ep = ev = mu``, finite-time (34) ``gamma1, gamma2``, (34-B) ``gamma, gamma``, linear ``1, 1`` (where the
+    power is exactly 1: the terms are ``dp``, ``dv`` bit for bit); :func:`consensus_rates` reads the terms its
+    protocol uses.
     """
-    if proto == FIXED_TIME:
-        a1, a2 = sig_pair(dp, cp[C_MU])
-        b1, b2 = sig_pair(dv, cp[C_MU])
-        return a1, a2, b1, b2
-    if proto == FINITE_TIME:
-        return sig(dp, cp[C_GAMMA1]), 0.0, sig(dv, cp[C_GAMMA2]), 0.0
-    if proto == FINITE_TIME_B:
-        return sig(dp, cp[C_GAMMA1]), 0.0, sig(dv, cp[C_GAMMA1]), 0.0
-    return dp, 0.0, dv, 0.0
+    fixed, fin, finb = proto == FIXED_TIME, proto == FINITE_TIME, proto == FINITE_TIME_B
+    ep = cp[C_MU] if fixed else (cp[C_GAMMA1] if (fin or finb) else 1.0)
+    ev = cp[C_MU] if fixed else (cp[C_GAMMA2] if fin else (cp[C_GAMMA1] if finb else 1.0))
+    a1, a2 = sig_pair_select(dp, ep)
+    b1, b2 = sig_pair_select(dv, ev)
+    return a1, a2, b1, b2
 
 
 @njit_inline

@@ -6,9 +6,9 @@ same functions on array rows.  For a composition whose components all have one, 
 the Python source of one kernel and compiles it with numba:
 
 * **lanes** -- a group of ``m`` runs with identical parameters is ``n = m (N+1)`` lanes (one agent of one
-  run each, padded to blocks of 8); a lane's state column ``c`` is row ``c`` of its block of the flat
-  array ``Z``, and so are its plan signals (``PL``), neighbour sums (``NB``), held commands and recorded
-  signals (the blocked layout of :mod:`quadswarm.sim.lane_support`: one alias check per pair of
+  run each); a lane's state column ``c`` is element ``c * ROW + q`` of the flat array ``Z``, and so are
+  its plan signals (``PL``), neighbour sums (``NB``), held commands and recorded signals (the row layout
+  of :mod:`quadswarm.sim.lane_support`, ``ROW`` a compile-time constant: one alias check per pair of
   arrays).  Parameters are loop-invariant tuples of scalars.
 * **one fused stage loop** (``derivs``, generated) -- for every lane: load its state row and plan rows,
   then call the laws in pipeline order, coordinate -> position -> attitude -> (hold) -> actuate ->
@@ -19,7 +19,8 @@ the Python source of one kernel and compiles it with numba:
   without those stores compiles ~20 s longer and runs up to 25 % faster).
 * **neighbour pass** (``gather``, generated when a law couples agents) -- ``sum_j a_ij pair(lane i, lane j)``
   over the CSR graph into the rows ``NB``, before the stage loop (the pair terms read only state
-  columns and plan signals, which every lane has before the loop).
+  columns and plan signals, which every lane has before the loop); the neighbours' columns are copied
+  to contiguous rows first, so that the pair terms vectorise.
 * **generic passes** -- plan rows once per distinct stage time, RK4 stage states and combination, the
   vehicle's post-step projection and check (``post_check``, generated), the run status.
 * **the leader** -- tracked: its lane runs the leader laws (plan reference, ``leader_fn``) by select;
@@ -204,17 +205,39 @@ class _Body:
         return "\n".join(pre + L)
 
 
+def _pair_columns(comp) -> list[tuple[str, int]]:
+    """The neighbour's columns the coupled law's pair term reads: ``("XS" | "PL", row)`` in argument order."""
+    coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
+    if not coupled:
+        return []
+    st = coupled[0]
+    lane = comp.components[st].lane
+    o0 = comp.offsets[st]
+    cols: list[tuple[str, int]] = []
+    for name in lane.pair_inputs:
+        if name in ("x", "state"):
+            rng = range(comp.n_state) if name == "x" else range(o0, o0 + comp.components[st].n_state)
+            cols += [("XS", k) for k in rng]
+        else:
+            sg = SIGNALS[name]
+            cols += [("PL", b) for b in range(sg.offset, sg.offset + sg.width)]
+    return cols
+
+
 def _gather_source(comp) -> str:
     """The neighbour pass (``sum_j a_ij pair(i, j)`` into the rows of ``NB``), or a no-op.
 
     Slot by slot (the CSR order of each lane's neighbours; ``NBR``/``NW`` rows: neighbour lane and weight,
-    a lane with fewer neighbours has weight-0 slots pointing at itself, which add ``0 * d``): each slot is
-    one loop over lanes with indirect loads of the neighbour's rows, which LLVM vectorises with gathers.
-    The sums are the reference's, ``0 + a_i1 d_1 + a_i2 d_2 + ...`` in the same order.
+    a lane with fewer neighbours has weight-0 slots pointing at itself, which add ``0 * d``), in two loops
+    over lanes: the neighbour's columns the pair term reads are copied into the rows of ``GB`` (indirect
+    loads: scalar), then the pair terms are evaluated on contiguous rows (own rows and ``GB``), which LLVM
+    vectorises (one loop with the indirect loads inside stays scalar, powers and all: measured 430-540
+    against ~60 ns per lane for the consensus terms).  The sums are the reference's,
+    ``0 + a_i1 d_1 + a_i2 d_2 + ...`` in the same order.
     """
     coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
+    head = "def gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, " + ", ".join(f"P_{s}" for s in _ORDER) + "):"
     if not coupled:
-        head = "def gather(XS, PL, NB, NBR, NW, n_slots, nl, " + ", ".join(f"P_{s}" for s in _ORDER) + "):"
         return "@njit\n" + head + "\n    return\n"
     if len(coupled) > 1:
         raise ValueError("the generated backend supports one coupled (pair) law per composition")
@@ -222,30 +245,47 @@ def _gather_source(comp) -> str:
     lane = comp.components[st].lane
     S = comp.n_state
     o0 = comp.offsets[st]
+    ncols = _pair_columns(comp)
 
-    def vals(idx: str, tag: str) -> tuple[list[str], list[str]]:
+    def own_vals() -> tuple[list[str], list[str]]:
         lines, names = [], []
         for a, name in enumerate(lane.pair_inputs):
             if name in ("x", "state"):
                 cols = range(S) if name == "x" else range(o0, o0 + comp.components[st].n_state)
-                expr = "(" + ", ".join(f"XS[{k} * ROW + {idx}]" for k in cols) + ",)"
+                expr = "(" + ", ".join(f"XS[{k} * ROW + q]" for k in cols) + ",)"
             else:
-                s = SIGNALS[name]
-                cols = [f"PL[{b} * ROW + {idx}]" for b in range(s.offset, s.offset + s.width)]
-                expr = cols[0] if s.width == 1 else "(" + ", ".join(cols) + ",)"
-            lines.append(f"{tag}{a} = {expr}")
-            names.append(f"{tag}{a}")
+                sg = SIGNALS[name]
+                cols = [f"PL[{b} * ROW + q]" for b in range(sg.offset, sg.offset + sg.width)]
+                expr = cols[0] if sg.width == 1 else "(" + ", ".join(cols) + ",)"
+            lines.append(f"a{a} = {expr}")
+            names.append(f"a{a}")
         return lines, names
 
-    own_l, own = vals("q", "a")
-    nbr_l, nbr = vals("j", "b")
+    def nbr_vals() -> tuple[list[str], list[str]]:
+        lines, names, g = [], [], 0
+        for a, name in enumerate(lane.pair_inputs):
+            if name in ("x", "state"):
+                w = S if name == "x" else comp.components[st].n_state
+            else:
+                w = SIGNALS[name].width
+            cols = [f"GB[{g + k} * ROW + q]" for k in range(w)]
+            g += w
+            expr = cols[0] if (w == 1 and name not in ("x", "state")) else "(" + ", ".join(cols) + ",)"
+            lines.append(f"b{a} = {expr}")
+            names.append(f"b{a}")
+        return lines, names
+
+    own_l, own = own_vals()
+    nbr_l, nbr = nbr_vals()
     W = lane.pair_width
     ind = "            "
-    src = ["@njit", "def gather(XS, PL, NB, NBR, NW, n_slots, nl, " + ", ".join(f"P_{s}" for s in _ORDER) + "):",
+    src = ["@njit", head,
            f'    """Neighbour sums of the {st} law ({comp.components[st].name}): NB rows = sum_j a_ij pair(i, j)."""',
            "    for k in range(max(n_slots, 1)):",
-           "        for q in range(nl):"]
-    src += [ind + "j = NBR[k * ROW + q] if n_slots > 0 else q", ind + "w = NW[k * ROW + q] if n_slots > 0 else 0.0"]
+           "        for q in range(nl):",
+           ind + "j = NBR[k * ROW + q] if n_slots > 0 else q"]
+    src += [ind + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
+    src += ["        for q in range(nl):", ind + "w = NW[k * ROW + q] if n_slots > 0 else 0.0"]
     src += [ind + x for x in own_l + nbr_l]
     src += [ind + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
     src += [ind + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]" for c in range(W)]
@@ -312,6 +352,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         K4 = np.empty(S * n)
         PL = np.zeros(N_PLAN * n)
         NB = np.zeros(max(N_PAIR, 1) * n)
+        GB = np.empty(max(N_PAIR_IN, 1) * n)
         HELD = np.empty(N_HELD * n)
         DG = np.zeros(N_BUS * n)
         LEADF = np.zeros(n)
@@ -351,8 +392,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t
-            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(Z, PL, NB, NBR, NW, n_slots, nl{pargs})
+            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, recording)
+            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
             if recording:
                 derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, m1, nl{pargs})
                 leader_signals(DG, LEADBUS, m, n1, n)
@@ -360,27 +401,27 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             else:
                 derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, m1, nl{pargs})
             # stages 2-4
-            stage_state(XS, Z, K1, h2, S, nl, n)
+            stage_rows(XS, Z, K1, h2, nl)
             if not (t + h2) == t_plan:
                 plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + h2
-            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(XS, PL, NB, NBR, NW, n_slots, nl{pargs})
+            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
+            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
             derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
-            stage_state(XS, Z, K2, h2, S, nl, n)
-            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(XS, PL, NB, NBR, NW, n_slots, nl{pargs})
+            stage_rows(XS, Z, K2, h2, nl)
+            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
+            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
             derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
-            stage_state(XS, Z, K3, dt, S, nl, n)
+            stage_rows(XS, Z, K3, dt, nl)
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
-            prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(XS, PL, NB, NBR, NW, n_slots, nl{pargs})
+            prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
+            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
             derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
-            rk4_combine(Z, K1, K2, K3, K4, dt, S, nl, n)
+            rk4_rows(Z, K1, K2, K3, K4, dt, nl)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
-            prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
+            prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             if bad:
                 alive = run_status(FLAG, LIVE, CHECKED, runs, m, n1, t + dt, status, status_time, status_agent)
                 if alive == 0:
@@ -389,8 +430,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             t = t0 + n_total * dt
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
-            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status)
-            gather(Z, PL, NB, NBR, NW, n_slots, nl{pargs})
+            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, True)
+            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
             derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, 1 if ctrl_every > 1 else 0, nl{pargs})
             leader_signals(DG, LEADBUS, m, n1, n)
             record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
@@ -398,9 +439,32 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         unpack(HELD, held_all, runs, m, n1, n, N_HELD)
 
 
+
 @njit
-def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status):
-    """The leader of every run of the group from its plan (the components' prescribe hooks, per run)."""
+def stage_rows(XS, Z, K, a, nl):
+    """``XS = Z + a K`` (an RK4 stage state) on the first ``nl`` lanes (the reference engine's expression).
+
+    Lane-outer with the row length a constant: the loop vectorises with one alias check per pair of arrays."""
+    for q in range(nl):
+        for c in range(N_STATE):
+            XS[c * ROW + q] = Z[c * ROW + q] + a * K[c * ROW + q]
+
+
+@njit
+def rk4_rows(Z, K1, K2, K3, K4, dt, nl):
+    """``Z += dt/6 (K1 + 2 (K2 + K3) + K4)`` (the classical RK4 update, the reference engine's expression)."""
+    for q in range(nl):
+        for c in range(N_STATE):
+            o = c * ROW + q
+            Z[o] += dt / 6.0 * (K1[o] + 2.0 * (K2[o] + K3[o]) + K4[o])
+
+@njit
+def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, rec):
+    """The leader of every run of the group from its plan (the components' prescribe hooks, per run); with
+    ``rec``, its bus row (the hooks' signals, e.g. a flat wrench) into ``LEADBUS`` for the recording.
+
+    The one-row bus is not cleared between runs: the hooks read plan signals only and write the same
+    columns every call (as the reference's per-run bus, which persists across stages)."""
     if not (PRESCRIBED or HAS_COORD_PRESCRIBE):
         return
     for k in range(m):
@@ -410,8 +474,6 @@ def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADB
         q = k * n1
         for c in range(S):
             x1[0, c] = XS[c * ROW + q]
-        for b in range(N_BUS):
-            bus1[0, b] = 0.0
         for b in range(N_PLAN):
             bus1[0, b] = PL[b * ROW + q]
         if PRESCRIBED:
@@ -421,8 +483,9 @@ def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADB
             ACT_PRESCRIBE(0, t, x1, bus1, pu[r], lay[3], pv[r], wk)
         for c in range(S):
             XS[c * ROW + q] = x1[0, c]
-        for b in range(N_BUS):
-            LEADBUS[k * N_BUS + b] = bus1[0, b]
+        if rec:
+            for b in range(N_BUS):
+                LEADBUS[k * N_BUS + b] = bus1[0, b]
 
 
 @njit
@@ -497,12 +560,12 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             f' (leader {comp.leader_mode}).  Do not edit: regenerated from the components."""',
             "import numpy as np", "from numba import prange",
             "from quadswarm._jit import njit, njit_parallel",
-            "from quadswarm.sim.lane_support import (N_PLAN, pack, plan_lanes, plan_static, record_group,\n"
-            "                                        rk4_combine, stage_state, unpack)",
+            "from quadswarm.sim.lane_support import N_PLAN, pack, plan_lanes, plan_static, record_group, unpack",
             "from quadswarm.sim.engine import control_modes",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
-            f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}",
+            f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"N_STATE = {comp.n_state}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",
+            f"N_PAIR_IN = {len(_pair_columns(comp))}",
             f"PRESCRIBED = {not tracked}",
             f"HAS_COORD_PRESCRIBE = {comp.components['coordinate'].prescribe is not None}", ""]
     pnames = [f"P_{st}" for st in _ORDER]

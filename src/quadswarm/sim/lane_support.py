@@ -3,15 +3,15 @@
 A group of ``m`` runs with identical parameters is ``m (N+1)`` lanes, lane ``q = k (N+1) + i`` being
 agent ``i`` of the group's ``k``-th run.  Every per-lane quantity is a *row* of a flat array, row ``c`` of
 lane ``q`` at ``[c * L + q]`` (``Z`` the state, ``K`` a stage derivative, ``PL`` the plan signals, ...),
-with a row length ``L`` that is a compile-time constant of the generated kernel (a multiple of 1024 lanes,
-at least the group's lanes): every row of an array is then at a constant offset from the array's start,
-so LLVM checks aliasing once per pair of arrays, not per pair of rows, and vectorises the fused stage
+with a row length ``L`` that is a compile-time constant of the generated kernel (a multiple of 1024 lanes
+plus one cache line, at least the group's lanes): every row of an array is then at a constant offset from
+the array's start, so LLVM checks aliasing once per pair of arrays, not per pair of rows, and vectorises the fused stage
 loop (a runtime row length needs ~2000 checks for the paper-002 loop, beyond LLVM's limits; raising the
 limits made its compilation take minutes).  The functions here take the row length as ``n``.
 
 The arithmetic is the reference engine's (:mod:`quadswarm.sim.engine`, :mod:`quadswarm.sim.composed`) in
-the same order: the stage states ``x + a k``, the RK4 combination and the plan rows
-(``p0*(t) + h_i*(t)``) give the same bits.
+the same order: the plan rows (``p0*(t) + h_i*(t)``) give the same bits (the RK4 stage states and
+combination are generated with the row length as a constant, :mod:`quadswarm.sim.generated`).
 """
 
 from __future__ import annotations
@@ -33,8 +33,8 @@ from ..signals import (
 )
 from .status import RUNNING
 
-__all__ = ["N_PLAN", "ROW_QUANTUM", "row_length", "plan_static", "offsets_eval", "plan_lanes", "stage_state",
-           "rk4_combine", "pack", "unpack", "record_group", "groups"]
+__all__ = ["N_PLAN", "ROW_QUANTUM", "ROW_PAD", "row_length", "plan_static", "offsets_eval", "plan_lanes", "pack",
+           "unpack", "record_group", "groups"]
 
 #: the plan signals are the first N_PLAN bus columns (plan.position .. plan.leader_accel)
 N_PLAN = max(s.offset + s.width for n, s in SIGNALS.items() if n.startswith("plan."))
@@ -43,9 +43,17 @@ assert sum(s.width for n, s in SIGNALS.items() if n.startswith("plan.")) == N_PL
 ROW_QUANTUM = 1024
 
 
+#: lanes added to the row length: one cache line, so that a row is an odd number of cache lines.  Rows of a
+#: multiple of 4 KiB put every row of an array in the same cache sets and make loads wait on stores to other
+#: rows ("4K aliasing"): with 1024-lane rows, copying 12 neighbour rows took 92 ns per lane, 6.5 with 1032
+#: (measured 2026-12-20; the same effect as in the sampled kernel, docs/architecture.md)
+ROW_PAD = 8
+
+
 def row_length(lanes: int) -> int:
-    """The row length (lanes, a multiple of :data:`ROW_QUANTUM`) for groups of at most ``lanes`` lanes."""
-    return -(-max(lanes, 1) // ROW_QUANTUM) * ROW_QUANTUM
+    """The row length (lanes: a multiple of :data:`ROW_QUANTUM` plus :data:`ROW_PAD`) for groups of at most
+    ``lanes`` lanes."""
+    return -(-max(lanes, 1) // ROW_QUANTUM) * ROW_QUANTUM + ROW_PAD
 
 
 @njit
@@ -97,47 +105,46 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H):
     :func:`plan_static`).  ``lead (5, 3)`` and ``H (15, N+1)`` are scratch."""
     pp_eval(lead_b, lead_c, t, 4, lead)
     offsets_eval(h_b, HT, t, H)
+    # one pass over the lanes with all rows in its body (rows of tiny per-run loops cost ~10 ns per loop)
+    l00, l01, l02, l10, l11, l12 = lead[0, 0], lead[0, 1], lead[0, 2], lead[1, 0], lead[1, 1], lead[1, 2]
+    l20, l21, l22, l30, l31, l32 = lead[2, 0], lead[2, 1], lead[2, 2], lead[3, 0], lead[3, 1], lead[3, 2]
+    l40, l41, l42 = lead[4, 0], lead[4, 1], lead[4, 2]
     for k in range(m):
         q0 = k * n1
-        for d in range(5):
-            for a in range(3):
-                ld = lead[d, a]
-                hr = H[3 * d + a]
-                o = (PLAN_POS + 3 * d + a) * n + q0
-                for i in range(n1):
-                    PL[o + i] = ld + hr[i]
-        for a in range(3):
-            o0, o1, o2 = (PLAN_OFF + a) * n + q0, (PLAN_OFF_VEL + a) * n + q0, (PLAN_OFF_ACC + a) * n + q0
-            o3 = (PLAN_LEAD_VEL + a) * n + q0
-            o4 = (PLAN_LEAD_ACC + a) * n + q0
-            h0, h1, h2 = H[a], H[3 + a], H[6 + a]
-            lv = lead[1, a]
-            la = lead[2, a]
-            for i in range(n1):
-                PL[o0 + i] = h0[i]
-                PL[o1 + i] = h1[i]
-                PL[o2 + i] = h2[i]
-                PL[o3 + i] = lv
-                PL[o4 + i] = la
-
-
-@njit
-def stage_state(XS, Z, K, a, rows, nl, n):
-    """``XS = Z + a K`` (an RK4 stage state) on the first ``nl`` lanes of ``rows`` rows of length ``n``."""
-    for c in range(rows):
-        o = c * n
-        for q in range(o, o + nl):
-            XS[q] = Z[q] + a * K[q]
-
-
-@njit
-def rk4_combine(Z, K1, K2, K3, K4, dt, rows, nl, n):
-    """``Z += dt/6 (K1 + 2 (K2 + K3) + K4)`` (the classical RK4 update, the reference engine's expression)
-    on the first ``nl`` lanes of ``rows`` rows of length ``n``."""
-    for c in range(rows):
-        o = c * n
-        for q in range(o, o + nl):
-            Z[q] += dt / 6.0 * (K1[q] + 2.0 * (K2[q] + K3[q]) + K4[q])
+        for i in range(n1):
+            q = q0 + i
+            h00, h01, h02, h10, h11, h12 = H[0, i], H[1, i], H[2, i], H[3, i], H[4, i], H[5, i]
+            h20, h21, h22 = H[6, i], H[7, i], H[8, i]
+            PL[PLAN_POS * n + q] = l00 + h00
+            PL[(PLAN_POS + 1) * n + q] = l01 + h01
+            PL[(PLAN_POS + 2) * n + q] = l02 + h02
+            PL[(PLAN_POS + 3) * n + q] = l10 + h10
+            PL[(PLAN_POS + 4) * n + q] = l11 + h11
+            PL[(PLAN_POS + 5) * n + q] = l12 + h12
+            PL[(PLAN_POS + 6) * n + q] = l20 + h20
+            PL[(PLAN_POS + 7) * n + q] = l21 + h21
+            PL[(PLAN_POS + 8) * n + q] = l22 + h22
+            PL[(PLAN_POS + 9) * n + q] = l30 + H[9, i]
+            PL[(PLAN_POS + 10) * n + q] = l31 + H[10, i]
+            PL[(PLAN_POS + 11) * n + q] = l32 + H[11, i]
+            PL[(PLAN_POS + 12) * n + q] = l40 + H[12, i]
+            PL[(PLAN_POS + 13) * n + q] = l41 + H[13, i]
+            PL[(PLAN_POS + 14) * n + q] = l42 + H[14, i]
+            PL[PLAN_OFF * n + q] = h00
+            PL[(PLAN_OFF + 1) * n + q] = h01
+            PL[(PLAN_OFF + 2) * n + q] = h02
+            PL[PLAN_OFF_VEL * n + q] = h10
+            PL[(PLAN_OFF_VEL + 1) * n + q] = h11
+            PL[(PLAN_OFF_VEL + 2) * n + q] = h12
+            PL[PLAN_OFF_ACC * n + q] = h20
+            PL[(PLAN_OFF_ACC + 1) * n + q] = h21
+            PL[(PLAN_OFF_ACC + 2) * n + q] = h22
+            PL[PLAN_LEAD_VEL * n + q] = l10
+            PL[(PLAN_LEAD_VEL + 1) * n + q] = l11
+            PL[(PLAN_LEAD_VEL + 2) * n + q] = l12
+            PL[PLAN_LEAD_ACC * n + q] = l20
+            PL[(PLAN_LEAD_ACC + 1) * n + q] = l21
+            PL[(PLAN_LEAD_ACC + 2) * n + q] = l22
 
 
 @njit
