@@ -223,9 +223,10 @@ def _small_limits():
         yield
 
 
-# the comparison simulates 36 runs per example: fewer examples there; the MINCO ones only load
+# the comparison simulates 36 runs per example: fewer examples there; the MINCO ones only load;
+# vehicle-profiles: 22 of its first 150 derandomized examples loaded (the share asserted below is 15 %), more examples
 EXAMPLES = {"paper-000-feasibility": 400, "paper-000-comparison": 150, "paper-002-open": 400,
-            "paper-002-forest": 400}
+            "paper-002-forest": 400, "vehicle-profiles": 300}
 
 
 @pytest.mark.parametrize("name", builtin_names())

@@ -36,9 +36,11 @@ def _assert_agree(a, r):
     ("paper-002-open", {"formation.yaw": 0.7, "attitude_law.yaw_rate_mode": "mellinger"}),
     ("paper-002-open", {"simulation.control_rate_hz": 100.0}),             # zero-order hold between ticks
     ("methods-on-rigid-body", {}),                    # prescribed leader: the three consensus layers and (18)
+    # consensus with the leader feed-forwards on; the leader prescribed (the tracked leader with a consensus
+    # layer compiles one more kernel, ~100 s of the suite's cold run, for a select the tracked case above has)
     ("paper-002-open", {"coordination": {"protocol": "fixed-time", "leader_accel_feedforward": True,
                                          "feedforward_derivatives": "leader"},
-                        "position_law": {"law": "se3-tracking", "kp": 2.0, "kv": 1.8}}),   # consensus, tracked leader
+                        "position_law": {"law": "se3-tracking", "kp": 2.0, "kv": 1.8}, "leader.mode": "prescribed"}),
     ("distributed-law-piecewise-leader", {}),                              # a moving formation (piecewise h_i*)
 ])
 def test_generated_agrees_with_reference(name, over):

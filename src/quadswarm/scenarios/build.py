@@ -73,12 +73,17 @@ def apply_overlay(data: dict, overlay: dict[str, Any], *, where: str = "batch") 
 
     A mapping value replaces the whole subtree it names.  Setting a stage section's discriminator
     (``coordination.protocol``, ``vehicle.model`` ...) to another component starts that section from
-    the new component's defaults (the old component's fields would not fit it).
+    the new component's defaults (the old component's fields would not fit it).  Setting
+    ``vehicle.profile`` writes the profile's values (:func:`quadswarm.vehicles.profiles.profile_overlay`).
     """
     from ..components import DISCRIMINATORS, SECTIONS
     disc_of = {SECTIONS[st]: DISCRIMINATORS[st] for st in SECTIONS}
+    from ..vehicles.profiles import profile_overlay
     for path, value in overlay.items():
         parts = str(path).split(".")
+        if parts == ["vehicle", "profile"] and value is not None:
+            profile_overlay(data, value, f"{where}: vehicle.profile")
+            continue
         if (len(parts) == 2 and disc_of.get(parts[0]) == parts[1] and isinstance(data.get(parts[0]), dict)
                 and data[parts[0]].get(parts[1]) != value):
             data[parts[0]] = {parts[1]: copy.deepcopy(value)}

@@ -231,6 +231,8 @@ def parse_scenario(data: Any, *, source: str = "scenario", allow_large: bool = F
     if "paper" in data:
         from .legacy import translate
         data = translate(data)
+    from ..vehicles.profiles import expand_profile
+    data = expand_profile(data)
     try:
         s = scenario_model().model_validate(data)
     except ValidationError as e:

@@ -42,6 +42,7 @@ from ..sim.status import DIVERGED_ATTITUDE, DIVERGED_BOUND, RUNNING
 from . import euler_drag as E
 from . import rigid_body as B
 from .motors import RotorParams
+from .profiles import PROFILE_NAMES
 
 __all__ = ["EulerDragVehicle", "RigidBodyVehicle", "euler_drag_params", "rigid_body_params", "inertia_matrix"]
 
@@ -74,6 +75,14 @@ class RigidBodyVehicle(Strict):
     arm_length: PositiveFloat = 0.2                             # d, m
     drag: bool = False
     floor: bool = False
+    profile: str | None = None        # the named parameter set the fields started from (vehicles/profiles.py)
+
+    @field_validator("profile")
+    @classmethod
+    def _profile(cls, v):
+        if v is not None and v not in PROFILE_NAMES:
+            raise ValueError(f"unknown vehicle profile {v!r}; known: {', '.join(PROFILE_NAMES)}")
+        return v
 
     @field_validator("inertia")
     @classmethod
