@@ -34,3 +34,24 @@ def test_a_bad_simd_setting_warns_and_keeps_the_default():
     show = "import quadswarm._jit; from numba.core import config; print(config.CPU_FEATURES)"
     out = subprocess.run([sys.executable, "-W", "ignore", "-c", show], env=env, capture_output=True, text=True)
     assert out.returncode == 0 and out.stdout.strip() == "None"
+
+
+def test_compile_lock_makes_a_second_process_wait():
+    """A process asking for a held compile lock waits until it is released (then loads, not compiles)."""
+    import time
+    env = {**os.environ, "QUADSWARM_CACHE_DIR": _jit._CACHE_DIR}
+    child = ("import sys, time; from quadswarm._jit import compile_lock\n"
+             "print('ready', flush=True); t = time.perf_counter()\n"
+             "with compile_lock('test-lock'):\n"
+             "    print(time.perf_counter() - t, flush=True)\n")
+    with _jit.compile_lock("test-lock"):
+        p = subprocess.Popen([sys.executable, "-c", child], stdout=subprocess.PIPE, text=True, env=env)
+        assert p.stdout.readline().strip() == "ready"
+        time.sleep(0.5)                     # the child is at the lock: it must wait for this release
+    waited = float(p.stdout.readline())
+    assert p.wait(timeout=60) == 0 and waited > 0.3       # 0.5 s less the time from 'ready' to the lock
+
+
+def test_first_call_locked_passes_calls_through():
+    f = _jit.FirstCallLocked(lambda a, b: a + b, "test-first-call")
+    assert f(1, 2) == 3 and f(3, 4) == 7 and f.fn(5, 6) == 11

@@ -18,6 +18,7 @@ from __future__ import annotations
 import hashlib
 import os
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 import llvmlite.binding as llvm
@@ -88,6 +89,45 @@ def cache_dir() -> Path:
 
 
 _CACHE_DIR = str(cache_dir())
+
+
+@contextmanager
+def compile_lock(name: str):
+    """Hold an exclusive lock, across processes, named ``name`` in the cache directory (a no-op where
+    ``fcntl`` is missing).  Around the first call of a cached kernel, where numba compiles it or loads what
+    another process compiled: parallel workers (the test suite's, a sweep's processes) then compile a
+    kernel once instead of each at the same time.  The lock goes with its process if that dies."""
+    try:
+        import fcntl
+    except ImportError:                    # not POSIX: no lock, each process may compile
+        yield
+        return
+    d = Path(_CACHE_DIR) / "locks"
+    d.mkdir(parents=True, exist_ok=True)
+    with open(d / f"{name}.lock", "a") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)
+        try:
+            yield
+        finally:
+            fcntl.flock(f, fcntl.LOCK_UN)
+
+
+class FirstCallLocked:
+    """A compiled function whose first call holds :func:`compile_lock` ``name``; later calls go straight
+    to it (``fn`` is available as :attr:`fn`)."""
+
+    def __init__(self, fn, name: str) -> None:
+        self.fn = fn
+        self.name = name
+        self._called = False
+
+    def __call__(self, *args):
+        if self._called:
+            return self.fn(*args)
+        with compile_lock(self.name):
+            out = self.fn(*args)
+        self._called = True
+        return out
 
 
 def _compile(fn, cache: bool = True, **kw):

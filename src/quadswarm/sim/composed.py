@@ -34,7 +34,7 @@ import types
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import FirstCallLocked, njit
 from ..components import N_WORK
 from ..coordination.components import plan_reference_lane
 from ..planning.polynomial import pp_eval
@@ -241,7 +241,9 @@ def _compiled(key: str, comp):
                                              "VEH_POST", "VEH_CHECK"))
     rhs = _bind(_rhs, g, f"rhs_{key}", cache)
     post = _bind(_post_step, g, f"post_step_{key}", cache)
-    return make_integrator(rhs, post, f"composed_{key}", cache=cache)
+    integrate = make_integrator(rhs, post, f"composed_{key}", cache=cache)
+    # the first call compiles (or loads another process's compilation) under a lock: one compile per machine
+    return FirstCallLocked(integrate, f"composed_{key}") if cache else integrate
 
 
 def compiled_model(comp):

@@ -44,7 +44,7 @@ import os
 import sys
 from pathlib import Path
 
-from .._jit import cache_dir
+from .._jit import FirstCallLocked, cache_dir
 from ..components import N_WORK, STAGES
 from ..signals import N_BUS, SIGNALS
 
@@ -640,5 +640,6 @@ def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int):
         from .._jit import njit_parallel
         mod.__dict__["njit_parallel_nocache"] = lambda f: njit_parallel(f, cache=False)
         exec(compile(src, f"<{name}>", "exec"), mod.__dict__)
-    _KERNELS[key] = mod.integrate
-    return mod.integrate
+    # the first call compiles (or loads another process's compilation) under a lock: one compile per machine
+    _KERNELS[key] = FirstCallLocked(mod.integrate, name) if in_package else mod.integrate
+    return _KERNELS[key]
