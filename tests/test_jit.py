@@ -55,3 +55,32 @@ def test_compile_lock_makes_a_second_process_wait():
 def test_first_call_locked_passes_calls_through():
     f = _jit.FirstCallLocked(lambda a, b: a + b, "test-first-call")
     assert f(1, 2) == 3 and f(3, 4) == 7 and f.fn(5, 6) == 11
+
+
+def test_first_call_locked_compiles_once_under_the_lock(monkeypatch):
+    import numba
+    import numpy as np
+    held = []
+    real = _jit.compile_lock
+
+    class Spy:
+        def __init__(self, name):
+            self.cm = real(name)
+
+        def __enter__(self):
+            held.append(True)
+            return self.cm.__enter__()
+
+        def __exit__(self, *e):
+            held.append(False)
+            return self.cm.__exit__(*e)
+
+    monkeypatch.setattr(_jit, "compile_lock", Spy)
+    @numba.njit
+    def add(a, b):
+        return a + b
+
+    f = _jit.FirstCallLocked(add, "test-compile")
+    assert f(np.ones(2), 2.0).tolist() == [3.0, 3.0]
+    assert held == [True, False] and len(add.signatures) == 1     # compiled once, for these types
+    assert f(np.ones(3), 1.0).tolist() == [2.0] * 3 and held == [True, False] and len(add.signatures) == 1

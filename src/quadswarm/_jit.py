@@ -113,21 +113,22 @@ def compile_lock(name: str):
 
 
 class FirstCallLocked:
-    """A compiled function whose first call holds :func:`compile_lock` ``name``; later calls go straight
-    to it (``fn`` is available as :attr:`fn`)."""
+    """A compiled function (a numba dispatcher) compiled for the types of its first call's arguments while
+    holding :func:`compile_lock` ``name``; the call itself, and every later one, runs without the lock
+    (a long first chunk of a simulation does not make the other processes wait).  ``fn`` is :attr:`fn`."""
 
     def __init__(self, fn, name: str) -> None:
         self.fn = fn
         self.name = name
-        self._called = False
+        self._compiled = False
 
     def __call__(self, *args):
-        if self._called:
-            return self.fn(*args)
-        with compile_lock(self.name):
-            out = self.fn(*args)
-        self._called = True
-        return out
+        if not self._compiled:
+            with compile_lock(self.name):
+                if hasattr(self.fn, "compile"):
+                    self.fn.compile(tuple(numba.typeof(a) for a in args))
+            self._compiled = True
+        return self.fn(*args)
 
 
 def _compile(fn, cache: bool = True, **kw):
