@@ -55,6 +55,7 @@ def metric_options(s) -> dict[str, Any]:
     return {"pairs": [tuple(p) for p in f.adjacent_pairs], "d_star": f.adjacent_distance,
             "epsilons": tuple(s.metrics.epsilons), "velocity_epsilon": s.metrics.velocity_epsilon,
             "include_leader": s.leader.mode == "tracked", "arm_length": s.vehicle.arm_length,
+            "vehicle_radius": s.metrics.vehicle_radius_m or "arm_length",
             "goal": np.asarray(goal, float) if goal is not None else None}
 
 

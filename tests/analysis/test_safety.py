@@ -92,3 +92,43 @@ def test_many_pairs_and_runs_agree_with_a_dense_scipy_hermite_search(monkeypatch
     one_by_one = closest_approach(t, p, v)
     for k in got:
         np.testing.assert_array_equal(got[k], one_by_one[k])
+
+
+def test_pairs_within_a_contact_distance_count_contacts_between_samples():
+    """Three agents on straight lines: 0-1 pass 0.05 m apart between 10 Hz samples (the samples alone show
+    over 0.13 m), 0-2 and 1-2 stay metres apart.  With contact distances 0.06 / 0.04 / 0.20 m per run (two
+    radii) the counts are 1 / 0 / 1; without velocities the between-sample contact is missed at 0.06 m."""
+    t = np.arange(0.0, 1.0001, 0.1)
+    t0, speed, gap = 0.4537, 2.0, 0.05
+    p1 = np.stack([speed * (t - t0), 0 * t, 0 * t], -1)
+    p2 = np.stack([0 * t, speed * (t - t0), gap + 0 * t], -1)
+    p3 = np.tile([5.0, 5.0, 5.0], (t.size, 1))
+    v1 = np.tile([speed, 0.0, 0.0], (t.size, 1))
+    v2 = np.tile([0.0, speed, 0.0], (t.size, 1))
+    p = np.repeat(np.stack([p1, p2, p3], axis=1)[:, None], 3, axis=1)        # (T, 3 runs, 3 agents, 3)
+    v = np.repeat(np.stack([v1, v2, 0 * v1], axis=1)[:, None], 3, axis=1)
+    got = closest_approach(t, p, v, within=np.array([0.06, 0.04, 0.20]))
+    assert got["pairs_within"].tolist() == [1, 0, 1]
+    assert closest_approach(t, p, within=0.06)["pairs_within"].tolist() == [0, 0, 0]
+    assert "pairs_within" not in closest_approach(t, p, v)
+
+
+def test_run_metrics_report_colliding_pairs_with_the_configured_radius():
+    """Paper 000's comparison draws: the metric counts, per run, the follower pairs closer than two radii;
+    a radius of 0 m can touch nothing, and a larger radius can only count more pairs."""
+    from quadswarm.analysis.metrics import run_metrics
+    from quadswarm.pipeline import metric_options
+    from quadswarm.scenarios import build_run_set
+    from quadswarm.scenarios.loader import load_scenario, with_overrides
+    from quadswarm.sim.runner import simulate
+    s = with_overrides(load_scenario("paper-000-feasibility"), {"simulation.duration": 4.0})
+    ds = simulate(build_run_set(s))
+    opts = metric_options(s)
+    assert opts["vehicle_radius"] == "arm_length"
+    m = run_metrics(ds, **opts)[0]
+    assert m["collision_radius_m"] == s.vehicle.arm_length == 0.2
+    assert (m["colliding_pairs"] > 0) == (m["closest_approach_m"] < 0.4)
+    counts = [run_metrics(ds, **{**opts, "vehicle_radius": r})[0]["colliding_pairs"] for r in (1e-9, 0.2, 1.0, 50.0)]
+    assert counts[0] == 0 and counts == sorted(counts) and counts[-1] == 6      # 4 followers: 6 pairs
+    t = with_overrides(s, {"metrics.vehicle_radius_m": 1.0})
+    assert run_metrics(ds, **metric_options(t))[0]["colliding_pairs"] == counts[2]

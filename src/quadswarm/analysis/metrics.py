@@ -11,7 +11,7 @@ from __future__ import annotations
 import functools
 import warnings
 from collections.abc import Callable, Sequence
-from typing import TypeVar
+from typing import Literal, TypeVar
 
 import numpy as np
 import xarray as xr
@@ -155,7 +155,8 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
                 epsilons: Sequence[float] = (0.05, 0.02), velocity_epsilon: float = 0.05,
                 include_leader: bool = False, goal: np.ndarray | None = None,
                 obstacles: tuple[np.ndarray, float, float] | None = None,
-                arm_length: float | None = None) -> list[dict]:
+                arm_length: float | None = None,
+                vehicle_radius: float | np.ndarray | Literal["arm_length"] | None = None) -> list[dict]:
     """Per-run metrics of a result, a list of dicts (one per run, in run order).
 
     Each metric is computed when its channels were recorded:
@@ -171,7 +172,10 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
       the vehicles: the followers, and the leader when ``include_leader``; on the record samples), and
       ``closest_approach_m`` with its time and pair, between the samples too
       (:func:`quadswarm.analysis.safety.closest_approach`, when velocities are recorded), and
-      ``closer_than_two_arm_lengths`` when ``arm_length`` (m) is given;
+      ``closer_than_two_arm_lengths`` when ``arm_length`` (m) is given; with ``vehicle_radius`` (m, one or
+      one per run; ``"arm_length"``: each run's ``vehicle.arm_length``, else ``arm_length``)
+      ``collision_radius_m`` and ``colliding_pairs``, the number of vehicle pairs whose centres came closer
+      than two radii (between the samples too: the spheres touched);
     * rotors: ``motor_saturation_fraction`` (whole run and after 3 s) against the run's rpm limits;
     * ``max_attitude_error_psi``; ``leader_goal_error_m`` when ``goal`` is given; obstacle clearance
       when ``obstacles = (cylinders (K, 3), inflation, height)`` is given.
@@ -256,7 +260,10 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
             from .safety import closest_approach
             agents = np.arange(first, ds.sizes["agent"])
             vel = ds.velocity.values if "velocity" in have else None
-            ca = closest_approach(t, ds.position.values, vel, agents)
+            if isinstance(vehicle_radius, str):
+                vehicle_radius = ds["vehicle.arm_length"].values if "vehicle.arm_length" in ds else arm_length
+            radius = None if vehicle_radius is None else np.broadcast_to(np.asarray(vehicle_radius, float), (n_runs,))
+            ca = closest_approach(t, ds.position.values, vel, agents, None if radius is None else 2.0 * radius)
             for r, m in enumerate(out):
                 m["closest_approach_m"] = float(ca["distance"][r])
                 m["closest_approach_time_s"] = float(ca["time"][r])
@@ -264,6 +271,9 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
                 m["closest_approach_between_samples"] = vel is not None
                 if arm_length is not None:
                     m["closer_than_two_arm_lengths"] = bool(ca["distance"][r] < 2.0 * arm_length)
+                if radius is not None:
+                    m["collision_radius_m"] = float(radius[r])
+                    m["colliding_pairs"] = int(ca["pairs_within"][r])
         if "rotor_command_raw" in have and "actuation.rpm_min" in ds:
             from .actuators import motor_saturation_fraction
             lo, hi = ds["actuation.rpm_min"].values, ds["actuation.rpm_max"].values

@@ -29,7 +29,8 @@ def _hermite(d0, d1, v0, v1, h, s):
 
 
 def closest_approach(t: np.ndarray, position: np.ndarray, velocity: np.ndarray | None = None,
-                     agents: np.ndarray | None = None) -> dict[str, np.ndarray]:
+                     agents: np.ndarray | None = None, within: float | np.ndarray | None = None
+                     ) -> dict[str, np.ndarray]:
     """Smallest distance between any two of ``agents`` over a run, between samples included.
 
     Parameters
@@ -40,11 +41,13 @@ def closest_approach(t: np.ndarray, position: np.ndarray, velocity: np.ndarray |
         Recorded positions (m) and velocities (m/s).  Without velocities only the samples are used.
     agents : (M,) int
         Agents to consider (default all).
+    within : float or (R,), m
+        A contact distance (two vehicle radii): also count the pairs whose closest approach is below it.
 
     Returns
     -------
     dict with ``distance (R,)`` m, ``time (R,)`` s, ``pair (R, 2)`` int; NaN / -1 for a run with no
-    finite sample.
+    finite sample; with ``within``, ``pairs_within (R,)`` int, the number of pairs that came closer.
     """
     t = np.asarray(t, float)
     p = np.asarray(position, float)
@@ -55,6 +58,8 @@ def closest_approach(t: np.ndarray, position: np.ndarray, velocity: np.ndarray |
     when = np.full(n_runs, np.nan)
     pair = np.full((n_runs, 2), -1, dtype=np.int64)
     first_i, first_j = np.triu_indices(len(idx), k=1)            # pairs (a < b) in loop order
+    near = np.zeros(n_runs, dtype=np.int64)
+    lim = None if within is None else np.broadcast_to(np.asarray(within, float), (n_runs,))
     # pairs in chunks: the (T, R, C, 3) differences of a chunk stay near PAIR_CHUNK_BYTES
     per_pair = max(1, p.shape[0] * n_runs * 3 * 8 * (2 if v is not None else 1))
     chunk = max(1, PAIR_CHUNK_BYTES // per_pair)
@@ -62,6 +67,8 @@ def closest_approach(t: np.ndarray, position: np.ndarray, velocity: np.ndarray |
         for c0 in range(0, first_i.size, chunk):
             I, J = idx[first_i[c0:c0 + chunk]], idx[first_j[c0:c0 + chunk]]
             m, tm = _closest_of_pairs(t, p, v, I, J)                  # (R, C) each
+            if lim is not None:
+                near += (m < lim[:, None]).sum(axis=1)
             c = np.argmin(m, axis=1)                                   # the first pair at the chunk's minimum
             rows = np.arange(n_runs)
             better = m[rows, c] < best
@@ -69,7 +76,10 @@ def closest_approach(t: np.ndarray, position: np.ndarray, velocity: np.ndarray |
             when = np.where(better, tm[rows, c], when)
             pair[better] = np.stack([I[c], J[c]], axis=-1)[better]
     best = np.where(np.isfinite(best), best, np.nan)
-    return {"distance": best, "time": when, "pair": pair}
+    out = {"distance": best, "time": when, "pair": pair}
+    if lim is not None:
+        out["pairs_within"] = near
+    return out
 
 
 def _closest_of_pairs(t: np.ndarray, p: np.ndarray, v: np.ndarray | None, I: np.ndarray, J: np.ndarray

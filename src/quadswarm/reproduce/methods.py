@@ -67,17 +67,22 @@ def reproduce_methods(out: Path, *, progress: bool = True, quiet: bool = False) 
              f"k_R = 1, k_omega = 0.07), RK4 at 1 kHz, 35 s; one batch ({elapsed:.1f} s for the section). "
              "Composition and parameters: `quadswarm show methods-on-rigid-body`.", "",
              "| method | settles below 0.05 m at (s) | max formation error (m) | final formation error (m) | "
-             "min pairwise distance (m) | motor saturation fraction | status |",
-             "|---|---|---|---|---|---|---|"]
+             "min pairwise distance (m) | closest approach (m) | colliding pairs | motor saturation fraction | "
+             "status |",
+             "|---|---|---|---|---|---|---|---|---|"]
     for m in summary["runs"]:
         lines.append(f"| {m['method']} | {_f(m.get('formation_time_s@0.05'), 2)} | "
                      f"{_f(m.get('max_formation_error_m'))} | {_f(m.get('final_formation_error_m'), 4)} | "
-                     f"{_f(m.get('min_pairwise_distance_m'))} | {_f(m.get('motor_saturation_fraction'), 4)} | "
+                     f"{_f(m.get('min_pairwise_distance_m'))} | {_f(m.get('closest_approach_m'))} | "
+                     f"{m.get('colliding_pairs', '-')} | {_f(m.get('motor_saturation_fraction'), 4)} | "
                      f"{status_name(m['status'])} |")
     by = {m["method"]: m for m in ff}
     z, ld = by.get("zero", {}), by.get("leader", {})
     lines += ["", "Formation error: `max_i ||(p_i - p_0) - h_i*||` with the leader's actual position "
-              "(docs/paper-002.md, \"Metrics\"); settling is the last time it exceeds 0.05 m on the 100 Hz record.",
+              "(docs/paper-002.md, \"Metrics\"); settling is the last time it exceeds 0.05 m on the 100 Hz record. "
+              "Min pairwise distance: among the followers on the record samples; closest approach: between the "
+              "samples too (cubic Hermite); colliding pairs: pairs closer than two vehicle radii (`metrics."
+              "vehicle_radius_m`, default the arm length, 0.2 m).",
               "", f"![methods formation error]({fig.relative_to(out)})", "",
               "### The SE(3) feed-forward behind a virtual layer", "",
               "The geometric attitude law wants the reference's jerk and snap (eqs. 10-11). A consensus layer gives "

@@ -44,6 +44,8 @@ def _by_preset(summary: dict) -> dict[str, dict]:
 def _f(v) -> str:
     if v is None or (isinstance(v, float) and math.isnan(v)):
         return "-"
+    if isinstance(v, int) and not isinstance(v, bool):       # a count
+        return str(v)
     if isinstance(v, float) and math.isinf(v):
         return "never" if v > 0 else "-inf"
     return f"{v:.3g}" if abs(v) < 1e-2 else f"{v:.3f}"
@@ -90,6 +92,8 @@ _ROWS = [("final formation error (m)", "final_formation_error_m"),
          ("mean formation error over 30-35 s (m)", "mean_formation_error_30_35_m"),
          ("formation settles below 0.05 m at (s)", "formation_time_s@0.05"),
          ("minimum pairwise distance (m)", "min_pairwise_distance_m"),
+         ("closest approach, between samples too (m)", "closest_approach_m"),
+         ("colliding pairs (closer than two vehicle radii, r = arm length)", "colliding_pairs"),
          ("motor saturation fraction (whole run)", "motor_saturation_fraction"),
          ("motor saturation fraction after 3 s", "motor_saturation_fraction_after_3s"),
          ("max attitude error Psi", "max_attitude_error_psi"),

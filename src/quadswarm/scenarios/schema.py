@@ -206,6 +206,9 @@ class BatchBlock(Strict):
 class MetricsConfig(Strict):
     epsilons: Annotated[list[PositiveFloat], Field(min_length=1)] = [0.05, 0.02]  # m; the first is primary
     velocity_epsilon: PositiveFloat = 0.05              # m/s
+    # radius of the sphere a vehicle occupies, m (two vehicles collide when their centres come closer than
+    # twice it); None: each run's vehicle.arm_length
+    vehicle_radius_m: PositiveFloat | None = None
 
 
 class CertificateConfig(Strict):
