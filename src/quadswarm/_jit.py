@@ -102,9 +102,14 @@ def compile_lock(name: str):
     except ImportError:                    # not POSIX: no lock, each process may compile
         yield
         return
-    d = Path(_CACHE_DIR) / "locks"
-    d.mkdir(parents=True, exist_ok=True)
-    with open(d / f"{name}.lock", "a") as f:
+    try:
+        d = Path(_CACHE_DIR) / "locks"
+        d.mkdir(parents=True, exist_ok=True)
+        f = open(d / f"{name}.lock", "a")           # noqa: SIM115 - closed below
+    except OSError:                        # a read-only cache directory: numba only warns there, so do we not lock
+        yield
+        return
+    with f:
         fcntl.flock(f, fcntl.LOCK_EX)
         try:
             yield
@@ -115,7 +120,8 @@ def compile_lock(name: str):
 class FirstCallLocked:
     """A compiled function (a numba dispatcher) compiled for the types of its first call's arguments while
     holding :func:`compile_lock` ``name``; the call itself, and every later one, runs without the lock
-    (a long first chunk of a simulation does not make the other processes wait).  ``fn`` is :attr:`fn`."""
+    (a long first chunk of a simulation does not make the other processes wait).  A later call with other
+    argument types (another record dtype) compiles without the lock.  ``fn`` is :attr:`fn`."""
 
     def __init__(self, fn, name: str) -> None:
         self.fn = fn

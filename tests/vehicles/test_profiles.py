@@ -53,6 +53,17 @@ def test_every_value_has_a_source_and_the_profile_can_hover(name):
     assert np.abs(d).max() < 1e-12                         # hover is an equilibrium of eq. (3) and the lag
 
 
+def test_the_converted_constants_are_the_published_ones():
+    """Per-(rad/s)^2 and rad/s figures of the sources, converted by hand: 1 rad/s = 9.5493 rpm."""
+    hb, cf = PROFILES["asctec-hummingbird"], PROFILES["crazyflie-2.x"]
+    assert hb.kF == pytest.approx(8.54858e-6 / 9.5492966**2, rel=1e-7)          # 9.3746e-8 N/rpm^2
+    assert hb.kM == pytest.approx(0.016 * 8.54858e-6 / 9.5492966**2, rel=1e-7)
+    assert hb.rpm_max == pytest.approx(838.0 * 9.5492966, rel=1e-7)             # 8002.3 rpm
+    # cf2x.urdf's thrust-to-weight 2.25 at full speed: rpm_max = 1.5 x the hover speed
+    assert cf.rpm_max == pytest.approx(1.5 * cf.hover_rpm(), rel=1e-12)
+    assert (cf.mass, cf.kF, cf.kM, cf.arm_length) == (0.027, 3.16e-10, 7.94e-12, 0.0397)
+
+
 def test_a_profile_fills_the_blocks_and_written_fields_win():
     data = yaml.safe_load(yaml.safe_dump(load_scenario(BASE).model_dump(mode="json")))
     data["vehicle"] = {"profile": "crazyflie-2.x", "mass": 0.032}
@@ -78,6 +89,26 @@ def test_setting_a_profile_by_override_writes_its_values_and_later_keys_win():
     # and back: the values follow the profile, not what was there before
     u = with_overrides(t, {"vehicle.profile": "paper-002"})
     assert u.vehicle.mass == 0.98 and u.actuation.kF == 8.98e-9
+    # the overlay's other keys win whatever their order
+    w = with_overrides(s, {"vehicle.mass": 0.05, "actuation.rpm_max": 30000.0, "vehicle.profile": "crazyflie-2.x"})
+    assert (w.vehicle.mass, w.actuation.rpm_max, w.actuation.kF) == (0.05, 30000.0, PROFILES["crazyflie-2.x"].kF)
+    # a whole new vehicle section naming a profile brings the profile's rotors too
+    v = with_overrides(s, {"vehicle": {"profile": "crazyflie-2.x", "mass": 0.03}})
+    assert v.vehicle.mass == 0.03 and v.actuation.kF == PROFILES["crazyflie-2.x"].kF
+    assert v.actuation.rpm_max == PROFILES["crazyflie-2.x"].rpm_max
+
+
+def test_a_batch_over_profiles_keeps_the_blocks_set():
+    """A block's ``set`` applies to every run of a profile axis (the profile's values first)."""
+    from quadswarm.scenarios.build import expand_batch
+    s = load_scenario("vehicle-profiles")
+    blocks = [b.model_dump(mode="json") for b in s.batch]
+    blocks[0]["set"] = {"vehicle.mass": 0.05}
+    runs = expand_batch(with_overrides(s, {"batch": blocks}), lambda d, src: parse_scenario(d, source=src))
+    assert sorted(r.scenario.vehicle.profile for r in runs) == sorted(PROFILES)
+    assert all(r.scenario.vehicle.mass == 0.05 for r in runs)
+    inertia = {r.scenario.vehicle.profile: list(r.scenario.vehicle.inertia) for r in runs}
+    assert inertia == {n: list(p.inertia) for n, p in PROFILES.items()}
 
 
 @pytest.mark.parametrize("over,needle", [

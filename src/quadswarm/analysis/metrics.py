@@ -172,8 +172,9 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
       the vehicles: the followers, and the leader when ``include_leader``; on the record samples), and
       ``closest_approach_m`` with its time and pair, between the samples too
       (:func:`quadswarm.analysis.safety.closest_approach`, when velocities are recorded), and
-      ``closer_than_two_arm_lengths`` when ``arm_length`` (m) is given; with ``vehicle_radius`` (m, one or
-      one per run; ``"arm_length"``: each run's ``vehicle.arm_length``, else ``arm_length``)
+      ``closer_than_two_arm_lengths`` when ``arm_length`` (m) is given (each run's ``vehicle.arm_length``
+      where the result has it); with ``vehicle_radius`` (m, one or one per run; ``"arm_length"``: the arm
+      lengths as before)
       ``collision_radius_m`` and ``colliding_pairs``, the number of vehicle pairs whose centres came closer
       than two radii (between the samples too: the spheres touched);
     * rotors: ``motor_saturation_fraction`` (whole run and after 3 s) against the run's rpm limits;
@@ -260,8 +261,11 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
             from .safety import closest_approach
             agents = np.arange(first, ds.sizes["agent"])
             vel = ds.velocity.values if "velocity" in have else None
+            arms = None if arm_length is None else np.broadcast_to(      # each run's own arm length
+                ds["vehicle.arm_length"].values if "vehicle.arm_length" in ds else np.asarray(arm_length, float),
+                (n_runs,))
             if isinstance(vehicle_radius, str):
-                vehicle_radius = ds["vehicle.arm_length"].values if "vehicle.arm_length" in ds else arm_length
+                vehicle_radius = arms
             radius = None if vehicle_radius is None else np.broadcast_to(np.asarray(vehicle_radius, float), (n_runs,))
             ca = closest_approach(t, ds.position.values, vel, agents, None if radius is None else 2.0 * radius)
             for r, m in enumerate(out):
@@ -269,8 +273,8 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
                 m["closest_approach_time_s"] = float(ca["time"][r])
                 m["closest_approach_pair"] = [int(a) for a in ca["pair"][r]]
                 m["closest_approach_between_samples"] = vel is not None
-                if arm_length is not None:
-                    m["closer_than_two_arm_lengths"] = bool(ca["distance"][r] < 2.0 * arm_length)
+                if arms is not None:
+                    m["closer_than_two_arm_lengths"] = bool(ca["distance"][r] < 2.0 * arms[r])
                 if radius is not None:
                     m["collision_radius_m"] = float(radius[r])
                     m["colliding_pairs"] = int(ca["pairs_within"][r])

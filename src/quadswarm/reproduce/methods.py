@@ -82,7 +82,7 @@ def reproduce_methods(out: Path, *, progress: bool = True, quiet: bool = False) 
               "(docs/paper-002.md, \"Metrics\"); settling is the last time it exceeds 0.05 m on the 100 Hz record. "
               "Min pairwise distance: among the followers on the record samples; closest approach: between the "
               "samples too (cubic Hermite); colliding pairs: pairs closer than two vehicle radii (`metrics."
-              "vehicle_radius_m`, default the arm length, 0.2 m).",
+              "vehicle_radius_m`, default the vehicle's arm length).",
               "", f"![methods formation error]({fig.relative_to(out)})", "",
               "### The SE(3) feed-forward behind a virtual layer", "",
               "The geometric attitude law wants the reference's jerk and snap (eqs. 10-11). A consensus layer gives "

@@ -74,15 +74,24 @@ def apply_overlay(data: dict, overlay: dict[str, Any], *, where: str = "batch") 
     A mapping value replaces the whole subtree it names.  Setting a stage section's discriminator
     (``coordination.protocol``, ``vehicle.model`` ...) to another component starts that section from
     the new component's defaults (the old component's fields would not fit it).  Setting
-    ``vehicle.profile`` writes the profile's values (:func:`quadswarm.vehicles.profiles.profile_overlay`).
+    ``vehicle.profile`` (or a ``vehicle`` mapping naming one) writes the profile's values first
+    (:func:`quadswarm.vehicles.profiles.profile_overlay`); the overlay's other keys override them.
     """
     from ..components import DISCRIMINATORS, SECTIONS
     disc_of = {SECTIONS[st]: DISCRIMINATORS[st] for st in SECTIONS}
     from ..vehicles.profiles import profile_overlay
-    for path, value in overlay.items():
+    # a profile first: the overlay's other keys override its values, whatever their order
+    items = sorted(overlay.items(), key=lambda kv: str(kv[0]) != "vehicle.profile")
+    for path, value in items:
         parts = str(path).split(".")
         if parts == ["vehicle", "profile"] and value is not None:
             profile_overlay(data, value, f"{where}: vehicle.profile")
+            continue
+        if parts == ["vehicle"] and isinstance(value, dict) and value.get("profile") is not None:
+            # a new vehicle section naming a profile: the profile's values (the rotor block's too), then its fields
+            data["vehicle"] = {"model": value.get("model", "rigid-body")}
+            profile_overlay(data, value["profile"], f"{where}: vehicle.profile")
+            data["vehicle"].update(copy.deepcopy(value))
             continue
         if (len(parts) == 2 and disc_of.get(parts[0]) == parts[1] and isinstance(data.get(parts[0]), dict)
                 and data[parts[0]].get(parts[1]) != value):

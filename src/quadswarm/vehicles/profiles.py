@@ -118,8 +118,10 @@ _HUMMINGBIRD = VehicleProfile(
     rpm_min=0.0,
     rpm_max=838.0 / RAD_S_PER_RPM,
     sources={
-        "mass": "RotorS hummingbird.xacro (mass 0.68 kg, body and rotors)",
-        "inertia": "RotorS hummingbird.xacro (ixx = iyy = 0.007, izz = 0.012 kg m^2)",
+        "mass": "RotorS hummingbird.xacro (mass 0.68 kg: its body link; RotorS adds the four rotor links' own small "
+                "masses, not included here)",
+        "inertia": "RotorS hummingbird.xacro (body inertia ixx = iyy = 0.007, izz = 0.012 kg m^2; rotor links not "
+                   "included)",
         "arm_length": "RotorS hummingbird.xacro (arm_length 0.17 m)",
         "kF": "RotorS hummingbird.xacro (motor_constant 8.54858e-6 N/(rad/s)^2), converted to N/rpm^2",
         "kM": "RotorS hummingbird.xacro (moment_constant 0.016 m times motor_constant), converted to N m/rpm^2",
