@@ -205,23 +205,28 @@ class _Body:
         return "\n".join(pre + L)
 
 
+def _pair_inputs(comp, st: str) -> list[tuple[str, str, range]]:
+    """Each input of the coupled law's pair term: ``(name, array "XS" | "PL", its rows)`` in argument order."""
+    comp_st = comp.components[st]
+    o0 = comp.offsets[st]
+    out = []
+    for name in comp_st.lane.pair_inputs:
+        if name == "x":
+            out.append((name, "XS", range(comp.n_state)))
+        elif name == "state":
+            out.append((name, "XS", range(o0, o0 + comp_st.n_state)))
+        else:
+            sg = SIGNALS[name]
+            out.append((name, "PL", range(sg.offset, sg.offset + sg.width)))
+    return out
+
+
 def _pair_columns(comp) -> list[tuple[str, int]]:
     """The neighbour's columns the coupled law's pair term reads: ``("XS" | "PL", row)`` in argument order."""
     coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
     if not coupled:
         return []
-    st = coupled[0]
-    lane = comp.components[st].lane
-    o0 = comp.offsets[st]
-    cols: list[tuple[str, int]] = []
-    for name in lane.pair_inputs:
-        if name in ("x", "state"):
-            rng = range(comp.n_state) if name == "x" else range(o0, o0 + comp.components[st].n_state)
-            cols += [("XS", k) for k in rng]
-        else:
-            sg = SIGNALS[name]
-            cols += [("PL", b) for b in range(sg.offset, sg.offset + sg.width)]
-    return cols
+    return [(arr, k) for _, arr, rows in _pair_inputs(comp, coupled[0]) for k in rows]
 
 
 def _gather_source(comp) -> str:
@@ -243,40 +248,23 @@ def _gather_source(comp) -> str:
         raise ValueError("the generated backend supports one coupled (pair) law per composition")
     st = coupled[0]
     lane = comp.components[st].lane
-    S = comp.n_state
-    o0 = comp.offsets[st]
+    inputs = _pair_inputs(comp, st)
     ncols = _pair_columns(comp)
 
-    def own_vals() -> tuple[list[str], list[str]]:
-        lines, names = [], []
-        for a, name in enumerate(lane.pair_inputs):
-            if name in ("x", "state"):
-                cols = range(S) if name == "x" else range(o0, o0 + comp.components[st].n_state)
-                expr = "(" + ", ".join(f"XS[{k} * ROW + q]" for k in cols) + ",)"
-            else:
-                sg = SIGNALS[name]
-                cols = [f"PL[{b} * ROW + q]" for b in range(sg.offset, sg.offset + sg.width)]
-                expr = cols[0] if sg.width == 1 else "(" + ", ".join(cols) + ",)"
-            lines.append(f"a{a} = {expr}")
-            names.append(f"a{a}")
-        return lines, names
-
-    def nbr_vals() -> tuple[list[str], list[str]]:
+    def input_vals(tag: str, ref) -> tuple[list[str], list[str]]:
+        """``tag<a> = ...`` for each input; ``ref(array, row, g)`` writes one element (``g`` counts the columns);
+        a one-wide signal is a scalar, state inputs are always tuples."""
         lines, names, g = [], [], 0
-        for a, name in enumerate(lane.pair_inputs):
-            if name in ("x", "state"):
-                w = S if name == "x" else comp.components[st].n_state
-            else:
-                w = SIGNALS[name].width
-            cols = [f"GB[{g + k} * ROW + q]" for k in range(w)]
-            g += w
-            expr = cols[0] if (w == 1 and name not in ("x", "state")) else "(" + ", ".join(cols) + ",)"
-            lines.append(f"b{a} = {expr}")
-            names.append(f"b{a}")
+        for a, (name, arr, rows) in enumerate(inputs):
+            cols = [ref(arr, r, g + k) for k, r in enumerate(rows)]
+            g += len(rows)
+            scalar = len(rows) == 1 and name not in ("x", "state")
+            lines.append(f"{tag}{a} = " + (cols[0] if scalar else "(" + ", ".join(cols) + ",)"))
+            names.append(f"{tag}{a}")
         return lines, names
 
-    own_l, own = own_vals()
-    nbr_l, nbr = nbr_vals()
+    own_l, own = input_vals("a", lambda arr, r, g: f"{arr}[{r} * ROW + q]")
+    nbr_l, nbr = input_vals("b", lambda arr, r, g: f"GB[{g} * ROW + q]")
     W = lane.pair_width
     ind = "            "
     src = ["@njit", head,
