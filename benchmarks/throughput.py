@@ -128,7 +128,7 @@ def _ring_runs(n_followers: int):
     return s, build_run_set(s).groups[0]
 
 
-CASES = ("paper-000-batch", "paper-000-ring", "paper-002-formation")
+CASES = ("paper-000-batch", "paper-000-ring", "paper-002-formation", "paper-000-network")
 MIN_STEPS = 200   # steps of a timed paper-000 call (see the module docstring)
 
 
@@ -183,9 +183,18 @@ def _emit(row: dict, as_json: bool) -> None:
           f"{CACHE} start {row.get('compile_s', float('nan')):.2f} s]", flush=True)
 
 
+def _with_network(rs):
+    """The same run set with an imperfect network: 50 ms delay + up to 10 ms jitter, 10 % Bernoulli loss,
+    own state from the send time (quadswarm.network); each run its own seed."""
+    from quadswarm.network import NetworkConfig
+    net = NetworkConfig(delay_s=0.05, jitter_s=0.01, loss=0.1, own_state="same-time")
+    return replace(rs, network=net, network_seeds=np.arange(rs.n_runs, dtype=np.int64))
+
+
 #: case sizes: (batch totals of agents x runs, ring followers, paper-002 agents)
 FULL_SIZES = ((5, 100, 1000, 10000, 100000), (100, 1000, 10000), (1, 10, 100, 1000, 10000))
 QUICK_SIZES = ((5, 100, 1000), (100,), (1, 10, 100))
+NETWORK_SIZES = (100, 1000, 10000)
 
 
 def main() -> None:
@@ -242,6 +251,19 @@ def main() -> None:
         _emit({**row, "controller": "sampled", "agent_steps_per_s": rs.n_agents * steps / sec_s,
                "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s,
                **_tags(_sampled(rs))}, args.json)
+    for total in (NETWORK_SIZES[:2] if args.quick else NETWORK_SIZES) if "paper-000-network" in args.cases else ():
+        # the same composition and runs with and without the network stage, timed in this process
+        s, rs = _runs_for(total)
+        agents, runs = rs.n_agents, rs.n_runs
+        steps = int(max(min_steps, min(10000, budget / (agents * runs))))
+        sec, first = _time_kernel(rs, steps, repeat=repeat)
+        sec_n, first_n = _time_kernel(_with_network(rs), steps, repeat=repeat)
+        base = {"scenario": "paper-000-network", "controller": "continuous", "agents": agents, "runs": runs,
+                "steps": steps, "threads": args.threads, **_tags(rs)}
+        _emit({**base, "network": "ideal", "agent_steps_per_s": agents * runs * steps / sec, "seconds": sec,
+               "first_call_s": first}, args.json)
+        _emit({**base, "network": "50 ms + 10 ms jitter, 10 % loss", "agent_steps_per_s": agents * runs * steps / sec_n,
+               "seconds": sec_n, "first_call_s": first_n, "slowdown_vs_ideal": sec_n / sec}, args.json)
     for n in sizes_002 if "paper-002-formation" in args.cases else ():
         n_eff = max(n, 2)  # N = 1: the leader alone needs one follower in a formation; reported as 2 agents
         steps = int(max(50, min(20000, budget / n_eff)))

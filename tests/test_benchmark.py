@@ -47,6 +47,7 @@ def bench(monkeypatch):
     monkeypatch.setattr(mod, "_time_kernel", fake_time)
     monkeypatch.setattr(mod, "_time_002", fake_002)
     monkeypatch.setattr(mod, "_sampled", lambda rs: rs)
+    monkeypatch.setattr(mod, "_with_network", lambda rs: rs)
     monkeypatch.setattr(mod, "simulate_reference", lambda *a, **k: events.append(("numpy",)))
     monkeypatch.setattr(mod, "view", lambda rs: rs)
     monkeypatch.setattr(mod, "_tags", lambda rs: {"composition": "fake", "backend": "fake"})

@@ -291,9 +291,17 @@ class RunSet:
     runs: tuple[RunSpec, ...]      # the runs' specs (per-run scenarios)
     run_index: np.ndarray          # (R,) position of each run in the whole batch
     simulation: Any                # the group's simulation settings (shared)
+    network: Any = None            # the group's network section (shared but for the seed), quadswarm.network
+    network_seeds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))   # (R,) per-run seeds
 
     #: array fields with one entry per run (see :meth:`subset`)
-    PER_RUN = ("yaw", "x0", "limits", "run_index")
+    PER_RUN = ("yaw", "x0", "limits", "run_index", "network_seeds")
+
+    @property
+    def network_row(self) -> np.ndarray:
+        """The network row of the group (:func:`quadswarm.network.network_row`; off without a network)."""
+        from ..network import network_row
+        return network_row(self.network, self.simulation.dt)
 
     @property
     def n_runs(self) -> int:
@@ -357,7 +365,9 @@ def _group_key(r, comp: Composition) -> str:
                        "topology": r.topology.model_dump(mode="json"),
                        "formation": {k: v for k, v in r.formation.model_dump(mode="json").items()
                                      if k in ("offsets", "transition")},
-                       "plan": _plan_key(r), "simulation": sim}, sort_keys=True)
+                       "plan": _plan_key(r), "simulation": sim,
+                       "network": (None if r.network is None else r.network.model_dump(mode="json", exclude={"seed"}))},
+                      sort_keys=True)
 
 
 def _extended(r, plan: LeaderPlan):
@@ -440,10 +450,21 @@ def _group(runs: list[tuple[int, RunSpec]], comp: Composition, plan: LeaderPlan,
         rows[st] = np.stack(lst)
     labels = {k: np.array([sp.labels.get(k, "") for _, sp in runs]) for k in label_names}
     labels["draw"] = np.array([sp.draw for _, sp in runs], dtype=np.int64)
-    return RunSet(scenario=scenario, composition=comp, topology=topo, plan=plan, h_breaks=hb, h_coeffs=hc,
+    seeds = np.array([_network_seed(sp) for _, sp in runs], dtype=np.int64)
+    return RunSet(network=r0.network, network_seeds=seeds,
+                  scenario=scenario, composition=comp, topology=topo, plan=plan, h_breaks=hb, h_coeffs=hc,
                   yaw=np.stack(yaw), x0=np.stack(x0), params=rows, limits=np.stack(lim), labels_=labels,
                   runs=tuple(sp for _, sp in runs), run_index=np.array([k for k, _ in runs], dtype=np.int64),
                   simulation=r0.simulation)
+
+
+def _network_seed(spec: RunSpec) -> int:
+    """A run's network seed: the section's, mixed with the run's draw seed (Monte-Carlo draws differ)."""
+    net = spec.scenario.network
+    if net is None:
+        return 0
+    draw = 0 if spec.seed is None else int(spec.seed) + 1
+    return int((net.seed * 0x9E3779B97F4A7C15 + draw) % (2**62))
 
 
 def record_period(sim) -> float:

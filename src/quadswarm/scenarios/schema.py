@@ -11,6 +11,7 @@
     obstacles      optional cylinder forest
     initial        follower positions (explicit, or from an initial range)
     coordination   {protocol: fixed-time | finite-time | linear | none | <registered>, ...}
+    network        optional: delay, jitter, loss (Bernoulli, Gilbert-Elliott), message rate, range (quadswarm.network)
     position_law   {law: pid | distributed-formation | se3-tracking | <registered>, ...}
     attitude_law   {law: euler-pid | se3 | <registered>, ...}
     simulation     dt, duration, rates, recording, controller mode, backend, divergence limits
@@ -31,6 +32,7 @@ from pydantic import Field, create_model, field_validator, model_validator
 
 from ..components import DISCRIMINATORS, SECTIONS, components, registry_version
 from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict, Vec2, Vec3
+from ..network import NetworkConfig
 from ..planning.components import ForestConfig
 
 __all__ = ["scenario_model", "TopologyConfig", "FormationConfig", "InitialConfig", "SimulationConfig",
@@ -232,6 +234,7 @@ _COMMON: dict[str, Any] = {
     "formation": (FormationConfig, ...),
     "obstacles": (ForestConfig | None, None),
     "initial": (InitialConfig, ...),
+    "network": (NetworkConfig | None, None),
     "simulation": (SimulationConfig, SimulationConfig()),
     "batch": (list[BatchBlock] | None, None),
     "metrics": (MetricsConfig, MetricsConfig()),
@@ -239,8 +242,8 @@ _COMMON: dict[str, Any] = {
 }
 #: the order of the sections in a scenario file
 SECTION_ORDER = ("name", "description", "category", "reproduces", "vehicle", "actuation", "topology", "leader",
-                 "formation", "obstacles", "initial", "coordination", "position_law", "attitude_law", "simulation",
-                 "batch", "metrics", "certificates")
+                 "formation", "obstacles", "initial", "coordination", "position_law", "attitude_law", "network",
+                 "simulation", "batch", "metrics", "certificates")
 
 
 _CACHE: dict[str, Any] = {"version": -1, "model": None}

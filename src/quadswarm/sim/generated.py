@@ -241,7 +241,8 @@ def _gather_source(comp) -> str:
     ``0 + a_i1 d_1 + a_i2 d_2 + ...`` in the same order.
     """
     coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
-    head = "def gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, " + ", ".join(f"P_{s}" for s in _ORDER) + "):"
+    head = ("def gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0, "
+            + ", ".join(f"P_{s}" for s in _ORDER) + "):")
     if not coupled:
         return "@njit\n" + head + "\n    return\n"
     if len(coupled) > 1:
@@ -264,19 +265,36 @@ def _gather_source(comp) -> str:
         return lines, names
 
     own_l, own = input_vals("a", lambda arr, r, g: f"{arr}[{r} * ROW + q]")
+    same_l, same = input_vals("a", lambda arr, r, g: f"GA[{g} * ROW + q]")
     nbr_l, nbr = input_vals("b", lambda arr, r, g: f"GB[{g} * ROW + q]")
     W = lane.pair_width
-    ind = "            "
+    npi = len(ncols)
+    ind = "                "
     src = ["@njit", head,
-           f'    """Neighbour sums of the {st} law ({comp.components[st].name}): NB rows = sum_j a_ij pair(i, j)."""',
+           f'    """Neighbour sums of the {st} law ({comp.components[st].name}): NB rows = sum_j a_ij pair(i, j).',
+           "",
+           "    With ``net`` the neighbours' columns come from the received packets in ``NS`` (quadswarm.network),",
+           '    the weights from ``WEFF``, and with ``same`` the own columns too (from the same send time)."""',
+           "    WS = WEFF if net else NW",
            "    for k in range(max(n_slots, 1)):",
-           "        for q in range(nl):",
-           ind + "j = NBR[k * ROW + q] if n_slots > 0 else q"]
+           "        if net:",
+           "            for q in range(nl):"]
+    src += [ind + f"GB[{g} * ROW + q] = NS[(rx0 + k * {npi} + {g}) * ROW + q]" for g in range(npi)]
+    src += ["            if same:", "                for q in range(nl):"]
+    src += [ind + "    " + f"GA[{g} * ROW + q] = NS[(rxo0 + k * {npi} + {g}) * ROW + q]" for g in range(npi)]
+    src += ["        else:", "            for q in range(nl):",
+            ind + "j = NBR[k * ROW + q] if n_slots > 0 else q"]
     src += [ind + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
-    src += ["        for q in range(nl):", ind + "w = NW[k * ROW + q] if n_slots > 0 else 0.0"]
-    src += [ind + x for x in own_l + nbr_l]
-    src += [ind + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
-    src += [ind + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]" for c in range(W)]
+
+    def pair_loop(own_lines, own_names):
+        out = ["            for q in range(nl):", ind + "w = WS[k * ROW + q] if n_slots > 0 else 0.0"]
+        out += [ind + x for x in own_lines + nbr_l]
+        out += [ind + f"dd = PAIR({', '.join(own_names + nbr)}, P_{st})"]
+        out += [ind + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]" for c in range(W)]
+        return out
+
+    src += ["        if net and same:"] + pair_loop(same_l, same)
+    src += ["        else:"] + pair_loop(own_l, own)
     return "\n".join(src) + "\n"
 
 
@@ -316,7 +334,11 @@ _DRIVER = '''
 def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_every, ctrl_every, chan_idx, rec,
               status, status_time, status_agent):
     """Advance every run from global step s0 to s1 (the engine's integrator contract, quadswarm.sim.engine)."""
-    (lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim, gptr, gruns, HT) = model
+    (lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim, gptr, gruns, HT,
+     NET, seeds, ns_all, pcol_arr, pcol_row) = model
+    net = NET[NT_ON] > 0.5
+    same = NET[NT_SAME] > 0.5
+    W_NS = ns_all.shape[2]
     n1 = x.shape[1]
     S = x.shape[2]
     n_groups = gptr.size - 1
@@ -359,6 +381,17 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         NBR = np.zeros(max(n_slots, 1) * n, dtype=np.int64)
         NW = np.zeros(max(n_slots, 1) * n)
         neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW)
+        NS = np.zeros(W_NS * n)
+        WEFF = np.zeros(max(n_slots, 1) * n)
+        GA = np.empty(max(N_PAIR_IN, 1) * n)
+        rx0 = 0
+        rxo0 = 0
+        AG = np.zeros(n, dtype=np.int64)
+        SEED = np.zeros(n, dtype=np.int64)
+        if net:
+            pack(NS, ns_all, runs, m, n1, n, W_NS)
+            rx0, rxo0 = net_offsets(NET, n_slots, N_PAIR_IN)
+            network_lanes(runs, seeds, m, n1, AG, SEED)
         pack(Z, x, runs, m, n1, n, S)
         plan_static(yaw, runs, m, n1, n, PL)
         pack(HELD, held_all, runs, m, n1, n, N_HELD)
@@ -381,7 +414,11 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, recording)
-            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
+            if net:
+                if s == 0:
+                    network_init(Z, PL, NS, NBR, n_slots, nl, n, pcol_arr, pcol_row, NET)
+                network_step(s, Z, PL, NS, NBR, NW, WEFF, n_slots, nl, n, AG, SEED, pcol_arr, pcol_row, NET)
+            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if recording:
                 derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, m1, nl{pargs})
                 leader_signals(DG, LEADBUS, m, n1, n)
@@ -394,18 +431,18 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + h2
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
-            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
+            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
             stage_rows(XS, Z, K2, h2, nl)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
-            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
+            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
             stage_rows(XS, Z, K3, dt, nl)
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
             prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
-            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
+            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
             rk4_rows(Z, K1, K2, K3, K4, dt, nl)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
@@ -419,12 +456,14 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, True)
-            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl{pargs})
+            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, 1 if ctrl_every > 1 else 0, nl{pargs})
             leader_signals(DG, LEADBUS, m, n1, n)
             record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
         unpack(Z, x, runs, m, n1, n, S)
         unpack(HELD, held_all, runs, m, n1, n, N_HELD)
+        if net:
+            unpack(NS, ns_all, runs, m, n1, n, W_NS)
 
 
 
@@ -550,6 +589,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             "from quadswarm._jit import njit, njit_parallel",
             "from quadswarm.sim.lane_support import N_PLAN, pack, plan_lanes, plan_static, record_group, unpack",
             "from quadswarm.sim.engine import control_modes",
+            "from quadswarm.network import NT_ON, NT_SAME, net_offsets, network_init, network_lanes, network_step",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
             f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"N_STATE = {comp.n_state}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",

@@ -168,6 +168,10 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         from tqdm import tqdm
         bar = tqdm(total=n_total, unit="step", desc=f"{name} ({n_runs} runs)", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
+    netm = None
+    if rs.network_row[0] > 0.5 and kernel != "generated":
+        raise ConfigError("network", "an imperfect network runs on the generated backend only (simulation.backend: "
+                          "auto, controller: continuous)")
     with compile_notice(progress, bar):
         if kernel == "sampled":
             from . import paper000_kernels as K
@@ -182,11 +186,14 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 from .lane_support import groups, row_length
                 widths = {st: rs.params[st].shape[1] for st in ("coordinate", "position", "attitude", "actuate",
                                                                  "vehicle")}
-                gptr, gruns = groups(rs.params, rs.limits, n_agents, MAX_LANES)
+                from ..network import MAX_LANES_NETWORK
+                net_on = rs.network_row[0] > 0.5
+                gptr, gruns = groups(rs.params, rs.limits, n_agents, MAX_LANES_NETWORK if net_on else MAX_LANES)
                 row = row_length(int(np.diff(gptr).max()) * n_agents)
                 integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row)
                 ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
-                model = _composed_model(rs) + (gptr, gruns, ht)
+                netm = _network_model(rs)
+                model = _composed_model(rs) + (gptr, gruns, ht) + netm
                 n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
             else:
                 from ..signals import N_BUS
@@ -205,6 +212,10 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
     check_recording(rec, layout, rec_every * dt, status, status_time, status_agent)
     classify_runs(rec, layout, rec_every * dt, rs, status, status_time, status_agent)
     ds = _to_dataset(rs, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent, kernel)
+    if netm is not None and netm[0][0] > 0.5:
+        # packets sent to each agent on its links, and the ones its law used (not: lost or overtaken; quadswarm.network)
+        ds["packets_sent"] = (("run", "agent"), netm[2][:, :, -2].copy())
+        ds["packets_used"] = (("run", "agent"), netm[2][:, :, -1].copy())
     return _add_derived(ds, rs, derived)
 
 
@@ -218,6 +229,24 @@ def _composed_model(rs) -> tuple:
     return (rs.leader.breaks, rs.leader.coeffs, c(rs.h_breaks), c(rs.h_coeffs), yaw_rows(rs.yaw), indptr, indices,
             weights, c(p["coordinate"]), c(p["position"]), c(p["attitude"]), c(p["actuate"]), c(p["vehicle"]), lay,
             c(rs.limits))
+
+
+def _network_model(rs) -> tuple:
+    """The generated kernel's network inputs: ``(row, per-run seeds, per-lane state (R, N+1, W), pair columns)``."""
+    from .. import network as N
+    from .generated import _pair_columns
+    cols = _pair_columns(rs.composition)
+    arr = np.array([0 if a == "XS" else 1 for a, _ in cols], dtype=np.int64)
+    rows = np.array([r for _, r in cols], dtype=np.int64)
+    indptr = rs.topology.csr()[0]
+    n_slots = int(np.diff(indptr).max()) if indptr.size > 1 else 0
+    row = rs.network_row
+    if row[0] > 0.5 and not cols:
+        raise ConfigError("network", "this composition has no law that reads its neighbours (a consensus protocol "
+                          "or the distributed formation law): a network has nothing to carry")
+    N.check_memory(row, rs.n_runs, rs.n_agents, n_slots, max(arr.size, 1))
+    width = N.state_width(row, n_slots, max(arr.size, 1))
+    return row, rs.network_seeds, np.zeros((rs.n_runs, rs.n_agents, width)), arr, rows
 
 
 def _add_derived(ds: xr.Dataset, rs, derived: set[str]) -> xr.Dataset:
