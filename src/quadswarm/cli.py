@@ -281,7 +281,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
     sp.set_defaults(fn=_cmd_run)
     sp = sub.add_parser("reproduce", help="reproduce the papers' experiments into a report")
-    sp.add_argument("sections", nargs="*", metavar="SECTION", help="paper-000, paper-002, methods (default: all)")
+    sp.add_argument("sections", nargs="*", metavar="SECTION",
+                    help="paper-000, paper-002, methods, robustness (default: all)")
     sp.add_argument("--out", default="out", help="output directory (default: out)")
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
     sp.add_argument("--quiet", action="store_true")

@@ -1,7 +1,8 @@
 """The papers' experiments, reproduced through the pipeline into result files, figures and a report.
 
 Sections: ``paper-000`` (:mod:`.paper000`), ``paper-002`` (:mod:`.paper002`), ``methods``
-(:mod:`.methods`: the coordination methods of both papers on one vehicle).  This package depends
+(:mod:`.methods`: the coordination methods of both papers on one vehicle), ``robustness``
+(:mod:`.robustness`: the same methods on an imperfect network).  This package depends
 on :mod:`quadswarm.pipeline`; nothing in the pipeline, the CLI's ``run`` or the sweeps imports it.
 """
 
@@ -13,7 +14,7 @@ from .report import write_report
 
 __all__ = ["SECTIONS", "reproduce"]
 
-SECTIONS = ("paper-000", "paper-002", "methods")
+SECTIONS = ("paper-000", "paper-002", "methods", "robustness")
 
 
 def reproduce(out: Path, sections: list[str] | None = None, *, draws: int | None = None, progress: bool = True,
@@ -32,7 +33,10 @@ def reproduce(out: Path, sections: list[str] | None = None, *, draws: int | None
         elif p == "paper-002":
             from .paper002 import reproduce_paper002
             parts.append(reproduce_paper002(out, progress=progress, quiet=quiet))
-        else:
+        elif p == "methods":
             from .methods import reproduce_methods
             parts.append(reproduce_methods(out, progress=progress, quiet=quiet))
+        else:
+            from .robustness import reproduce_robustness
+            parts.append(reproduce_robustness(out, progress=progress, quiet=quiet))
     return write_report(out, parts)

@@ -264,37 +264,36 @@ def _gather_source(comp) -> str:
             names.append(f"{tag}{a}")
         return lines, names
 
-    own_l, own = input_vals("a", lambda arr, r, g: f"{arr}[{r} * ROW + q]")
-    same_l, same = input_vals("a", lambda arr, r, g: f"GA[{g} * ROW + q]")
+    own_l, own = input_vals("a", lambda arr, r, g: f"GA[{g} * ROW + q]")
     nbr_l, nbr = input_vals("b", lambda arr, r, g: f"GB[{g} * ROW + q]")
     W = lane.pair_width
     npi = len(ncols)
     ind = "                "
+    # one copy of the pair loop (it inlines the pair law: a second copy doubled the gather's compile time);
+    # its own columns come from GA: copied from the lane's rows, or with same-time from the held packets
     src = ["@njit", head,
            f'    """Neighbour sums of the {st} law ({comp.components[st].name}): NB rows = sum_j a_ij pair(i, j).',
            "",
            "    With ``net`` the neighbours' columns come from the received packets in ``NS`` (quadswarm.network),",
            '    the weights from ``WEFF``, and with ``same`` the own columns too (from the same send time)."""',
            "    WS = WEFF if net else NW",
-           "    for k in range(max(n_slots, 1)):",
-           "        if net:",
-           "            for q in range(nl):"]
+           "    if not (net and same):",
+           "        for q in range(nl):"]
+    src += ["            " + f"GA[{g} * ROW + q] = {arr}[{c} * ROW + q]" for g, (arr, c) in enumerate(ncols)]
+    src += ["    for k in range(max(n_slots, 1)):",
+            "        if net:",
+            "            for q in range(nl):"]
     src += [ind + f"GB[{g} * ROW + q] = NS[(rx0 + k * {npi} + {g}) * ROW + q]" for g in range(npi)]
     src += ["            if same:", "                for q in range(nl):"]
     src += [ind + "    " + f"GA[{g} * ROW + q] = NS[(rxo0 + k * {npi} + {g}) * ROW + q]" for g in range(npi)]
     src += ["        else:", "            for q in range(nl):",
             ind + "j = NBR[k * ROW + q] if n_slots > 0 else q"]
     src += [ind + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
-
-    def pair_loop(own_lines, own_names):
-        out = ["            for q in range(nl):", ind + "w = WS[k * ROW + q] if n_slots > 0 else 0.0"]
-        out += [ind + x for x in own_lines + nbr_l]
-        out += [ind + f"dd = PAIR({', '.join(own_names + nbr)}, P_{st})"]
-        out += [ind + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]" for c in range(W)]
-        return out
-
-    src += ["        if net and same:"] + pair_loop(same_l, same)
-    src += ["        else:"] + pair_loop(own_l, own)
+    src += ["        for q in range(nl):", "            w = WS[k * ROW + q] if n_slots > 0 else 0.0"]
+    src += ["            " + x for x in own_l + nbr_l]
+    src += ["            " + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
+    src += ["            " + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]"
+            for c in range(W)]
     return "\n".join(src) + "\n"
 
 

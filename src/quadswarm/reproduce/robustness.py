@@ -1,0 +1,176 @@
+"""How the coordination methods degrade on an imperfect network (``robustness-network``).
+
+The four methods of :mod:`.methods` (paper 000's fixed-time, finite-time and linear virtual layers
+behind the single-agent SE(3) law, paper 002's distributed law (18)) on paper 002's rigid body, with
+every neighbour link delayed (0-200 ms plus a 0-5 ms jitter) or lossy (10-50 % Bernoulli, hold the
+last value), three network seeds per cell: settling time, final formation error and closest approach
+per cell, and the formation error at the leader's top speed against the steady lag a delay predicts
+(docs/robustness.md).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import pipeline
+
+__all__ = ["reproduce_robustness", "cell_table", "predicted_lag"]
+
+METHODS = ("fixed-time", "finite-time", "linear", "distributed")
+
+
+def _num(v) -> float:
+    return math.nan if v is None else float(v)
+
+
+def cell_table(runs: list[dict], axis: str) -> dict[tuple[str, str], dict]:
+    """Per ``(method, axis label)``: over the seeds, the median and worst settling time (s, inf: never),
+    the median final formation error (m), the smallest closest approach (m), colliding runs and
+    non-running statuses."""
+    cells: dict[tuple[str, str], list[dict]] = {}
+    for m in runs:
+        if axis in m:
+            cells.setdefault((m["method"], m[axis]), []).append(m)
+    out = {}
+    for key, ms in cells.items():
+        ts = np.array([_num(m.get("formation_time_s@0.05")) for m in ms])
+        out[key] = {"n": len(ms), "t_median": float(np.median(ts)), "t_worst": float(np.max(ts)),
+                    "final_median": float(np.median([_num(m.get("final_formation_error_m")) for m in ms])),
+                    "closest": float(np.min([_num(m.get("closest_approach_m")) for m in ms])),
+                    "colliding": int(sum(1 for m in ms if (m.get("colliding_pairs") or 0) > 0)),
+                    "failed": int(sum(1 for m in ms if m.get("status", 0) != 0))}
+    return out
+
+
+def predicted_lag(topology) -> np.ndarray:
+    """Steady lag ``L (N,)`` of each follower behind a leader moving at unit speed, per second of link delay,
+    when every agent compares its current state with its neighbours' delayed ones (``own_state: current``):
+    ``sum_j a_ij (L_i - (L_j + tau v)) + b_i (L_i - tau v) = 0``, i.e. ``H L = d tau v`` with ``d_i`` the
+    weighted degree including the leader link -- so ``L = H^-1 d`` (s, times ``tau v`` in m)."""
+    H = topology.H()
+    d = topology.follower_adjacency.sum(axis=1) + topology.pinning
+    return np.linalg.solve(H, d)
+
+
+def _f(v: float, nd: int = 2) -> str:
+    if math.isnan(v):
+        return "-"
+    if math.isinf(v):
+        return "never"
+    return f"{v:.{nd}f}"
+
+
+def _figure(tables: dict[str, dict], labels: dict[str, list[str]], path: Path) -> Path:
+    from ..viz.style import new_figure, save_figure
+    fig = new_figure(10.0, 3.6)
+    axes = fig.subplots(1, 2)
+    for ax, axis, unit in zip(axes, ("delay", "loss"), ("link delay", "packet loss"), strict=True):
+        tab = tables[axis]
+        xs = labels[axis]
+        for meth in METHODS:
+            y = [tab.get((meth, lab), {}).get("t_median", math.nan) for lab in xs]
+            worst = [tab.get((meth, lab), {}).get("t_worst", math.nan) for lab in xs]
+            y = [35.0 if math.isinf(v) else v for v in y]
+            worst = [35.0 if math.isinf(v) else v for v in worst]
+            line, = ax.plot(range(len(xs)), y, "o-", label=meth)
+            ax.plot(range(len(xs)), worst, "x:", color=line.get_color())
+        ax.set_xticks(range(len(xs)), xs)
+        ax.set_xlabel(unit)
+        ax.set_ylabel("settling time below 0.05 m (s)")
+        ax.axhline(35.0, color="0.6", lw=0.8)
+        ax.text(0, 35.3, "35 s = never settled", fontsize=7, color="0.4")
+    axes[0].legend(fontsize=8)
+    axes[0].set_title("median (o) and worst (x) of 3 network seeds", fontsize=9)
+    return save_figure(fig, path)
+
+
+def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = False) -> str:
+    """Run the network robustness study into ``out/robustness`` and return the report section (Markdown)."""
+    t0 = time.perf_counter()
+    root = Path(out) / "robustness"
+    s = pipeline.load("robustness-network")
+    if not quiet:
+        print("[robustness] robustness-network: 4 methods x (6 delays + 3 losses) x 5 network seeds", flush=True)
+    ds, summary = pipeline.run(s, root / "network", progress=progress, figures=False)
+    elapsed = time.perf_counter() - t0
+    runs = summary["runs"]
+    ideal = cell_table(runs, "delay")
+    labels = {"delay": list(s.batch[0].axes[1].values), "loss": ["0 %"] + list(s.batch[1].axes[1].values)}
+    loss = cell_table(runs, "loss")
+    for meth in METHODS:                                  # 0 % loss is the 0 ms delay cell
+        if (meth, "0 ms") in ideal:
+            loss[(meth, "0 %")] = ideal[(meth, "0 ms")]
+    fig = _figure({"delay": ideal, "loss": loss}, labels, root / "robustness_settling.png")
+    # the formation error at the leader's top speed (mid-flight) against the steady lag the delay predicts
+    from ..scenarios.build import topology_of
+    lag = predicted_lag(topology_of(s))
+    t = ds.time.values
+    k_mid = int(np.argmin(np.abs(t - 0.5 * float(s.leader.duration))))
+    speed = float(np.linalg.norm(ds.velocity.values[k_mid, 0, 0, :]))
+    with np.errstate(invalid="ignore"):
+        err = np.linalg.norm((ds.position.values[k_mid, :, 1:, :] - ds.position.values[k_mid, :, :1, :])
+                             - ds.formation_offset.values[:, 1:, :], axis=-1).max(axis=-1)     # (runs,)
+    delay_s = {lab: float(v.get("network.delay_s", 0.0)) for lab, v in s.batch[0].axes[1].values.items()}
+    mid = {}
+    for r in range(ds.sizes["run"]):
+        key = (str(ds.method.values[r]), str(ds.delay.values[r]))
+        if key[1] in delay_s:
+            mid.setdefault(key, []).append(float(err[r]))
+    lines = ["## Robustness to the network", "",
+             "The methods of the previous section (same vehicle, leader, formation, start and gains) with every "
+             "neighbour link -- the leader's included -- carrying packets: a transport delay with a uniform "
+             "0-5 ms jitter, or Bernoulli packet loss with the last packet held, sent every 1 ms step, the own "
+             "state current (docs/robustness.md). Three network seeds per cell, "
+             f"{ds.sizes['run']} runs in {elapsed:.1f} s. Settling: the last time the formation error exceeds "
+             "0.05 m within 35 s (median and worst over the seeds; \"never\": still above at 35 s); closest "
+             "approach: the smallest over the seeds, between the record samples too.", ""]
+    for axis, title in (("delay", "link delay"), ("loss", "packet loss")):
+        extra = (f" error at t = {t[k_mid]:.0f} s, median (m) | predicted lag (m) |" if axis == "delay" else "")
+        lines += [f"| method | {title} | settles at, median (s) | worst (s) | final error, median (m) | "
+                  f"closest approach (m) | runs colliding | runs failed |{extra}",
+                  "|---|---|---|---|---|---|---|---|" + ("---|---|" if axis == "delay" else "")]
+        tab = ideal if axis == "delay" else loss
+        for meth in METHODS:
+            for lab in labels[axis]:
+                c = tab.get((meth, lab))
+                if c is None:
+                    continue
+                row = (f"| {meth} | {lab} | {_f(c['t_median'])} | {_f(c['t_worst'])} | "
+                       f"{_f(c['final_median'], 4)} | {_f(c['closest'], 3)} | {c['colliding']} of {c['n']} | "
+                       f"{c['failed']} |")
+                if axis == "delay":
+                    row += (f" {_f(float(np.median(mid.get((meth, lab), [math.nan]))), 3)} | "
+                            f"{_f(float(lag.max()) * delay_s[lab] * speed, 3)} |")
+                lines.append(row)
+        lines.append("")
+    last_lab = labels["delay"][-1]
+    lines += [f"The leader flies its 30 m line at up to {speed:.3f} m/s (t = {t[k_mid]:.0f} s). An agent that "
+              "compares its current state with its neighbours' delayed ones settles, while the leader moves at "
+              "speed v, at a lag L behind it that solves `H L = d tau v` (d: each follower's weighted degree, "
+              "its leader link included): " + ", ".join(f"{x:.2f}" for x in lag) + " tau v for the followers "
+              "here -- more than the delay itself, because each neighbour is itself behind. The table's "
+              "\"predicted lag\" is the largest of these; the measured errors mid-flight grow linearly with the "
+              f"delay, measured / predicted at {last_lab}: "
+              + ", ".join(f"{meth} {np.median(mid[(meth, last_lab)]) / (lag.max() * delay_s[last_lab] * speed):.2f}"
+                          for meth in METHODS if (meth, last_lab) in mid)
+              + " (the consensus layers' second-order virtual dynamics add to the lag), so no method settles below "
+              "0.05 m before the leader slows down "
+              "near its goal, whatever its convergence rate: under a delay, the formation error of a moving "
+              "formation is set mainly by the delay and the graph (the protocol by the factors above). Loss with the "
+              "last value held "
+              "costs little at a 1 kHz message rate (a 50 % loss holds a packet for 2 ms on average) on the "
+              "settling time; the final formation errors (median over the seeds, ideal -> 10 / 30 / 50 % loss): "
+              + "; ".join(f"{meth} {_f(loss[(meth, '0 %')]['final_median'], 4)} -> "
+                          + " / ".join(_f(loss.get((meth, lab), {}).get('final_median', math.nan), 4)
+                                       for lab in labels['loss'][1:]) + " m"
+                          for meth in METHODS if (meth, "0 %") in loss)
+              + ". The fixed-time law's `sig^mu` terms (mu < 1: not Lipschitz at consensus) react most to a "
+              "held (stale) value.", ""]
+    lines += [f"![settling time against delay and loss]({fig.relative_to(out)})", "",
+              "Not simulated here (not built yet): wind and turbulence, sensor noise, faults.", "",
+              "Data: `robustness/network/result.nc`, `robustness/network/metrics.json`.", ""]
+    return "\n".join(lines)
