@@ -21,6 +21,7 @@ plan.yaw               3      rad, /s..  ``psi_i*, psi_i*', psi_i*''``
 plan.leader_velocity   3      m/s        ``p0*'(t)`` (the same in every row)
 plan.yaw_trig          2      1          ``cos psi_i*, sin psi_i*`` (evaluated once, not per law)
 plan.leader_accel      3      m/s^2      ``p0*''(t)`` (the same in every row)
+plan.wind              3      m/s        the wind at the agent (constant + Dryden turbulence), 0 without one
 reference.position     3      m          what the agent's position law tracks (coordinate)
 reference.velocity     3      m/s        its velocity (coordinate)
 reference.acceleration 3      m/s^2      feed-forward acceleration (coordinate)
@@ -90,6 +91,7 @@ _SPEC = (
     ("plan.leader_velocity", 3, "m/s", "leader plan velocity p0*'(t)"),
     ("plan.yaw_trig", 2, "1", "cos and sin of the yaw reference psi_i*"),
     ("plan.leader_accel", 3, "m/s^2", "leader plan acceleration p0*''(t)"),
+    ("plan.wind", 3, "m/s", "wind velocity at the agent: constant + turbulence (docs/robustness.md)"),
     ("reference.position", 3, "m", "position tracked by the position law"),
     ("reference.velocity", 3, "m/s", "velocity tracked by the position law"),
     ("reference.acceleration", 3, "m/s^2", "feed-forward acceleration"),
@@ -149,6 +151,7 @@ PLAN_YAW = SIGNALS["plan.yaw"].offset
 PLAN_LEAD_VEL = SIGNALS["plan.leader_velocity"].offset
 PLAN_YAW_TRIG = SIGNALS["plan.yaw_trig"].offset
 PLAN_LEAD_ACC = SIGNALS["plan.leader_accel"].offset
+PLAN_WIND = SIGNALS["plan.wind"].offset
 REF_POS = SIGNALS["reference.position"].offset
 REF_VEL = SIGNALS["reference.velocity"].offset
 REF_ACC = SIGNALS["reference.acceleration"].offset

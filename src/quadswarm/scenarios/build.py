@@ -39,7 +39,8 @@ __all__ = ["RunSpec", "Composition", "RunSet", "Batch", "BuildContext", "expand_
 STATE_ORDER = ("vehicle", "coordinate", "position", "attitude", "actuate")
 #: record channels the engine exposes from the plan signals (every composition)
 PLAN_CHANNELS = {"reference_position": "plan.position", "reference_velocity": "plan.velocity",
-                 "formation_reference": "plan.offset", "leader_velocity": "plan.leader_velocity"}
+                 "formation_reference": "plan.offset", "leader_velocity": "plan.leader_velocity",
+                 "wind": "plan.wind"}
 
 
 def range_label(a: float, b: float) -> str:
@@ -293,9 +294,18 @@ class RunSet:
     simulation: Any                # the group's simulation settings (shared)
     network: Any = None            # the group's network section (shared but for the seed), quadswarm.network
     network_seeds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))   # (R,) per-run seeds
+    wind_config: Any = None        # the group's wind section (turbulence shared but for the seed), quadswarm.wind
+    wind: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))                  # (R, 3) constant wind, m/s
+    turbulence_seeds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # (R,)
 
     #: array fields with one entry per run (see :meth:`subset`)
-    PER_RUN = ("yaw", "x0", "limits", "run_index", "network_seeds")
+    PER_RUN = ("yaw", "x0", "limits", "run_index", "network_seeds", "wind", "turbulence_seeds")
+
+    @property
+    def turbulence_row(self) -> np.ndarray:
+        """The Dryden filters of the group (:func:`quadswarm.wind.turbulence_row`; off without turbulence)."""
+        from ..wind import turbulence_row
+        return turbulence_row(self.wind_config, self.simulation.dt)
 
     @property
     def network_row(self) -> np.ndarray:
@@ -366,7 +376,10 @@ def _group_key(r, comp: Composition) -> str:
                        "formation": {k: v for k, v in r.formation.model_dump(mode="json").items()
                                      if k in ("offsets", "transition")},
                        "plan": _plan_key(r), "simulation": sim,
-                       "network": (None if r.network is None else r.network.model_dump(mode="json", exclude={"seed"}))},
+                       "network": (None if r.network is None else r.network.model_dump(mode="json", exclude={"seed"})),
+                       # turbulence: its filters depend on the mean wind (airspeed); a constant wind alone is per run
+                       "wind": (None if r.wind is None or r.wind.turbulence is None
+                                else r.wind.model_dump(mode="json", exclude={"turbulence": {"seed"}}))},
                       sort_keys=True)
 
 
@@ -451,7 +464,10 @@ def _group(runs: list[tuple[int, RunSpec]], comp: Composition, plan: LeaderPlan,
     labels = {k: np.array([sp.labels.get(k, "") for _, sp in runs]) for k in label_names}
     labels["draw"] = np.array([sp.draw for _, sp in runs], dtype=np.int64)
     seeds = np.array([_network_seed(sp) for _, sp in runs], dtype=np.int64)
-    return RunSet(network=r0.network, network_seeds=seeds,
+    wind = np.array([(0.0, 0.0, 0.0) if sp.scenario.wind is None else sp.scenario.wind.velocity for _, sp in runs],
+                    dtype=float).reshape(len(runs), 3)
+    tseeds = np.array([_turbulence_seed(sp) for _, sp in runs], dtype=np.int64)
+    return RunSet(network=r0.network, network_seeds=seeds, wind_config=r0.wind, wind=wind, turbulence_seeds=tseeds,
                   scenario=scenario, composition=comp, topology=topo, plan=plan, h_breaks=hb, h_coeffs=hc,
                   yaw=np.stack(yaw), x0=np.stack(x0), params=rows, limits=np.stack(lim), labels_=labels,
                   runs=tuple(sp for _, sp in runs), run_index=np.array([k for k, _ in runs], dtype=np.int64),
@@ -465,6 +481,15 @@ def _network_seed(spec: RunSpec) -> int:
         return 0
     draw = 0 if spec.seed is None else int(spec.seed) + 1
     return int((net.seed * 0x9E3779B97F4A7C15 + draw) % (2**62))
+
+
+def _turbulence_seed(spec: RunSpec) -> int:
+    """A run's turbulence seed: the section's, mixed with the run's draw seed."""
+    w = spec.scenario.wind
+    if w is None or w.turbulence is None:
+        return 0
+    draw = 0 if spec.seed is None else int(spec.seed) + 1
+    return int((w.turbulence.seed * 0xBF58476D1CE4E5B9 + draw) % (2**62))
 
 
 def record_period(sim) -> float:

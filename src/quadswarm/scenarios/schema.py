@@ -12,6 +12,7 @@
     initial        follower positions (explicit, or from an initial range)
     coordination   {protocol: fixed-time | finite-time | linear | none | <registered>, ...}
     network        optional: delay, jitter, loss (Bernoulli, Gilbert-Elliott), message rate, range (quadswarm.network)
+    wind           optional: constant wind and Dryden turbulence (quadswarm.wind)
     position_law   {law: pid | distributed-formation | se3-tracking | <registered>, ...}
     attitude_law   {law: euler-pid | se3 | <registered>, ...}
     simulation     dt, duration, rates, recording, controller mode, backend, divergence limits
@@ -34,6 +35,7 @@ from ..components import DISCRIMINATORS, SECTIONS, components, registry_version
 from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict, Vec2, Vec3
 from ..network import NetworkConfig
 from ..planning.components import ForestConfig
+from ..wind import WindConfig
 
 __all__ = ["scenario_model", "TopologyConfig", "FormationConfig", "InitialConfig", "SimulationConfig",
            "BatchBlock", "BatchAxis", "MetricsConfig", "CertificateConfig", "ScenarioBase"]
@@ -235,6 +237,7 @@ _COMMON: dict[str, Any] = {
     "obstacles": (ForestConfig | None, None),
     "initial": (InitialConfig, ...),
     "network": (NetworkConfig | None, None),
+    "wind": (WindConfig | None, None),
     "simulation": (SimulationConfig, SimulationConfig()),
     "batch": (list[BatchBlock] | None, None),
     "metrics": (MetricsConfig, MetricsConfig()),
@@ -243,7 +246,7 @@ _COMMON: dict[str, Any] = {
 #: the order of the sections in a scenario file
 SECTION_ORDER = ("name", "description", "category", "reproduces", "vehicle", "actuation", "topology", "leader",
                  "formation", "obstacles", "initial", "coordination", "position_law", "attitude_law", "network",
-                 "simulation", "batch", "metrics", "certificates")
+                 "wind", "simulation", "batch", "metrics", "certificates")
 
 
 _CACHE: dict[str, Any] = {"version": -1, "model": None}

@@ -48,6 +48,7 @@ from ..signals import (
     PLAN_OFF_ACC,
     PLAN_OFF_VEL,
     PLAN_POS,
+    PLAN_WIND,
     PLAN_YAW,
     PLAN_YAW_TRIG,
 )
@@ -70,12 +71,15 @@ def work_size(n_agents: int) -> int:
     return N_WORK_TOTAL
 
 
-def yaw_rows(yaw: np.ndarray) -> np.ndarray:
-    """``yaw (..., 3)`` (psi rad, psi' rad/s, psi'' rad/s^2) -> ``(..., 5)`` with ``cos psi, sin psi`` appended,
-    the yaw rows :func:`plan_row` reads (``math.cos``/``math.sin``: the libm the compiled laws would call)."""
+def yaw_rows(yaw: np.ndarray, wind: np.ndarray | None = None) -> np.ndarray:
+    """``yaw (..., 3)`` (psi rad, psi' rad/s, psi'' rad/s^2) -> the static plan rows ``(..., 8)`` that
+    :func:`plan_row` reads: psi, its two derivatives, ``cos psi, sin psi`` (``math.cos``/``math.sin``: the libm
+    the compiled laws would call) and the constant wind ``wind (..., 3)`` (m/s; default 0)."""
     yaw = np.asarray(yaw, dtype=float)
     trig = np.array([[math.cos(v), math.sin(v)] for v in yaw[..., 0].ravel()]).reshape(yaw.shape[:-1] + (2,))
-    return np.ascontiguousarray(np.concatenate([yaw, trig], axis=-1))
+    w = np.zeros(yaw.shape[:-1] + (3,)) if wind is None else np.broadcast_to(np.asarray(wind, float),
+                                                                                yaw.shape[:-1] + (3,))
+    return np.ascontiguousarray(np.concatenate([yaw, trig, w], axis=-1))
 
 
 @njit
@@ -96,7 +100,7 @@ def _noop_check(i, x, par, lim):
 @njit
 def plan_row(t, row, i, lead, h_b, h_c, yaw_r, h):
     """Write agent ``i``'s plan signals into the bus row ``row`` (``lead (5, 3)`` already evaluated;
-    ``yaw_r (N+1, 5)``: psi, its two derivatives, cos psi, sin psi)."""
+    ``yaw_r (N+1, 8)``: psi, its two derivatives, cos psi, sin psi, the constant wind)."""
     pp_eval(h_b, h_c[i], t, 4, h)
     for d in range(5):
         for k in range(3):
@@ -110,6 +114,8 @@ def plan_row(t, row, i, lead, h_b, h_c, yaw_r, h):
         row[PLAN_LEAD_ACC + k] = lead[2, k]
     row[PLAN_YAW_TRIG] = yaw_r[i, 3]
     row[PLAN_YAW_TRIG + 1] = yaw_r[i, 4]
+    for k in range(3):
+        row[PLAN_WIND + k] = yaw_r[i, 5 + k]
 
 
 # slots, bound per composition (see module docstring)

@@ -334,7 +334,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
               status, status_time, status_agent):
     """Advance every run from global step s0 to s1 (the engine's integrator contract, quadswarm.sim.engine)."""
     (lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim, gptr, gruns, HT,
-     NET, seeds, ns_all, pcol_arr, pcol_row) = model
+     NET, seeds, ns_all, pcol_arr, pcol_row, TB, tseeds, gust_all) = model
+    turb = TB[T_ON_TURB] > 0.5
     net = NET[NT_ON] > 0.5
     same = NET[NT_SAME] > 0.5
     W_NS = ns_all.shape[2]
@@ -387,12 +388,22 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         rxo0 = 0
         AG = np.zeros(n, dtype=np.int64)
         SEED = np.zeros(n, dtype=np.int64)
+        GS = np.zeros(6 * n)
+        WIND0 = np.zeros(3 * n)
+        TSEED = np.zeros(n, dtype=np.int64)
+        if turb:
+            pack(GS, gust_all, runs, m, n1, n, 6)
+            network_lanes(runs, tseeds, m, n1, AG, TSEED)
         if net:
             pack(NS, ns_all, runs, m, n1, n, W_NS)
             rx0, rxo0 = net_offsets(NET, n_slots, N_PAIR_IN)
             network_lanes(runs, seeds, m, n1, AG, SEED)
         pack(Z, x, runs, m, n1, n, S)
         plan_static(yaw, runs, m, n1, n, PL)
+        if turb:                      # the constant wind, to which each step's gust is added
+            for a in range(3):
+                for q in range(nl):
+                    WIND0[a * n + q] = PL[(PLAN_WIND + a) * n + q]
         pack(HELD, held_all, runs, m, n1, n, N_HELD)
         for k in range(m):
             LEADF[k * n1] = 1.0
@@ -412,6 +423,10 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t
+            if turb:
+                if s == 0:
+                    turbulence_init(GS, nl, n, AG, TSEED, TB)
+                turbulence_step(s, PL, GS, nl, n, AG, TSEED, TB, WIND0, PLAN_WIND)
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, recording)
             if net:
                 if s == 0:
@@ -463,6 +478,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         unpack(HELD, held_all, runs, m, n1, n, N_HELD)
         if net:
             unpack(NS, ns_all, runs, m, n1, n, W_NS)
+        if turb:
+            unpack(GS, gust_all, runs, m, n1, n, 6)
 
 
 
@@ -589,6 +606,8 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             "from quadswarm.sim.lane_support import N_PLAN, pack, plan_lanes, plan_static, record_group, unpack",
             "from quadswarm.sim.engine import control_modes",
             "from quadswarm.network import NT_ON, NT_SAME, net_offsets, network_init, network_lanes, network_step",
+            "from quadswarm.wind import T_ON as T_ON_TURB, turbulence_init, turbulence_step",
+            "from quadswarm.signals import PLAN_WIND",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
             f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"N_STATE = {comp.n_state}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",

@@ -27,6 +27,7 @@ from ..signals import (
     PLAN_OFF_ACC,
     PLAN_OFF_VEL,
     PLAN_POS,
+    PLAN_WIND,
     PLAN_YAW,
     PLAN_YAW_TRIG,
     SIGNALS,
@@ -58,7 +59,8 @@ def row_length(lanes: int) -> int:
 
 @njit
 def plan_static(yaw, runs, m, n1, n, PL):
-    """The plan rows that do not change in time (the yaw reference and its cosine and sine), once per group."""
+    """The plan rows that do not change in time (the yaw reference, its cosine and sine, the constant wind),
+    once per group (:func:`quadswarm.sim.composed.yaw_rows`)."""
     for k in range(m):
         r = runs[k]
         for i in range(n1):
@@ -67,6 +69,8 @@ def plan_static(yaw, runs, m, n1, n, PL):
                 PL[(PLAN_YAW + a) * n + q] = yaw[r, i, a]
             PL[PLAN_YAW_TRIG * n + q] = yaw[r, i, 3]
             PL[(PLAN_YAW_TRIG + 1) * n + q] = yaw[r, i, 4]
+            for a in range(3):
+                PL[(PLAN_WIND + a) * n + q] = yaw[r, i, 5 + a]
 
 
 @njit

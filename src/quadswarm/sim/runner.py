@@ -169,6 +169,11 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         bar = tqdm(total=n_total, unit="step", desc=f"{name} ({n_runs} runs)", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
     netm = None
+    if rs.turbulence_row[-1] > 0.5 and kernel != "generated":
+        raise ConfigError("wind.turbulence", "turbulence runs on the generated backend only (simulation.backend: "
+                          "auto, controller: continuous)")
+    if kernel == "sampled" and np.any(rs.wind != 0.0):
+        raise ConfigError("wind.velocity", "the sampled paper-000 kernel has no wind; use controller: continuous")
     if rs.network_row[0] > 0.5 and kernel != "generated":
         raise ConfigError("network", "an imperfect network runs on the generated backend only (simulation.backend: "
                           "auto, controller: continuous)")
@@ -193,7 +198,9 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row)
                 ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
                 netm = _network_model(rs)
-                model = _composed_model(rs) + (gptr, gruns, ht) + netm
+                gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
+                model = (_composed_model(rs) + (gptr, gruns, ht) + netm
+                         + (rs.turbulence_row, rs.turbulence_seeds, gust))
                 n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
             else:
                 from ..signals import N_BUS
@@ -226,7 +233,8 @@ def _composed_model(rs) -> tuple:
     p = rs.params
     c = np.ascontiguousarray
     from .composed import yaw_rows
-    return (rs.leader.breaks, rs.leader.coeffs, c(rs.h_breaks), c(rs.h_coeffs), yaw_rows(rs.yaw), indptr, indices,
+    wind = rs.wind[:, None, :] if rs.wind.shape[0] == rs.n_runs else None
+    return (rs.leader.breaks, rs.leader.coeffs, c(rs.h_breaks), c(rs.h_coeffs), yaw_rows(rs.yaw, wind), indptr, indices,
             weights, c(p["coordinate"]), c(p["position"]), c(p["attitude"]), c(p["actuate"]), c(p["vehicle"]), lay,
             c(rs.limits))
 
@@ -255,6 +263,10 @@ def _add_derived(ds: xr.Dataset, rs, derived: set[str]) -> xr.Dataset:
         h = np.broadcast_to(rs.h_coeffs[:, 0, :, 0], (ds.sizes["time"], rs.n_runs, rs.n_agents, 3))
         ds["formation_reference"] = (("time", "run", "agent", "axis"), h.astype(float).copy())
         ds["formation_reference"].attrs["units"] = "m"
+    if "wind" in derived:                                              # the sampled kernel: no wind (refused)
+        w = np.broadcast_to(rs.wind[None, :, None, :], (ds.sizes["time"], rs.n_runs, rs.n_agents, 3))
+        ds["wind"] = (("time", "run", "agent", "axis"), w.astype(float).copy())
+        ds["wind"].attrs["units"] = "m/s"
     if "reference_velocity" in derived:
         t = ds.time.values
         v = rs.leader(t, order=1)[1]                                   # (T, 3): constant offsets add nothing

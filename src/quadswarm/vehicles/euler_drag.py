@@ -56,7 +56,17 @@ class EulerDragParams:
 
 @njit_inline
 def derivative_t(x, u, tau, vp):
+    """Right-hand side of eqs. (3)-(4) in still air: :func:`derivative_air_t` with zero wind."""
+    return derivative_air_t(x, u, tau, (0.0, 0.0, 0.0), vp)
+
+
+@njit_inline
+def derivative_air_t(x, u, tau, wind, vp):
     """Right-hand side of eqs. (3)-(4) for one vehicle (lane form, branch-free, inlinable).
+
+    The translational drag of (3) acts on the velocity relative to the air, ``K_i (v_i - w_i)``, with
+    ``wind`` the wind velocity (m/s, 3; docs/robustness.md); in still air this is the paper's ``K_i v_i``
+    exactly (``v - 0.0 = v``).
 
     Parameters
     ----------
@@ -84,9 +94,9 @@ def derivative_t(x, u, tau, vp):
     um = u / m
     return (x[3], x[4], x[5],
             # eq. (3): thrust along the third column of R (eq. 1), linear drag
-            um * (cph * sth * cps + sph * sps) - vp[V_K1] / m * x[3],
-            um * (cph * sth * sps - sph * cps) - vp[V_K2] / m * x[4],
-            um * cph * cth - vp[V_G] - vp[V_K3] / m * x[5],
+            um * (cph * sth * cps + sph * sps) - vp[V_K1] / m * (x[3] - wind[0]),
+            um * (cph * sth * sps - sph * cps) - vp[V_K2] / m * (x[4] - wind[1]),
+            um * cph * cth - vp[V_G] - vp[V_K3] / m * (x[5] - wind[2]),
             dphi, dtheta, dpsi,
             # eq. (4)
             (iy - iz) / ix * dtheta * dpsi - vp[V_K4] * l_arm / ix * dphi + l_arm / ix * tau[0],

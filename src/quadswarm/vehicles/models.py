@@ -35,6 +35,7 @@ from ..signals import (
     PLAN_POS,
     PLAN_SNAP,
     PLAN_VEL,
+    PLAN_WIND,
     PLAN_YAW,
     PLAN_YAW_TRIG,
 )
@@ -74,6 +75,9 @@ class RigidBodyVehicle(Strict):
     inertia: list[FiniteFloat] | list[list[FiniteFloat]] = [2.64e-3, 2.64e-3, 4.96e-3]  # diag or 3x3, kg m^2
     arm_length: PositiveFloat = 0.2                             # d, m
     drag: bool = False
+    # parasitic drag c_Dx, c_Dy, c_Dz along the body axes, N / (m/s)^2 (RotorPy's multirotor model): the force
+    # R (-|u| diag(c_D) R^T u) on the air-relative velocity u = v - wind (docs/robustness.md)
+    parasitic_drag: tuple[NonNegFloat, NonNegFloat, NonNegFloat] = (0.0, 0.0, 0.0)
     floor: bool = False
     profile: str | None = None        # the named parameter set the fields started from (vehicles/profiles.py)
 
@@ -120,7 +124,8 @@ def rigid_body_params(s) -> B.RigidBodyParams:
     att = s.attitude_law
     yaw = YAW_MELLINGER if getattr(att, "yaw_rate_mode", "exact") == "mellinger" else YAW_EXACT
     return B.RigidBodyParams(mass=v.mass, g=v.g, inertia=tuple(map(tuple, inertia_matrix(v))), drag=v.drag,
-                             floor=v.floor, motors=motors, rotor=rotor, yaw_mode=yaw)
+                             floor=v.floor, motors=motors, rotor=rotor, yaw_mode=yaw,
+                             parasitic_drag=tuple(v.parasitic_drag))
 
 
 # --------------------------------------------------------------------------- euler-drag
@@ -128,15 +133,16 @@ def rigid_body_params(s) -> B.RigidBodyParams:
 def euler_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     """Eqs. (3)-(4) under ``actuator.thrust`` (N) and ``actuator.torque`` (eq. (4) units): :func:`euler_lane_t`."""
     si = sg[i]
-    d = euler_lane_t(x[i], si[ACT_THRUST], si[ACT_TORQUE:ACT_TORQUE + 3], par)
+    d = euler_lane_t(x[i], si[ACT_THRUST], si[ACT_TORQUE:ACT_TORQUE + 3], si[PLAN_WIND:PLAN_WIND + 3], par)
     for k in range(12):
         dx[i, k] = d[k]
 
 
 @njit_inline
-def euler_lane_t(x, ft, tq, ep):
-    """Eqs. (3)-(4) of one vehicle (lane form): :func:`quadswarm.vehicles.euler_drag.derivative_t`."""
-    return E.derivative_t(x, ft, tq, ep)
+def euler_lane_t(x, ft, tq, wind, ep):
+    """Eqs. (3)-(4) of one vehicle in the wind ``plan.wind`` (lane form):
+    :func:`quadswarm.vehicles.euler_drag.derivative_air_t`."""
+    return E.derivative_air_t(x, ft, tq, wind, ep)
 
 
 @njit_inline
@@ -175,13 +181,14 @@ def rigid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     """Eq. (3) under the body wrench ``actuator.thrust`` (N), ``actuator.torque`` (N m)."""
     si = sg[i]
     B.body_derivative(x[i], si[ACT_THRUST], si[ACT_TORQUE], si[ACT_TORQUE + 1], si[ACT_TORQUE + 2], par[B.B_ARM], par,
-                      dx[i])
+                      dx[i], (si[PLAN_WIND], si[PLAN_WIND + 1], si[PLAN_WIND + 2]))
 
 
 @njit_inline
-def rigid_lane_t(x, ft, tq, bp):
-    """Eq. (3) of one vehicle under the body wrench (lane form): the 18 derivatives of p, v, R, omega."""
-    return B.body_derivative_t(x, ft, tq[0], tq[1], tq[2], bp[B.B_ARM], bp)
+def rigid_lane_t(x, ft, tq, wind, bp):
+    """Eq. (3) of one vehicle under the body wrench in the wind ``plan.wind`` (lane form): the 18 derivatives
+    of p, v, R, omega (:func:`quadswarm.vehicles.rigid_body.body_derivative_air_t`)."""
+    return B.body_derivative_air_t(x, ft, tq[0], tq[1], tq[2], wind, bp[B.B_ARM], bp)
 
 
 @njit_inline
@@ -248,23 +255,23 @@ def _rigid_init(cfg, ctx, x0: np.ndarray) -> None:
 
 register(Component(
     stage="vehicle", name="euler-drag", config=EulerDragVehicle, row=lambda cfg, ctx: euler_drag_params(cfg).row(),
-    fn=euler_lane, reads=("actuator.thrust", "actuator.torque"),
+    fn=euler_lane, reads=("actuator.thrust", "actuator.torque", "plan.wind"),
     state=(StateBlock("position", 3, "m"), StateBlock("velocity", 3, "m/s"), StateBlock("attitude", 3, "rad"),
            StateBlock("attitude_rate", 3, "rad/s")),
     provides=("euler", "euler-torque"), equations="paper 000 eqs. (3)-(4)", prescribe=euler_prescribe,
     post=no_post, check=euler_check,
-    lane=LaneLaw(fn=euler_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "par"), outputs=("dstate",),
-                 check=euler_check_t),
+    lane=LaneLaw(fn=euler_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "plan.wind", "par"),
+                 outputs=("dstate",), check=euler_check_t),
     axis_labels={"attitude": ("roll phi", "pitch theta", "yaw psi"),
                  "attitude_rate": ("phi_dot", "theta_dot", "psi_dot")}))
 
 register(Component(
     stage="vehicle", name="rigid-body", config=RigidBodyVehicle,
     row=lambda cfg, ctx: rigid_body_params(ctx.scenario).row(), fn=rigid_lane,
-    reads=("actuator.thrust", "actuator.torque"),
+    reads=("actuator.thrust", "actuator.torque", "plan.wind"),
     state=(StateBlock("position", 3, "m"), StateBlock("velocity", 3, "m/s"),
            StateBlock("rotation", 9, "1 (body to world)"), StateBlock("angular_velocity", 3, "rad/s")),
     provides=("rotation", "wrench"), equations="paper 002 eq. (3)", init=_rigid_init, prescribe=rigid_prescribe,
     post=rigid_post, check=rigid_check,
-    lane=LaneLaw(fn=rigid_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "par"), outputs=("dstate",),
-                 post=rigid_post_t, check=rigid_check_t)))
+    lane=LaneLaw(fn=rigid_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "plan.wind", "par"),
+                 outputs=("dstate",), post=rigid_post_t, check=rigid_check_t)))

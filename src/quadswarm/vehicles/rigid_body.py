@@ -39,7 +39,8 @@ B_FLOOR = 21  # 1.0: floor at z = 0
 B_MOTORS = 22  # 1.0: rotor model on
 B_ARM = 23    # arm length d, m (the drag option's reference length)
 B_YAW_MODE = 24  # yaw-rate formula of a prescribed (flat) agent's feed-forward (control.flatness YAW_*)
-N_BODY = 25
+B_CD = 25     # 3 entries: parasitic drag coefficients c_Dx, c_Dy, c_Dz (body axes), N / (m/s)^2
+N_BODY = 28
 
 
 @dataclass(frozen=True)
@@ -54,13 +55,14 @@ class RigidBodyParams:
     motors: bool = True
     rotor: RotorParams = RotorParams()
     yaw_mode: int = 0                                             # control.flatness.YAW_EXACT
+    parasitic_drag: tuple[float, float, float] = (0.0, 0.0, 0.0)  # c_D per body axis, N / (m/s)^2
 
     def row(self) -> np.ndarray:
         """Body parameter row, shape ``(N_BODY,)``."""
         j = np.asarray(self.inertia, float)
         return np.concatenate([[self.mass, self.g], j.ravel(), np.linalg.inv(j).ravel(),
                                [float(self.drag), float(self.floor), float(self.motors), self.rotor.arm_length,
-                                float(self.yaw_mode)]])
+                                float(self.yaw_mode)], np.asarray(self.parasitic_drag, float)])
 
 
 @njit
@@ -73,7 +75,17 @@ def body_wrench(x, f, mx, my, mz, bp, rp):
 
 @njit_inline
 def body_derivative_t(x, ft, tx, ty, tz, d, bp):
+    """Eq. (3) in still air: :func:`body_derivative_air_t` with zero wind."""
+    return body_derivative_air_t(x, ft, tx, ty, tz, (0.0, 0.0, 0.0), d, bp)
+
+
+@njit_inline
+def body_derivative_air_t(x, ft, tx, ty, tz, wind, d, bp):
     """Eq. (3) for one vehicle under the body wrench ``(ft, tx, ty, tz)`` (N, N m), as a tuple.
+
+    Drag acts on the velocity relative to the air ``u = v - wind`` (``wind`` m/s, 3; docs/robustness.md):
+    the optional sphere drag ``-0.1 pi d^2 |u| u`` (``drag``) and the parasitic drag of RotorPy's multirotor,
+    ``R (-|u| diag(c_D) R^T u)`` (``B_CD``; 0 by default, when it adds exact zeros).
 
     Parameters
     ----------
@@ -94,20 +106,28 @@ def body_derivative_t(x, ft, tx, ty, tz, d, bp):
     m = bp[B_MASS]
     a = ft / m
     vx, vy, vz = x[3], x[4], x[5]
+    ux, uy, uz = vx - wind[0], vy - wind[1], vz - wind[2]
+    r00, r01, r02 = x[S_ROT], x[S_ROT + 1], x[S_ROT + 2]
+    r10, r11, r12 = x[S_ROT + 3], x[S_ROT + 4], x[S_ROT + 5]
+    r20, r21, r22 = x[S_ROT + 6], x[S_ROT + 7], x[S_ROT + 8]
     # thrust along z_B = third column of R
     ax = a * x[S_ROT + 2]
     ay = a * x[S_ROT + 5]
     az = a * x[S_ROT + 8] - bp[B_G]
-    sp = math.sqrt(vx * vx + vy * vy + vz * vz)
+    sp = math.sqrt(ux * ux + uy * uy + uz * uz)
     k = (-0.1 * math.pi * d * d * sp / m) if bp[B_DRAG] != 0.0 else 0.0
-    ax = ax + k * vx if bp[B_DRAG] != 0.0 else ax
-    ay = ay + k * vy if bp[B_DRAG] != 0.0 else ay
-    az = az + k * vz if bp[B_DRAG] != 0.0 else az
+    ax = ax + k * ux if bp[B_DRAG] != 0.0 else ax
+    ay = ay + k * uy if bp[B_DRAG] != 0.0 else ay
+    az = az + k * uz if bp[B_DRAG] != 0.0 else az
+    # parasitic drag in body axes: D_b = -|u| diag(c_D) R^T u, acting as R D_b
+    q0 = -sp * bp[B_CD] * (r00 * ux + r10 * uy + r20 * uz) / m
+    q1 = -sp * bp[B_CD + 1] * (r01 * ux + r11 * uy + r21 * uz) / m
+    q2 = -sp * bp[B_CD + 2] * (r02 * ux + r12 * uy + r22 * uz) / m
+    ax = ax + (r00 * q0 + r01 * q1 + r02 * q2)
+    ay = ay + (r10 * q0 + r11 * q1 + r12 * q2)
+    az = az + (r20 * q0 + r21 * q1 + r22 * q2)
     wx, wy, wz = x[S_OMEGA], x[S_OMEGA + 1], x[S_OMEGA + 2]
     # R_dot = R hat(omega)
-    r00, r01, r02 = x[S_ROT], x[S_ROT + 1], x[S_ROT + 2]
-    r10, r11, r12 = x[S_ROT + 3], x[S_ROT + 4], x[S_ROT + 5]
-    r20, r21, r22 = x[S_ROT + 6], x[S_ROT + 7], x[S_ROT + 8]
     # J omega_dot = M - omega x J omega
     j = bp
     jw0 = j[B_J] * wx + j[B_J + 1] * wy + j[B_J + 2] * wz
@@ -127,9 +147,9 @@ def body_derivative_t(x, ft, tx, ty, tz, d, bp):
 
 
 @njit
-def body_derivative(x, ft, tx, ty, tz, d, bp, out):
-    """:func:`body_derivative_t` written into ``out[0:18]`` (the reference engine's row form)."""
-    dx = body_derivative_t(x, ft, tx, ty, tz, d, bp)
+def body_derivative(x, ft, tx, ty, tz, d, bp, out, wind=(0.0, 0.0, 0.0)):
+    """:func:`body_derivative_air_t` written into ``out[0:18]`` (the reference engine's row form)."""
+    dx = body_derivative_air_t(x, ft, tx, ty, tz, wind, d, bp)
     for k in range(18):
         out[k] = dx[k]
 
