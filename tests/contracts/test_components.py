@@ -162,10 +162,13 @@ def test_a_component_that_writes_a_plan_signal_is_refused():
     assert "rogue-plan-writer" not in components("position")
 
 
-def test_yaw_rows_append_the_cosine_and_sine():
+def test_yaw_rows_append_the_cosine_and_sine_and_the_wind():
     yaw = np.array([[[0.3, 0.1, 0.0], [-2.0, 0.0, 0.5]]])
     out = yaw_rows(yaw)
-    assert out.shape == (1, 2, 5)
+    assert out.shape == (1, 2, 8)
     np.testing.assert_array_equal(out[..., :3], yaw)
     np.testing.assert_allclose(out[..., 3], np.cos(yaw[..., 0]), rtol=0, atol=1e-16)
     np.testing.assert_allclose(out[..., 4], np.sin(yaw[..., 0]), rtol=0, atol=1e-16)
+    np.testing.assert_array_equal(out[..., 5:], 0.0)                  # still air
+    w = yaw_rows(yaw, np.array([[[1.0, -2.0, 0.5]]]))
+    np.testing.assert_array_equal(w[..., 5:], np.broadcast_to([1.0, -2.0, 0.5], (1, 2, 3)))

@@ -103,7 +103,7 @@ def adjacent_distance_error(position: xr.DataArray, pairs: Sequence[tuple[int, i
     return np.abs(adjacent_distances(position, pairs).values - d_star).max(axis=-1)
 
 
-def formation_error(position: xr.DataArray, reference: xr.DataArray) -> np.ndarray:
+def formation_error(position: xr.DataArray, reference: xr.DataArray, dropped_at=None) -> np.ndarray:
     """``max_i ||(p_i - p_0) - (ref_i - ref_0)||`` over followers, shape ``(T, R)``, m.
 
     ``ref_i - ref_0 = h_i*`` (``r_i`` of paper 000) is the formation offset of the plan and ``p_0`` the
@@ -113,6 +113,10 @@ def formation_error(position: xr.DataArray, reference: xr.DataArray) -> np.ndarr
     p = position.values
     ref = reference.values
     e = np.linalg.norm((p[:, :, 1:] - p[:, :, :1]) - (ref[:, :, 1:] - ref[:, :, :1]), axis=-1)
+    if dropped_at is not None:        # an agent that dropped out (quadswarm.faults) counts until its drop only
+        t = position.time.values
+        gone = t[:, None, None] >= np.asarray(dropped_at)[None, :, 1:]
+        e = np.where(gone, 0.0, e)
     return e.max(axis=-1)
 
 
@@ -204,6 +208,10 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
             v = ds[k].values[r]
             m[k] = v.item() if hasattr(v, "item") else v
         m["status"] = int(ds.status.values[r])
+        if "connectivity" in ds.attrs:          # phases of the graph (quadswarm.faults): time without a spanning tree
+            import json
+            m["disconnected_s"] = float(sum(p["end_s"] - p["start_s"] for p in json.loads(ds.attrs["connectivity"])
+                                            if p["unreachable"]))
         out.append(m)
     have = set(ds.data_vars)
     late = t >= 5.0
@@ -230,7 +238,8 @@ def run_metrics(ds: xr.Dataset, *, pairs: Sequence[tuple[int, int]] = (), d_star
             for r, m in enumerate(out):
                 m["velocity_consensus_time_s"] = float(tvc[r])
         if "position" in have and "reference_position" in have:
-            fe = formation_error(ds.position, ds.reference_position)
+            fe = formation_error(ds.position, ds.reference_position,
+                                 ds["dropped_at"].values if "dropped_at" in ds else None)
             for eps in epsilons:
                 tf = settle(fe, eps)
                 for r, m in enumerate(out):

@@ -302,6 +302,13 @@ class RunSet:
     PER_RUN = ("yaw", "x0", "limits", "run_index", "network_seeds", "wind", "turbulence_seeds")
 
     @property
+    def phases(self):
+        """The piecewise-constant graph of the group (:func:`quadswarm.faults.phases_of`)."""
+        from ..faults import phases_of
+        r0 = self.runs[0].scenario
+        return phases_of(r0, self.simulation.dt, self.simulation.duration)
+
+    @property
     def turbulence_row(self) -> np.ndarray:
         """The Dryden filters of the group (:func:`quadswarm.wind.turbulence_row`; off without turbulence)."""
         from ..wind import turbulence_row
@@ -377,6 +384,7 @@ def _group_key(r, comp: Composition) -> str:
                                      if k in ("offsets", "transition")},
                        "plan": _plan_key(r), "simulation": sim,
                        "network": (None if r.network is None else r.network.model_dump(mode="json", exclude={"seed"})),
+                       "faults": None if r.faults is None else r.faults.model_dump(mode="json"),
                        # turbulence: its filters depend on the mean wind (airspeed); a constant wind alone is per run
                        "wind": (None if r.wind is None or r.wind.turbulence is None
                                 else r.wind.model_dump(mode="json", exclude={"turbulence": {"seed"}}))},

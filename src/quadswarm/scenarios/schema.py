@@ -13,6 +13,7 @@
     coordination   {protocol: fixed-time | finite-time | linear | none | <registered>, ...}
     network        optional: delay, jitter, loss (Bernoulli, Gilbert-Elliott), message rate, range (quadswarm.network)
     wind           optional: constant wind and Dryden turbulence (quadswarm.wind)
+    faults         optional: agents dropping out in flight, their neighbours re-wired (quadswarm.faults)
     position_law   {law: pid | distributed-formation | se3-tracking | <registered>, ...}
     attitude_law   {law: euler-pid | se3 | <registered>, ...}
     simulation     dt, duration, rates, recording, controller mode, backend, divergence limits
@@ -33,6 +34,7 @@ from pydantic import Field, create_model, field_validator, model_validator
 
 from ..components import DISCRIMINATORS, SECTIONS, components, registry_version
 from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict, Vec2, Vec3
+from ..faults import FaultsConfig, TopologySwitch
 from ..network import NetworkConfig
 from ..planning.components import ForestConfig
 from ..wind import WindConfig
@@ -53,6 +55,7 @@ class TopologyConfig(Strict):
     leader_links: list[list[FiniteFloat]] = []
     directed: bool = False
     require_undirected: bool = True   # the theorems of paper 000 and 002 need an undirected follower graph
+    switches: list[TopologySwitch] = []   # scheduled graph changes in flight (quadswarm.faults)
 
 
 class FormationTransition(Strict):
@@ -238,6 +241,7 @@ _COMMON: dict[str, Any] = {
     "initial": (InitialConfig, ...),
     "network": (NetworkConfig | None, None),
     "wind": (WindConfig | None, None),
+    "faults": (FaultsConfig | None, None),
     "simulation": (SimulationConfig, SimulationConfig()),
     "batch": (list[BatchBlock] | None, None),
     "metrics": (MetricsConfig, MetricsConfig()),
@@ -246,7 +250,7 @@ _COMMON: dict[str, Any] = {
 #: the order of the sections in a scenario file
 SECTION_ORDER = ("name", "description", "category", "reproduces", "vehicle", "actuation", "topology", "leader",
                  "formation", "obstacles", "initial", "coordination", "position_law", "attitude_law", "network",
-                 "wind", "simulation", "batch", "metrics", "certificates")
+                 "wind", "faults", "simulation", "batch", "metrics", "certificates")
 
 
 _CACHE: dict[str, Any] = {"version": -1, "model": None}

@@ -334,7 +334,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
               status, status_time, status_agent):
     """Advance every run from global step s0 to s1 (the engine's integrator contract, quadswarm.sim.engine)."""
     (lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim, gptr, gruns, HT,
-     NET, seeds, ns_all, pcol_arr, pcol_row, TB, tseeds, gust_all) = model
+     NET, seeds, ns_all, pcol_arr, pcol_row, TB, tseeds, gust_all, PH_STEP, PH_W, PH_DROP) = model
     turb = TB[T_ON_TURB] > 0.5
     net = NET[NT_ON] > 0.5
     same = NET[NT_SAME] > 0.5
@@ -380,7 +380,11 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             n_slots = max(n_slots, indptr[i + 1] - indptr[i])
         NBR = np.zeros(max(n_slots, 1) * n, dtype=np.int64)
         NW = np.zeros(max(n_slots, 1) * n)
-        neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW)
+        ph = 0                        # the graph's phase at s0 (quadswarm.faults), its weights in the slots
+        for p in range(PH_STEP.size):
+            if PH_STEP[p] <= s0:
+                ph = p
+        neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
         NS = np.zeros(W_NS * n)
         WEFF = np.zeros(max(n_slots, 1) * n)
         GA = np.empty(max(N_PAIR_IN, 1) * n)
@@ -413,10 +417,15 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if status[runs[k]] != RUNNING:
                 for i in range(n1):
                     LIVE[k * n1 + i] = 0.0
+        drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
         t_plan = np.nan
         h2 = 0.5 * dt
         for s in range(s0, s1):
             t = t0 + s * dt
+            if ph + 1 < PH_STEP.size and s == PH_STEP[ph + 1]:
+                ph += 1
+                neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
+                drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
             m1, m2 = control_modes(s, ctrl_every)
             recording = s % rec_every == 0
             # stage 1
@@ -545,6 +554,16 @@ def neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW):
                 else:
                     NBR[sl * n + q] = q
                     NW[sl * n + q] = 0.0
+
+
+@njit
+def drop_lanes(dropped, m, n1, LIVE, CHECKED):
+    """The lanes of agents that have dropped out (``dropped (N+1,)`` 1.0) stop: not integrated, not checked."""
+    for k in range(m):
+        for i in range(n1):
+            if dropped[i] > 0.5:
+                LIVE[k * n1 + i] = 0.0
+                CHECKED[k * n1 + i] = 0.0
 
 
 @njit

@@ -174,6 +174,10 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                           "auto, controller: continuous)")
     if kernel == "sampled" and np.any(rs.wind != 0.0):
         raise ConfigError("wind.velocity", "the sampled paper-000 kernel has no wind; use controller: continuous")
+    phases = rs.phases
+    if phases.n > 1 and kernel != "generated":
+        raise ConfigError("faults", "topology switches and drop-outs run on the generated backend only "
+                          "(simulation.backend: auto, controller: continuous)")
     if rs.network_row[0] > 0.5 and kernel != "generated":
         raise ConfigError("network", "an imperfect network runs on the generated backend only (simulation.backend: "
                           "auto, controller: continuous)")
@@ -199,8 +203,9 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
                 netm = _network_model(rs)
                 gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
-                model = (_composed_model(rs) + (gptr, gruns, ht) + netm
-                         + (rs.turbulence_row, rs.turbulence_seeds, gust))
+                model = (_composed_model(rs, phases) + (gptr, gruns, ht) + netm
+                         + (rs.turbulence_row, rs.turbulence_seeds, gust, phases.steps, phases.weights,
+                            phases.dropped))
                 n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
             else:
                 from ..signals import N_BUS
@@ -219,6 +224,11 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
     check_recording(rec, layout, rec_every * dt, status, status_time, status_agent)
     classify_runs(rec, layout, rec_every * dt, rs, status, status_time, status_agent)
     ds = _to_dataset(rs, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent, kernel)
+    if phases.n > 1:
+        from ..faults import drop_times
+        ds["dropped_at"] = (("run", "agent"), np.stack([drop_times(sp.scenario) for sp in rs.runs]))
+        ds["dropped_at"].attrs["units"] = "s"
+        ds.attrs["connectivity"] = phases.connectivity_json()
     if netm is not None and netm[0][0] > 0.5:
         # packets sent to each agent on its links, and the ones its law used (not: lost or overtaken; quadswarm.network)
         ds["packets_sent"] = (("run", "agent"), netm[2][:, :, -2].copy())
@@ -226,8 +236,10 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
     return _add_derived(ds, rs, derived)
 
 
-def _composed_model(rs) -> tuple:
+def _composed_model(rs, phases=None) -> tuple:
     indptr, indices, weights = rs.topology.csr()
+    if phases is not None and phases.n > 1:          # the union of the phases' links (quadswarm.faults)
+        indptr, indices, weights = phases.indptr, phases.indices, np.ascontiguousarray(phases.weights[0])
     off = rs.composition.offsets
     lay = np.array([off["coordinate"], off["position"], off["attitude"], off["actuate"]], dtype=np.int64)
     p = rs.params
@@ -246,7 +258,8 @@ def _network_model(rs) -> tuple:
     cols = _pair_columns(rs.composition)
     arr = np.array([0 if a == "XS" else 1 for a, _ in cols], dtype=np.int64)
     rows = np.array([r for _, r in cols], dtype=np.int64)
-    indptr = rs.topology.csr()[0]
+    ph = rs.phases
+    indptr = ph.indptr if ph.n > 1 else rs.topology.csr()[0]
     n_slots = int(np.diff(indptr).max()) if indptr.size > 1 else 0
     row = rs.network_row
     if row[0] > 0.5 and not cols:

@@ -1,0 +1,166 @@
+"""Faults and topology changes in flight: scheduled graph switches and agents that drop out.
+
+The communication graph of a run is piecewise constant in time (docs/robustness.md):
+
+* ``topology.switches`` -- from ``at_s`` on, the follower edges and leader links are the ones given;
+* ``faults.dropouts`` -- at ``at_s`` follower ``agent`` leaves the formation: its lane stops (its state
+  is frozen where it is: it neither moves, nor sends, nor receives, and is no longer checked), every link
+  to or from it is cut, and with ``faults.rewire: auto`` its neighbours take over its links: every two of
+  its follower neighbours are linked (weight the larger of their weights to it) and, if it heard the
+  leader, each of its neighbours that did not hears the leader (weight its own leader weight); with
+  ``none`` nothing replaces them.  The formation metrics leave a dropped agent out from its drop on
+  (it stays in the distance metrics: a hovering obstacle).
+
+Each interval of constant graph is a *phase*.  The kernel runs on the union of the phases' links (its
+neighbour slots) and switches each phase's weights in at the phase's first step.  The theorems' graph
+condition (every active follower reachable from the leader) is checked for every phase; a phase that
+fails it is reported as lost connectivity (the result's ``connectivity`` attribute and the metric
+``disconnected_s``), not refused.  Only the generated backend runs more than one phase.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from typing import Annotated, Literal
+
+import numpy as np
+from pydantic import Field
+
+from .config import FiniteFloat, NonNegFloat, Strict
+from .errors import ConfigError
+from .graph import Topology
+
+__all__ = ["TopologySwitch", "Dropout", "FaultsConfig", "Phases", "phases_of"]
+
+
+class TopologySwitch(Strict):
+    """The graph from ``at_s`` on: follower ``edges`` and ``leader_links`` (as in ``topology``)."""
+
+    at_s: Annotated[float, Field(gt=0, allow_inf_nan=False)]
+    edges: list[list[FiniteFloat]] = []
+    leader_links: list[list[FiniteFloat]] = []
+
+
+class Dropout(Strict):
+    """Follower ``agent`` (1..N) leaves the formation at ``at_s``."""
+
+    agent: Annotated[int, Field(ge=1)]
+    at_s: NonNegFloat
+
+
+class FaultsConfig(Strict):
+    """Agents that drop out in flight, and how their neighbours re-wire (module docstring)."""
+
+    dropouts: list[Dropout] = []
+    rewire: Literal["auto", "none"] = "auto"
+
+
+@dataclass(frozen=True)
+class Phases:
+    """The piecewise-constant graph of a run set."""
+
+    steps: np.ndarray       # (P,) int64: first step of each phase (0 first)
+    indptr: np.ndarray      # (N+2,) int64: the union graph's CSR rows
+    indices: np.ndarray     # (nnz,) int64
+    weights: np.ndarray     # (P, nnz) float: each phase's weights on the union's links (0: link down)
+    dropped: np.ndarray     # (P, N+1) float: 1.0 where an agent has dropped out in that phase
+    info: list[dict]        # per phase: start_s, end_s, dropped, unreachable
+
+    @property
+    def n(self) -> int:
+        return int(self.steps.size)
+
+    def connectivity_json(self) -> str:
+        return json.dumps(self.info)
+
+    def disconnected_s(self) -> float:
+        """Total time (s) of the phases in which some active follower cannot be reached from the leader."""
+        return float(sum(p["end_s"] - p["start_s"] for p in self.info if p["unreachable"]))
+
+
+def _rewired(a: np.ndarray, d: int) -> np.ndarray:
+    """``a`` (N+1, N+1) with agent ``d``'s links replaced among its neighbours (module docstring)."""
+    a = a.copy()
+    nb = [j for j in range(1, a.shape[0]) if j != d and (a[j, d] > 0 or a[d, j] > 0)]
+    for j in nb:
+        for k in nb:
+            if j != k and a[j, k] == 0.0:
+                a[j, k] = max(a[j, d], a[k, d], a[d, j], a[d, k])
+    if a[d, 0] > 0:
+        for j in nb:
+            if a[j, 0] == 0.0:
+                a[j, 0] = a[d, 0]
+    return a
+
+
+def phases_of(s, dt: float, duration: float) -> Phases:
+    """The phases of scenario ``s`` (its topology, ``topology.switches`` and ``faults``), on steps of ``dt``."""
+    t = s.topology
+    n1 = t.followers + 1
+    faults = s.faults
+    events: dict[int, list] = {}
+    for k, sw in enumerate(t.switches):
+        events.setdefault(int(round(sw.at_s / dt)), []).append(("switch", k))
+    for k, dr in enumerate(faults.dropouts if faults is not None else []):
+        if dr.agent > t.followers:
+            raise ConfigError(f"faults.dropouts[{k}].agent", f"must be a follower 1..{t.followers}, got {dr.agent}")
+        events.setdefault(int(round(dr.at_s / dt)), []).append(("drop", k))
+    n_steps = int(round(duration / dt))
+    base = Topology.from_edges(t.followers, t.edges, t.leader_links, directed=t.directed).adjacency
+    graphs = []
+    for k, sw in enumerate(t.switches):
+        try:
+            graphs.append(Topology.from_edges(t.followers, sw.edges, sw.leader_links, directed=t.directed).adjacency)
+        except ConfigError as e:
+            raise ConfigError(f"topology.switches[{k}].{e.field.split('.', 1)[-1]}", e.message) from None
+    starts = [0] + sorted(k for k in events if 0 < k < n_steps)
+    if 0 in events:
+        pass
+    mats, drops, info = [], [], []
+    current = base
+    dropped = np.zeros(n1)
+    for p, k0 in enumerate(starts):
+        for kind, idx in sorted(events.get(k0, []), key=lambda e: e[0] != "switch"):
+            if kind == "switch":
+                current = graphs[idx]
+            else:
+                dropped[faults.dropouts[idx].agent] = 1.0
+        a = current.copy()
+        for d in np.flatnonzero(dropped):
+            if faults.rewire == "auto":
+                a = _rewired(a, int(d))
+            a[int(d), :] = 0.0
+            a[:, int(d)] = 0.0
+        mats.append(a)
+        drops.append(dropped.copy())
+        reach = Topology(a).unreachable_followers()
+        end = starts[p + 1] if p + 1 < len(starts) else n_steps
+        info.append({"start_s": k0 * dt, "end_s": end * dt,
+                     "dropped": [int(d) for d in np.flatnonzero(dropped)],
+                     "unreachable": [i for i in reach if dropped[i] == 0.0]})
+    union = np.zeros((n1, n1), bool)
+    for a in mats:
+        union |= a > 0
+    indptr = [0]
+    indices = []
+    for i in range(n1):
+        js = [j for j in range(n1) if union[i, j]]
+        indices += js
+        indptr.append(len(indices))
+    w = np.array([[a[i, j] for i in range(n1) for j in range(n1) if union[i, j]] for a in mats], float)
+    if w.ndim == 1:
+        w = w.reshape(len(mats), 0)
+    return Phases(steps=np.asarray(starts, np.int64), indptr=np.asarray(indptr, np.int64),
+                  indices=np.asarray(indices, np.int64), weights=np.ascontiguousarray(w),
+                  dropped=np.asarray(drops, float), info=info)
+
+
+def drop_times(s) -> np.ndarray:
+    """``(N+1,)`` drop time of every agent (s; inf: never)."""
+    out = np.full(s.topology.followers + 1, math.inf)
+    if s.faults is not None:
+        for d in s.faults.dropouts:
+            out[d.agent] = min(out[d.agent], d.at_s)
+    return out
