@@ -62,7 +62,6 @@ simulation:
   duration: 35.0
   record_rate_hz: 100.0
   record: [position, velocity, reference_position]
-  record_dtype: float32
 batch:
   - axes:
       - &methods
