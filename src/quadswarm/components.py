@@ -143,6 +143,10 @@ class LaneLaw:
     check
         Vehicle only: ``check(state, par, limits) -> float`` run status code
         (:mod:`quadswarm.sim.status`) after a step.
+    measure
+        Vehicle only: ``measure(state, errors) -> tuple`` the measured own state that the position and
+        attitude laws read (:mod:`quadswarm.sensors`), ``errors`` 9 floats (position, velocity, attitude);
+        zero errors must give the state bit for bit.
     """
 
     fn: Any
@@ -155,6 +159,7 @@ class LaneLaw:
     post: Any = None
     post_inputs: tuple[str, ...] = ("state", "par")
     check: Any = None
+    measure: Any = None
 
 
 @dataclass(frozen=True)

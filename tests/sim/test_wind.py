@@ -117,3 +117,30 @@ def test_bad_wind_is_refused_naming_the_field(over, field):
     with pytest.raises(ConfigError) as e:
         simulate(build_run_set(base(**over)))
     assert e.value.field.startswith(field), e.value.field
+
+
+# ----------------------------------------------------------------------------- sensors (quadswarm.sensors)
+def test_perfect_sensors_are_the_unperturbed_run_and_noise_moves_it():
+    a = simulate(build_run_set(base()))
+    b = simulate(build_run_set(base(sensors={"position_noise_m": 0.0, "seed": 3})))
+    np.testing.assert_array_equal(a.position.values, b.position.values)
+    c = simulate(build_run_set(base(sensors={"position_noise_m": 0.01, "velocity_noise_m_s": 0.01})))
+    assert 1e-4 < np.nanmax(np.abs(c.position.values - a.position.values)) < 0.2
+
+
+def test_a_position_bias_shifts_the_hover_by_minus_the_bias():
+    """A hovering follower whose position sensor reads ``p + b`` settles where its measurement is its
+    target: at ``target - b``.  The biases are drawn per agent, ``N(0, 0.05^2)``; they are recovered from the
+    final positions of two runs, one with the bias and one without, and must be the same for the same seed
+    and differ between agents (independent draws)."""
+    hover = {"leader": {"kind": "hover", "mode": "prescribed", "position": [0.0, 0.0, 1.0]},
+             "simulation.duration": 15.0, "initial.positions": [[0.5, 0.5, 1.0], [-0.5, 0.5, 1.0],
+                                                                [-0.5, -0.5, 1.0], [0.5, -0.5, 1.0]]}
+    a = simulate(build_run_set(base(**hover)))
+    s = base(**hover, sensors={"position_bias_m": 0.05, "seed": 1})
+    b = simulate(build_run_set(s))
+    shift = b.position.values[-1, 0, 1:] - a.position.values[-1, 0, 1:]          # (4, 3) = -bias
+    assert np.abs(shift).max() > 1e-3 and np.abs(shift).max() < 0.25
+    b2 = simulate(build_run_set(s), chunks=5)
+    np.testing.assert_array_equal(b.position.values, b2.position.values)
+    assert len({round(float(v), 9) for v in shift[:, 0]}) == 4

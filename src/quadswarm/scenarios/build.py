@@ -297,9 +297,17 @@ class RunSet:
     wind_config: Any = None        # the group's wind section (turbulence shared but for the seed), quadswarm.wind
     wind: np.ndarray = field(default_factory=lambda: np.zeros((0, 3)))                  # (R, 3) constant wind, m/s
     turbulence_seeds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))  # (R,)
+    sensors: Any = None            # the group's sensors section (shared but for the seed), quadswarm.sensors
+    sensor_seeds: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))      # (R,)
 
     #: array fields with one entry per run (see :meth:`subset`)
-    PER_RUN = ("yaw", "x0", "limits", "run_index", "network_seeds", "wind", "turbulence_seeds")
+    PER_RUN = ("yaw", "x0", "limits", "run_index", "network_seeds", "wind", "turbulence_seeds", "sensor_seeds")
+
+    @property
+    def sensor_row(self) -> np.ndarray:
+        """The sensors of the group (:func:`quadswarm.sensors.sensor_row`; off for perfect sensors)."""
+        from ..sensors import sensor_row
+        return sensor_row(self.sensors)
 
     @property
     def phases(self):
@@ -385,6 +393,7 @@ def _group_key(r, comp: Composition) -> str:
                        "plan": _plan_key(r), "simulation": sim,
                        "network": (None if r.network is None else r.network.model_dump(mode="json", exclude={"seed"})),
                        "faults": None if r.faults is None else r.faults.model_dump(mode="json"),
+                       "sensors": None if r.sensors is None else r.sensors.model_dump(mode="json", exclude={"seed"}),
                        # turbulence: its filters depend on the mean wind (airspeed); a constant wind alone is per run
                        "wind": (None if r.wind is None or r.wind.turbulence is None
                                 else r.wind.model_dump(mode="json", exclude={"turbulence": {"seed"}}))},
@@ -475,7 +484,9 @@ def _group(runs: list[tuple[int, RunSpec]], comp: Composition, plan: LeaderPlan,
     wind = np.array([(0.0, 0.0, 0.0) if sp.scenario.wind is None else sp.scenario.wind.velocity for _, sp in runs],
                     dtype=float).reshape(len(runs), 3)
     tseeds = np.array([_turbulence_seed(sp) for _, sp in runs], dtype=np.int64)
+    sseeds = np.array([_section_seed(sp, "sensors", 0x94D049BB133111EB) for _, sp in runs], dtype=np.int64)
     return RunSet(network=r0.network, network_seeds=seeds, wind_config=r0.wind, wind=wind, turbulence_seeds=tseeds,
+                  sensors=r0.sensors, sensor_seeds=sseeds,
                   scenario=scenario, composition=comp, topology=topo, plan=plan, h_breaks=hb, h_coeffs=hc,
                   yaw=np.stack(yaw), x0=np.stack(x0), params=rows, limits=np.stack(lim), labels_=labels,
                   runs=tuple(sp for _, sp in runs), run_index=np.array([k for k, _ in runs], dtype=np.int64),
@@ -489,6 +500,15 @@ def _network_seed(spec: RunSpec) -> int:
         return 0
     draw = 0 if spec.seed is None else int(spec.seed) + 1
     return int((net.seed * 0x9E3779B97F4A7C15 + draw) % (2**62))
+
+
+def _section_seed(spec: RunSpec, section: str, mult: int) -> int:
+    """A run's seed of a section with a ``seed`` field, mixed with the run's draw seed."""
+    sec = getattr(spec.scenario, section)
+    if sec is None:
+        return 0
+    draw = 0 if spec.seed is None else int(spec.seed) + 1
+    return int((sec.seed * mult + draw) % (2**62))
 
 
 def _turbulence_seed(spec: RunSpec) -> int:

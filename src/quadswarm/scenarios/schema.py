@@ -14,6 +14,7 @@
     network        optional: delay, jitter, loss (Bernoulli, Gilbert-Elliott), message rate, range (quadswarm.network)
     wind           optional: constant wind and Dryden turbulence (quadswarm.wind)
     faults         optional: agents dropping out in flight, their neighbours re-wired (quadswarm.faults)
+    sensors        optional: noise and bias of the state the controllers see (quadswarm.sensors)
     position_law   {law: pid | distributed-formation | se3-tracking | <registered>, ...}
     attitude_law   {law: euler-pid | se3 | <registered>, ...}
     simulation     dt, duration, rates, recording, controller mode, backend, divergence limits
@@ -37,6 +38,7 @@ from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict, Vec2, Vec3
 from ..faults import FaultsConfig, TopologySwitch
 from ..network import NetworkConfig
 from ..planning.components import ForestConfig
+from ..sensors import SensorConfig
 from ..wind import WindConfig
 
 __all__ = ["scenario_model", "TopologyConfig", "FormationConfig", "InitialConfig", "SimulationConfig",
@@ -242,6 +244,7 @@ _COMMON: dict[str, Any] = {
     "network": (NetworkConfig | None, None),
     "wind": (WindConfig | None, None),
     "faults": (FaultsConfig | None, None),
+    "sensors": (SensorConfig | None, None),
     "simulation": (SimulationConfig, SimulationConfig()),
     "batch": (list[BatchBlock] | None, None),
     "metrics": (MetricsConfig, MetricsConfig()),
@@ -250,7 +253,7 @@ _COMMON: dict[str, Any] = {
 #: the order of the sections in a scenario file
 SECTION_ORDER = ("name", "description", "category", "reproduces", "vehicle", "actuation", "topology", "leader",
                  "formation", "obstacles", "initial", "coordination", "position_law", "attitude_law", "network",
-                 "wind", "faults", "simulation", "batch", "metrics", "certificates")
+                 "wind", "faults", "sensors", "simulation", "batch", "metrics", "certificates")
 
 
 _CACHE: dict[str, Any] = {"version": -1, "model": None}

@@ -59,6 +59,8 @@ _ORDER = ("coordinate", "position", "attitude", "actuate", "vehicle")
 #: (1000 agents 1.24-1.55 against 1.68-1.74 M agent-steps/s); compile time is what the test suite pays.
 ONE_COPY = True
 _HELD = ("command.thrust", "command.torque")
+#: the stages whose laws see the measured vehicle state (quadswarm.sensors): the controller's
+_MEASURED = ("position", "attitude")
 
 
 def eligible(comp) -> bool:
@@ -94,6 +96,9 @@ class _Body:
     def value(self, name: str, stage: str) -> str:
         c = self.comp.components[stage]
         if name == "x":
+            if stage in _MEASURED and self.comp.components["vehicle"].lane.measure is not None:
+                nv = self.comp.components["vehicle"].n_state   # the laws see the measured vehicle state
+                return "(" + ", ".join(f"mx{k}" if k < nv else f"x{k}" for k in range(self.S)) + ",)"
             return "(" + ", ".join(f"x{k}" for k in range(self.S)) + ",)"
         if name == "state":
             o = self.off[stage]
@@ -185,6 +190,13 @@ class _Body:
             lane = self.comp.components[st].lane
             if "pair" in lane.inputs:
                 pre += [f"        nb{k} = NB[{k * self.NL} + q]" for k in range(lane.pair_width)]
+        veh = self.comp.components["vehicle"]
+        if veh.lane.measure is not None:
+            nv = veh.n_state
+            pre += [f"        nz{k} = NZ[{k * self.NL} + q]" for k in range(9)]
+            pre.append("        mm = MEASURE((" + ", ".join(f"x{k}" for k in range(nv)) + ",), ("
+                       + ", ".join(f"nz{k}" for k in range(9)) + ",))")
+            pre += [f"        mx{k} = mm[{k}]" for k in range(nv)]
         for st in _ORDER:
             self.law(st)
             if st == "attitude":
@@ -334,7 +346,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
               status, status_time, status_agent):
     """Advance every run from global step s0 to s1 (the engine's integrator contract, quadswarm.sim.engine)."""
     (lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim, gptr, gruns, HT,
-     NET, seeds, ns_all, pcol_arr, pcol_row, TB, tseeds, gust_all, PH_STEP, PH_W, PH_DROP) = model
+     NET, seeds, ns_all, pcol_arr, pcol_row, TB, tseeds, gust_all, PH_STEP, PH_W, PH_DROP, SR, sseeds, bias_all) = model
+    noisy = SR[S_ON_SENSOR] > 0.5
     turb = TB[T_ON_TURB] > 0.5
     net = NET[NT_ON] > 0.5
     same = NET[NT_SAME] > 0.5
@@ -392,6 +405,12 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         rxo0 = 0
         AG = np.zeros(n, dtype=np.int64)
         SEED = np.zeros(n, dtype=np.int64)
+        NZ = np.zeros(9 * n)          # measurement errors of the step (quadswarm.sensors), 0: perfect sensors
+        BIAS = np.zeros(9 * n)
+        SSEED = np.zeros(n, dtype=np.int64)
+        if noisy:
+            pack(BIAS, bias_all, runs, m, n1, n, 9)
+            network_lanes(runs, sseeds, m, n1, AG, SSEED)
         GS = np.zeros(6 * n)
         WIND0 = np.zeros(3 * n)
         TSEED = np.zeros(n, dtype=np.int64)
@@ -432,6 +451,10 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t
+            if noisy:
+                if s == 0:
+                    noise_init(BIAS, nl, n, AG, SSEED, SR)
+                noise_step(s, NZ, BIAS, nl, n, AG, SSEED, SR)
             if turb:
                 if s == 0:
                     turbulence_init(GS, nl, n, AG, TSEED, TB)
@@ -443,11 +466,11 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 network_step(s, Z, PL, NS, NBR, NW, WEFF, n_slots, nl, n, AG, SEED, pcol_arr, pcol_row, NET)
             gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if recording:
-                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, m1, nl{pargs})
+                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, m1, nl{pargs})
                 leader_signals(DG, LEADBUS, m, n1, n)
                 record_group(rec, s // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
             else:
-                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, m1, nl{pargs})
+                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, m1, nl{pargs})
             # stages 2-4
             stage_rows(XS, Z, K1, h2, nl)
             if not (t + h2) == t_plan:
@@ -455,18 +478,18 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 t_plan = t + h2
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
+            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, m2, nl{pargs})
             stage_rows(XS, Z, K2, h2, nl)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
+            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, m2, nl{pargs})
             stage_rows(XS, Z, K3, dt, nl)
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
             prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, m2, nl{pargs})
+            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, m2, nl{pargs})
             rk4_rows(Z, K1, K2, K3, K4, dt, nl)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
             prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
@@ -480,7 +503,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, True)
             gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, 1 if ctrl_every > 1 else 0, nl{pargs})
+            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, 1 if ctrl_every > 1 else 0, nl{pargs})
             leader_signals(DG, LEADBUS, m, n1, n)
             record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
         unpack(Z, x, runs, m, n1, n, S)
@@ -489,6 +512,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             unpack(NS, ns_all, runs, m, n1, n, W_NS)
         if turb:
             unpack(GS, gust_all, runs, m, n1, n, 6)
+        if noisy:
+            unpack(BIAS, bias_all, runs, m, n1, n, 9)
 
 
 
@@ -626,6 +651,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             "from quadswarm.sim.engine import control_modes",
             "from quadswarm.network import NT_ON, NT_SAME, net_offsets, network_init, network_lanes, network_step",
             "from quadswarm.wind import T_ON as T_ON_TURB, turbulence_init, turbulence_step",
+            "from quadswarm.sensors import S_ON as S_ON_SENSOR, noise_init, noise_step",
             "from quadswarm.signals import PLAN_WIND",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
             f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"N_STATE = {comp.n_state}",
@@ -634,7 +660,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             f"PRESCRIBED = {not tracked}",
             f"HAS_COORD_PRESCRIBE = {comp.components['coordinate'].prescribe is not None}", ""]
     pnames = [f"P_{st}" for st in _ORDER]
-    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, mode, n, " + ", ".join(pnames)
+    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, NZ, mode, n, " + ", ".join(pnames)
     body = []
     copies = (True,) if ONE_COPY else (False, True)
     for rec in copies:
@@ -668,6 +694,7 @@ def _globals(comp) -> dict:
     g["PAIR"] = pair[0] if pair else None
     g["POST"] = c["vehicle"].lane.post
     g["CHECK"] = c["vehicle"].lane.check
+    g["MEASURE"] = c["vehicle"].lane.measure
     g["VEH_PRESCRIBE"] = c["vehicle"].prescribe or _noop_hook
     g["COORD_PRESCRIBE"] = c["coordinate"].prescribe or _noop_hook
     g["ACT_PRESCRIBE"] = c["actuate"].prescribe or _noop_hook

@@ -169,6 +169,9 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         bar = tqdm(total=n_total, unit="step", desc=f"{name} ({n_runs} runs)", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
     netm = None
+    if rs.sensor_row[-1] > 0.5 and kernel != "generated":
+        raise ConfigError("sensors", "sensor noise runs on the generated backend only (simulation.backend: auto, "
+                          "controller: continuous)")
     if rs.turbulence_row[-1] > 0.5 and kernel != "generated":
         raise ConfigError("wind.turbulence", "turbulence runs on the generated backend only (simulation.backend: "
                           "auto, controller: continuous)")
@@ -205,7 +208,7 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
                 model = (_composed_model(rs, phases) + (gptr, gruns, ht) + netm
                          + (rs.turbulence_row, rs.turbulence_seeds, gust, phases.steps, phases.weights,
-                            phases.dropped))
+                            phases.dropped, rs.sensor_row, rs.sensor_seeds, np.zeros((n_runs, n_agents, 9))))
                 n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
             else:
                 from ..signals import N_BUS

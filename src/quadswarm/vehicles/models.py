@@ -146,6 +146,14 @@ def euler_lane_t(x, ft, tq, wind, ep):
 
 
 @njit_inline
+def euler_measure_t(x, e):
+    """The measured state (lane form, :mod:`quadswarm.sensors`): position, velocity and Euler angles plus the
+    errors ``e`` (9), the angular rates true."""
+    return (x[0] + e[0], x[1] + e[1], x[2] + e[2], x[3] + e[3], x[4] + e[4], x[5] + e[5],
+            x[6] + e[6], x[7] + e[7], x[8] + e[8], x[9], x[10], x[11])
+
+
+@njit_inline
 def euler_check_t(x, ep, lim):
     """Run status (lane form): ``DIVERGED_ATTITUDE`` when ``|phi|`` or ``|theta|`` exceeds ``lim[L_ATTITUDE]``,
     ``DIVERGED_BOUND`` when ``|p|`` exceeds ``lim[L_POSITION]``, else ``RUNNING`` (as a float)."""
@@ -199,6 +207,20 @@ def rigid_post_t(x, bp):
     below = (bp[B.B_FLOOR] != 0.0) & (x[2] < 0.0) & (x[5] < 0.0)
     return (x[0], x[1], 0.0 if below else x[2], x[3], x[4], 0.0 if below else x[5],
             r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], x[15], x[16], x[17])
+
+
+@njit_inline
+def rigid_measure_t(x, e):
+    """The measured state (lane form, :mod:`quadswarm.sensors`): position and velocity plus the errors
+    ``e[0:6]``, the body frame rotated by the small angle ``d = e[6:9]`` to first order, ``R (I + [d]x)``
+    (zero errors give R bit for bit), the angular velocity true."""
+    d0, d1, d2 = e[6], e[7], e[8]
+    r = x[6:15]
+    return (x[0] + e[0], x[1] + e[1], x[2] + e[2], x[3] + e[3], x[4] + e[4], x[5] + e[5],
+            r[0] + (r[1] * d2 - r[2] * d1), r[1] + (r[2] * d0 - r[0] * d2), r[2] + (r[0] * d1 - r[1] * d0),
+            r[3] + (r[4] * d2 - r[5] * d1), r[4] + (r[5] * d0 - r[3] * d2), r[5] + (r[3] * d1 - r[4] * d0),
+            r[6] + (r[7] * d2 - r[8] * d1), r[7] + (r[8] * d0 - r[6] * d2), r[8] + (r[6] * d1 - r[7] * d0),
+            x[15], x[16], x[17])
 
 
 @njit_inline
@@ -261,7 +283,7 @@ register(Component(
     provides=("euler", "euler-torque"), equations="paper 000 eqs. (3)-(4)", prescribe=euler_prescribe,
     post=no_post, check=euler_check,
     lane=LaneLaw(fn=euler_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "plan.wind", "par"),
-                 outputs=("dstate",), check=euler_check_t),
+                 outputs=("dstate",), check=euler_check_t, measure=euler_measure_t),
     axis_labels={"attitude": ("roll phi", "pitch theta", "yaw psi"),
                  "attitude_rate": ("phi_dot", "theta_dot", "psi_dot")}))
 
@@ -274,4 +296,4 @@ register(Component(
     provides=("rotation", "wrench"), equations="paper 002 eq. (3)", init=_rigid_init, prescribe=rigid_prescribe,
     post=rigid_post, check=rigid_check,
     lane=LaneLaw(fn=rigid_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "plan.wind", "par"),
-                 outputs=("dstate",), post=rigid_post_t, check=rigid_check_t)))
+                 outputs=("dstate",), post=rigid_post_t, check=rigid_check_t, measure=rigid_measure_t)))
