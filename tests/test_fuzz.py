@@ -226,9 +226,9 @@ def _small_limits():
 # the comparison simulates 36 runs per example: fewer examples there; the MINCO ones only load;
 # vehicle-profiles: its vehicle is a profile name, so more of its numbers are graph indices that non-integer
 # scalings break: 14-21 % of its examples simulate (seen with 150 and 300), against the 15 % floor: a 10 % floor
-# robustness-network: 96 runs per example on the methods-on-rigid-body compositions (fuzzed there): 40
+# robustness: 96 runs per example on the methods-on-rigid-body compositions (fuzzed there): 40
 EXAMPLES = {"paper-000-feasibility": 400, "paper-000-comparison": 150, "paper-002-open": 400,
-            "paper-002-forest": 400, "vehicle-profiles": 300, "robustness-network": 40}
+            "paper-002-forest": 400, "vehicle-profiles": 300, "robustness": 40}
 SIMULATED_FLOOR = {"vehicle-profiles": 0.10}
 
 

@@ -1,4 +1,4 @@
-"""How the coordination methods degrade on an imperfect network (``robustness-network``).
+"""How the coordination methods degrade on an imperfect network (``robustness``).
 
 The four methods of :mod:`.methods` (paper 000's fixed-time, finite-time and linear virtual layers
 behind the single-agent SE(3) law, paper 002's distributed law (18)) on paper 002's rigid body, with
@@ -21,6 +21,8 @@ from .. import pipeline
 __all__ = ["reproduce_robustness", "cell_table", "predicted_lag"]
 
 METHODS = ("fixed-time", "finite-time", "linear", "distributed")
+AXES = (("delay", "link delay"), ("loss", "packet loss"), ("wind", "mean wind + Dryden gusts"),
+        ("noise", "sensor noise (position)"))
 
 
 def _num(v) -> float:
@@ -66,9 +68,9 @@ def _f(v: float, nd: int = 2) -> str:
 
 def _figure(tables: dict[str, dict], labels: dict[str, list[str]], path: Path) -> Path:
     from ..viz.style import new_figure, save_figure
-    fig = new_figure(10.0, 3.6)
-    axes = fig.subplots(1, 2)
-    for ax, axis, unit in zip(axes, ("delay", "loss"), ("link delay", "packet loss"), strict=True):
+    fig = new_figure(10.0, 7.0)
+    axes = fig.subplots(2, 2).ravel()
+    for ax, (axis, unit) in zip(axes, AXES, strict=True):
         tab = tables[axis]
         xs = labels[axis]
         for meth in METHODS:
@@ -84,7 +86,7 @@ def _figure(tables: dict[str, dict], labels: dict[str, list[str]], path: Path) -
         ax.axhline(35.0, color="0.6", lw=0.8)
         ax.text(0, 35.3, "35 s = never settled", fontsize=7, color="0.4")
     axes[0].legend(fontsize=8)
-    axes[0].set_title("median (o) and worst (x) of 3 network seeds", fontsize=9)
+    axes[0].set_title("median (o) and worst (x) of 3 seeds", fontsize=9)
     return save_figure(fig, path)
 
 
@@ -92,19 +94,24 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
     """Run the network robustness study into ``out/robustness`` and return the report section (Markdown)."""
     t0 = time.perf_counter()
     root = Path(out) / "robustness"
-    s = pipeline.load("robustness-network")
+    s = pipeline.load("robustness")
     if not quiet:
-        print("[robustness] robustness-network: 4 methods x (6 delays + 3 losses) x 5 network seeds", flush=True)
+        print("[robustness] robustness: 4 methods x (5 delays, 3 losses, 4 winds, 3 noise levels) x 3 seeds",
+              flush=True)
     ds, summary = pipeline.run(s, root / "network", progress=progress, figures=False)
     elapsed = time.perf_counter() - t0
     runs = summary["runs"]
     ideal = cell_table(runs, "delay")
-    labels = {"delay": list(s.batch[0].axes[1].values), "loss": ["0 %"] + list(s.batch[1].axes[1].values)}
+    labels = {"delay": list(s.batch[0].axes[1].values), "loss": ["0 %"] + list(s.batch[1].axes[1].values),
+              "wind": list(s.batch[2].axes[1].values), "noise": ["0"] + list(s.batch[3].axes[1].values)}
     loss = cell_table(runs, "loss")
-    for meth in METHODS:                                  # 0 % loss is the 0 ms delay cell
+    noise = cell_table(runs, "noise")
+    for meth in METHODS:                                  # 0 % loss and no noise are the 0 ms delay cell
         if (meth, "0 ms") in ideal:
             loss[(meth, "0 %")] = ideal[(meth, "0 ms")]
-    fig = _figure({"delay": ideal, "loss": loss}, labels, root / "robustness_settling.png")
+            noise[(meth, "0")] = ideal[(meth, "0 ms")]
+    tables = {"delay": ideal, "loss": loss, "wind": cell_table(runs, "wind"), "noise": noise}
+    fig = _figure(tables, labels, root / "robustness_settling.png")
     # the formation error at the leader's top speed (mid-flight) against the steady lag the delay predicts
     from ..scenarios.build import topology_of
     lag = predicted_lag(topology_of(s))
@@ -120,7 +127,7 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
         key = (str(ds.method.values[r]), str(ds.delay.values[r]))
         if key[1] in delay_s:
             mid.setdefault(key, []).append(float(err[r]))
-    lines = ["## Robustness to the network", "",
+    lines = ["## Robustness: network, wind, sensor noise", "",
              "The methods of the previous section (same vehicle, leader, formation, start and gains) with every "
              "neighbour link -- the leader's included -- carrying packets: a transport delay with a uniform "
              "0-5 ms jitter, or Bernoulli packet loss with the last packet held, sent every 1 ms step, the own "
@@ -128,12 +135,12 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
              f"{ds.sizes['run']} runs in {elapsed:.1f} s. Settling: the last time the formation error exceeds "
              "0.05 m within 35 s (median and worst over the seeds; \"never\": still above at 35 s); closest "
              "approach: the smallest over the seeds, between the record samples too.", ""]
-    for axis, title in (("delay", "link delay"), ("loss", "packet loss")):
+    for axis, title in AXES:
         extra = (f" error at t = {t[k_mid]:.0f} s, median (m) | predicted lag (m) |" if axis == "delay" else "")
         lines += [f"| method | {title} | settles at, median (s) | worst (s) | final error, median (m) | "
                   f"closest approach (m) | runs colliding | runs failed |{extra}",
                   "|---|---|---|---|---|---|---|---|" + ("---|---|" if axis == "delay" else "")]
-        tab = ideal if axis == "delay" else loss
+        tab = tables[axis]
         for meth in METHODS:
             for lab in labels[axis]:
                 c = tab.get((meth, lab))
@@ -148,6 +155,13 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
                 lines.append(row)
         lines.append("")
     last_lab = labels["delay"][-1]
+    cdx = float(s.batch[2].set["vehicle.parasitic_drag"][0])
+    mass, kp = float(s.vehicle.mass), float(s.position_law.kp)
+    winds = [float(v["wind"]["velocity"][0]) for v in s.batch[2].axes[1].values.values()]
+    ratios = [tables["wind"][(meth, lab)]["final_median"] / (cdx * w * w / (mass * kp))
+              for meth in METHODS for lab, w in zip(labels["wind"], winds, strict=True)
+              if w > 0 and (meth, lab) in tables["wind"]]
+    wind_ratio = (min(ratios), max(ratios)) if ratios else (math.nan, math.nan)
     lines += [f"The leader flies its 30 m line at up to {speed:.3f} m/s (t = {t[k_mid]:.0f} s). An agent that "
               "compares its current state with its neighbours' delayed ones settles, while the leader moves at "
               "speed v, at a lag L behind it that solves `H L = d tau v` (d: each follower's weighted degree, "
@@ -171,6 +185,18 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
               + ". The fixed-time law's `sig^mu` terms (mu < 1: not Lipschitz at consensus) react most to a "
               "held (stale) value.", ""]
     lines += [f"![settling time against delay and loss]({fig.relative_to(out)})", "",
-              "Not simulated here (not built yet): wind and turbulence, sensor noise, faults.", "",
+              "Wind: a constant wind along x with Dryden gusts (MIL-F-8785C low altitude at 10 m, W20 = the wind "
+              "speed, three turbulence seeds); the rigid body then has RotorPy's AscTec Hummingbird parasitic drag "
+              "(c_D = 0.005, 0.005, 0.01 N/(m/s)^2 in body axes), without which it feels no wind. Sensor noise: "
+              "white, a new sample every step, on the position (the label), velocity (twice the label, m/s) and "
+              "attitude (0.2 rad per m of the label) that the position and attitude laws see (docs/robustness.md).",
+              "", "Under a steady wind the formation does not settle below 0.05 m beyond a few m/s: the position "
+              "laws here are PD laws on the position (no integral action), so a drag force `c_Dx w^2` leaves an "
+              "offset of the order of `c_Dx w^2 / (m k_p)` = " + ", ".join(
+                  f"{cdx * w * w / (mass * kp):.3f} m at {w:g} m/s" for w in winds if w > 0)
+              + " (the same for every method, each follower blown downwind alike against the prescribed leader); "
+              f"the measured final errors above are {wind_ratio[0]:.2f}-{wind_ratio[1]:.2f} times it (the gusts at "
+              "the last sample and the tilted body's drag, not separated here). Sensor noise of this size costs "
+              "little: the final errors grow about linearly with it and the settling times barely move.", "",
               "Data: `robustness/network/result.nc`, `robustness/network/metrics.json`.", ""]
     return "\n".join(lines)

@@ -1,7 +1,7 @@
-# Robustness of the coordination methods to the network (docs/robustness.md): the methods-on-rigid-body set-up
-# (every method on paper 002's rigid body with rotors and SE(3) control, the same leader, formation and start)
-# with each neighbour link delayed (0-200 ms, + 0-5 ms jitter) or lossy (10-50 % Bernoulli), three network
-# seeds per cell (the Monte-Carlo draws of the packets' fates).  The methods-on-rigid-body notes:
+# Robustness of the coordination methods (docs/robustness.md): the methods-on-rigid-body set-up (every method
+# on paper 002's rigid body with rotors and SE(3) control, the same leader, formation and start) with each
+# neighbour link delayed (0-200 ms, + 0-5 ms jitter) or lossy (10-50 % Bernoulli), in wind with Dryden gusts,
+# or with sensor noise; three seeds per cell (the Monte-Carlo draws of the packets, gusts or noise).  The methods-on-rigid-body notes:
 #
 # The coordination methods of both papers on one vehicle, the same leader, formation and start:
 # paper 002's rigid body with rotors (mixer, motor lag, rpm limits) and geometric SE(3) attitude
@@ -11,11 +11,12 @@
 #     on virtual states, each vehicle tracking its virtual state with the single-agent SE(3) law;
 #   distributed                       -- paper 002's distributed formation law (18).
 # All methods use the same position and attitude gains (the hummingbird set of paper 002).
-name: robustness-network
+name: robustness
 category: robustness
 description: >
   The four coordination methods of methods-on-rigid-body under a delayed (0-200 ms) or lossy
-  (0-50 %) network between neighbours, three network seeds per cell.
+  (0-50 %) network between neighbours, in wind with Dryden gusts (0-10 m/s), and with sensor
+  noise; three seeds per cell.
 vehicle:
   model: rigid-body
   mass: 0.98
@@ -96,5 +97,24 @@ batch:
           "30 %": {network.loss: 0.3}
           "50 %": {network.loss: 0.5}
       - *seeds
+  - axes:                            # wind along x with Dryden gusts (MIL-F-8785C, W20 = the wind speed, 10 m);
+      - *methods                     # the rigid body's parasitic drag is RotorPy's AscTec Hummingbird's
+      - name: wind
+        values:
+          "0 m/s": {wind: {velocity: [0.0, 0.0, 0.0], turbulence: {w20_m_s: 0.0, altitude_m: 10.0, airspeed_m_s: 1.0}}}
+          "2 m/s": {wind: {velocity: [2.0, 0.0, 0.0], turbulence: {w20_m_s: 2.0, altitude_m: 10.0}}}
+          "5 m/s": {wind: {velocity: [5.0, 0.0, 0.0], turbulence: {w20_m_s: 5.0, altitude_m: 10.0}}}
+          "10 m/s": {wind: {velocity: [10.0, 0.0, 0.0], turbulence: {w20_m_s: 10.0, altitude_m: 10.0}}}
+      - {name: seed, field: wind.turbulence.seed, values: [0, 1, 2]}
+    set: {vehicle.parasitic_drag: [0.005, 0.005, 0.01], network.loss: 0.0}
+  - axes:                            # sensor noise (white, per step) on position and velocity, and attitude
+      - *methods
+      - name: noise
+        values:
+          "1 cm": {sensors: {position_noise_m: 0.01, velocity_noise_m_s: 0.02, attitude_noise_rad: 0.002}}
+          "5 cm": {sensors: {position_noise_m: 0.05, velocity_noise_m_s: 0.1, attitude_noise_rad: 0.01}}
+          "10 cm": {sensors: {position_noise_m: 0.1, velocity_noise_m_s: 0.2, attitude_noise_rad: 0.02}}
+      - {name: seed, field: sensors.seed, values: [0, 1, 2]}
+    set: {network.loss: 0.0}
 metrics:
   epsilons: [0.05]
