@@ -193,6 +193,7 @@ class Composition:
 
     components: dict[str, Component]
     leader_mode: str
+    safety: bool = False           # the CBF safety filter compiled in (quadswarm.safety_filter)
 
     @property
     def offsets(self) -> dict[str, int]:
@@ -210,7 +211,7 @@ class Composition:
     @property
     def key(self) -> str:
         """Identity of the compiled code of this composition (components' code and the leader mode)."""
-        h = hashlib.sha256(self.leader_mode.encode())
+        h = hashlib.sha256(self.leader_mode.encode() + (b"+safety" if self.safety else b""))
         for st in STAGES[1:]:
             h.update(component_hash(self.components[st]).encode())
         return h.hexdigest()[:16]
@@ -253,7 +254,7 @@ def composition_of(s) -> Composition:
     for st in STAGES:
         section = getattr(s, SECTIONS[st])
         comps[st] = lookup(st, getattr(section, _disc(st)))
-    return Composition(comps, s.leader.mode)
+    return Composition(comps, s.leader.mode, safety=getattr(s, "safety", None) is not None)
 
 
 def _disc(stage: str) -> str:
@@ -394,6 +395,7 @@ def _group_key(r, comp: Composition) -> str:
                        "network": (None if r.network is None else r.network.model_dump(mode="json", exclude={"seed"})),
                        "faults": None if r.faults is None else r.faults.model_dump(mode="json"),
                        "sensors": None if r.sensors is None else r.sensors.model_dump(mode="json", exclude={"seed"}),
+                       "safety": None if r.safety is None else r.safety.model_dump(mode="json"),
                        # turbulence: its filters depend on the mean wind (airspeed); a constant wind alone is per run
                        "wind": (None if r.wind is None or r.wind.turbulence is None
                                 else r.wind.model_dump(mode="json", exclude={"turbulence": {"seed"}}))},

@@ -15,6 +15,7 @@
     wind           optional: constant wind and Dryden turbulence (quadswarm.wind)
     faults         optional: agents dropping out in flight, their neighbours re-wired (quadswarm.faults)
     sensors        optional: noise and bias of the state the controllers see (quadswarm.sensors)
+    safety         optional: CBF filter keeping the agents apart (quadswarm.safety_filter)
     position_law   {law: pid | distributed-formation | se3-tracking | <registered>, ...}
     attitude_law   {law: euler-pid | se3 | <registered>, ...}
     simulation     dt, duration, rates, recording, controller mode, backend, divergence limits
@@ -38,6 +39,7 @@ from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict, Vec2, Vec3
 from ..faults import FaultsConfig, TopologySwitch
 from ..network import NetworkConfig
 from ..planning.components import ForestConfig
+from ..safety_filter import SafetyConfig
 from ..sensors import SensorConfig
 from ..wind import WindConfig
 
@@ -245,6 +247,7 @@ _COMMON: dict[str, Any] = {
     "wind": (WindConfig | None, None),
     "faults": (FaultsConfig | None, None),
     "sensors": (SensorConfig | None, None),
+    "safety": (SafetyConfig | None, None),
     "simulation": (SimulationConfig, SimulationConfig()),
     "batch": (list[BatchBlock] | None, None),
     "metrics": (MetricsConfig, MetricsConfig()),
@@ -253,7 +256,7 @@ _COMMON: dict[str, Any] = {
 #: the order of the sections in a scenario file
 SECTION_ORDER = ("name", "description", "category", "reproduces", "vehicle", "actuation", "topology", "leader",
                  "formation", "obstacles", "initial", "coordination", "position_law", "attitude_law", "network",
-                 "wind", "faults", "sensors", "simulation", "batch", "metrics", "certificates")
+                 "wind", "faults", "sensors", "safety", "simulation", "batch", "metrics", "certificates")
 
 
 _CACHE: dict[str, Any] = {"version": -1, "model": None}

@@ -183,6 +183,20 @@ class _Body:
                 L.append(f"        {v} = hv if mode == 2 else {v}")
                 h += 1
 
+    def safety(self) -> None:
+        """The CBF filter (quadswarm.safety_filter) on the position law's thrust vector, before the attitude law."""
+        from ..safety_filter import SLOTS
+        L = self.lines
+        A = self.sig["command.thrust_vector"]
+        px = ", ".join(f"px{k}" for k in range(SLOTS * 7))
+        L.append("        # safety: CBF filter of the commanded acceleration (quadswarm.safety_filter)")
+        L.append(f"        sf = SAFETY_FN(({', '.join(A)},), ({px},), P_vehicle[1], SAF)")
+        self.sig["command.thrust_vector"] = [f"saf_a{k}" for k in range(3)]
+        self.sig["command.acceleration"] = [f"saf_u{k}" for k in range(3)]
+        for k in range(3):
+            L.append(f"        saf_a{k} = sf[{k}]")
+            L.append(f"        saf_u{k} = sf[{3 + k}]")
+
     def build(self, record: bool) -> str:
         pre = ["        lead = LEADF[q] > 0.5", "        live = LIVE[q] > 0.5"]
         pre += [f"        x{k} = XS[{k * self.NL} + q]" for k in range(self.S)]
@@ -197,8 +211,13 @@ class _Body:
             pre.append("        mm = MEASURE((" + ", ".join(f"x{k}" for k in range(nv)) + ",), ("
                        + ", ".join(f"nz{k}" for k in range(9)) + ",))")
             pre += [f"        mx{k} = mm[{k}]" for k in range(nv)]
+        if self.comp.safety:
+            from ..safety_filter import SLOTS
+            pre += [f"        px{k} = PX[{k * self.NL} + q]" for k in range(SLOTS * 7)]
         for st in _ORDER:
             self.law(st)
+            if st == "position" and self.comp.safety:
+                self.safety()
             if st == "attitude":
                 self.hold()
         L = self.lines
@@ -346,7 +365,9 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
               status, status_time, status_agent):
     """Advance every run from global step s0 to s1 (the engine's integrator contract, quadswarm.sim.engine)."""
     (lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim, gptr, gruns, HT,
-     NET, seeds, ns_all, pcol_arr, pcol_row, TB, tseeds, gust_all, PH_STEP, PH_W, PH_DROP, SR, sseeds, bias_all) = model
+     NET, seeds, ns_all, pcol_arr, pcol_row, TB, tseeds, gust_all, PH_STEP, PH_W, PH_DROP, SR, sseeds, bias_all,
+     saf_row) = model
+    SAF = (saf_row[0], saf_row[1], saf_row[2], saf_row[3])
     noisy = SR[S_ON_SENSOR] > 0.5
     turb = TB[T_ON_TURB] > 0.5
     net = NET[NT_ON] > 0.5
@@ -405,6 +426,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         rxo0 = 0
         AG = np.zeros(n, dtype=np.int64)
         SEED = np.zeros(n, dtype=np.int64)
+        PX = np.zeros((SLOTS * 7 if SAFETY else 1) * n)     # the nearest agents (quadswarm.safety_filter)
         NZ = np.zeros(9 * n)          # measurement errors of the step (quadswarm.sensors), 0: perfect sensors
         BIAS = np.zeros(9 * n)
         SSEED = np.zeros(n, dtype=np.int64)
@@ -465,12 +487,14 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                     network_init(Z, PL, NS, NBR, n_slots, nl, n, pcol_arr, pcol_row, NET)
                 network_step(s, Z, PL, NS, NBR, NW, WEFF, n_slots, nl, n, AG, SEED, pcol_arr, pcol_row, NET)
             gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+            if SAFETY:
+                proximity(Z, PX, nl, n1, n, SAF)
             if recording:
-                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, m1, nl{pargs})
+                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m1, nl{pargs})
                 leader_signals(DG, LEADBUS, m, n1, n)
                 record_group(rec, s // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
             else:
-                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, m1, nl{pargs})
+                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m1, nl{pargs})
             # stages 2-4
             stage_rows(XS, Z, K1, h2, nl)
             if not (t + h2) == t_plan:
@@ -478,18 +502,24 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 t_plan = t + h2
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, m2, nl{pargs})
+            if SAFETY:
+                proximity(XS, PX, nl, n1, n, SAF)
+            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m2, nl{pargs})
             stage_rows(XS, Z, K2, h2, nl)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, m2, nl{pargs})
+            if SAFETY:
+                proximity(XS, PX, nl, n1, n, SAF)
+            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m2, nl{pargs})
             stage_rows(XS, Z, K3, dt, nl)
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
             prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, m2, nl{pargs})
+            if SAFETY:
+                proximity(XS, PX, nl, n1, n, SAF)
+            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m2, nl{pargs})
             rk4_rows(Z, K1, K2, K3, K4, dt, nl)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
             prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
@@ -503,7 +533,9 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, True)
             gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, 1 if ctrl_every > 1 else 0, nl{pargs})
+            if SAFETY:
+                proximity(Z, PX, nl, n1, n, SAF)
+            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, 1 if ctrl_every > 1 else 0, nl{pargs})
             leader_signals(DG, LEADBUS, m, n1, n)
             record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
         unpack(Z, x, runs, m, n1, n, S)
@@ -652,15 +684,17 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             "from quadswarm.network import NT_ON, NT_SAME, net_offsets, network_init, network_lanes, network_step",
             "from quadswarm.wind import T_ON as T_ON_TURB, turbulence_init, turbulence_step",
             "from quadswarm.sensors import S_ON as S_ON_SENSOR, noise_init, noise_step",
+            "from quadswarm.safety_filter import SLOTS, proximity",
             "from quadswarm.signals import PLAN_WIND",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
             f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"N_STATE = {comp.n_state}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",
             f"N_PAIR_IN = {len(_pair_columns(comp))}",
             f"PRESCRIBED = {not tracked}",
-            f"HAS_COORD_PRESCRIBE = {comp.components['coordinate'].prescribe is not None}", ""]
+            f"HAS_COORD_PRESCRIBE = {comp.components['coordinate'].prescribe is not None}",
+            f"SAFETY = {bool(comp.safety)}", ""]
     pnames = [f"P_{st}" for st in _ORDER]
-    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, NZ, mode, n, " + ", ".join(pnames)
+    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, mode, n, " + ", ".join(pnames)
     body = []
     copies = (True,) if ONE_COPY else (False, True)
     for rec in copies:
@@ -695,6 +729,8 @@ def _globals(comp) -> dict:
     g["POST"] = c["vehicle"].lane.post
     g["CHECK"] = c["vehicle"].lane.check
     g["MEASURE"] = c["vehicle"].lane.measure
+    from ..safety_filter import cbf_filter_t
+    g["SAFETY_FN"] = cbf_filter_t if comp.safety else None
     g["VEH_PRESCRIBE"] = c["vehicle"].prescribe or _noop_hook
     g["COORD_PRESCRIBE"] = c["coordinate"].prescribe or _noop_hook
     g["ACT_PRESCRIBE"] = c["actuate"].prescribe or _noop_hook

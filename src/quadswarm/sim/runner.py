@@ -169,6 +169,10 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         bar = tqdm(total=n_total, unit="step", desc=f"{name} ({n_runs} runs)", leave=False,
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
     netm = None
+    from ..safety_filter import safety_row
+    if rs.composition.safety and kernel != "generated":
+        raise ConfigError("safety", "the safety filter runs on the generated backend only (simulation.backend: auto, "
+                          "controller: continuous)")
     if rs.sensor_row[-1] > 0.5 and kernel != "generated":
         raise ConfigError("sensors", "sensor noise runs on the generated backend only (simulation.backend: auto, "
                           "controller: continuous)")
@@ -208,7 +212,8 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
                 model = (_composed_model(rs, phases) + (gptr, gruns, ht) + netm
                          + (rs.turbulence_row, rs.turbulence_seeds, gust, phases.steps, phases.weights,
-                            phases.dropped, rs.sensor_row, rs.sensor_seeds, np.zeros((n_runs, n_agents, 9))))
+                            phases.dropped, rs.sensor_row, rs.sensor_seeds, np.zeros((n_runs, n_agents, 9)),
+                            safety_row(rs.runs[0].scenario.safety)))
                 n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
             else:
                 from ..signals import N_BUS
