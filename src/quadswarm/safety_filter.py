@@ -10,7 +10,10 @@ degree 2 under the double-integrator model ``p'' = u``; the exponential (second-
 
 is split between the two agents (each takes half, without knowing the other's command):
 
-    p_ij . u_i >= -( 2 |v_ij|^2 + (k1 + k2) h' + k1 k2 h ) / 4.
+    p_ij . u_i >= -( 2 |v_ij|^2 + (k1 + k2) h' + k1 k2 h ) / 4,
+
+except with the leader, which does not avoid anyone: then the follower takes it all (twice the bound;
+the leader's own acceleration is taken as zero).
 
 Each agent enforces this for its ``slots`` nearest neighbours in range (the leader included), by cyclic
 projections of ``u`` onto the half-spaces (``sweeps`` passes; the exact minimum-norm QP for one
@@ -62,7 +65,9 @@ def safety_row(cfg: SafetyConfig | None) -> np.ndarray:
 @njit
 def proximity(XS, PX, nl, n1, row, SAF):
     """For every lane, its ``SLOTS`` nearest other agents of its run within the sensing range: rows of
-    ``PX ((SLOTS * 7) * row)``, slot ``k``: ``p_ij`` (3), ``v_ij`` (3), and 1.0 (a neighbour) or 0.0."""
+    ``PX ((SLOTS * 7) * row)``, slot ``k``: ``p_ij`` (3), ``v_ij`` (3), and the agent's share of the pair's
+    constraint: 1.0 (a follower, which takes the other half), 2.0 (the leader, which does not avoid), 0.0
+    (no agent in the slot)."""
     r2 = SAF[F_RANGE] * SAF[F_RANGE]
     for q in range(nl):
         i = q % n1
@@ -90,7 +95,7 @@ def proximity(XS, PX, nl, n1, row, SAF):
                 for a in range(3):
                     PX[(o + a) * row + q] = XS[a * row + q] - XS[a * row + qj]
                     PX[(o + 3 + a) * row + q] = XS[(3 + a) * row + q] - XS[(3 + a) * row + qj]
-                PX[(o + 6) * row + q] = 1.0
+                PX[(o + 6) * row + q] = 2.0 if best == 0 else 1.0    # the leader does not do its half
                 last_d = bd
                 last_j = best
             else:
@@ -99,15 +104,16 @@ def proximity(XS, PX, nl, n1, row, SAF):
 
 
 @njit_inline
-def _project(u0, u1, u2, p0, p1, p2, v0, v1, v2, on, saf):
-    """``u`` projected onto one pair's half-space ``p . u >= c`` (module docstring); unchanged when ``on`` is 0."""
+def _project(u0, u1, u2, p0, p1, p2, v0, v1, v2, share, saf):
+    """``u`` projected onto one pair's half-space ``p . u >= c`` (module docstring), ``c`` scaled by the agent's
+    ``share`` of the constraint (1: half, 2: all of it); unchanged when ``share`` is 0."""
     D = saf[F_D]
     k1, k2 = saf[F_K1], saf[F_K2]
     h = p0 * p0 + p1 * p1 + p2 * p2 - D * D
     hd = 2.0 * (p0 * v0 + p1 * v1 + p2 * v2)
-    c = -(2.0 * (v0 * v0 + v1 * v1 + v2 * v2) + (k1 + k2) * hd + k1 * k2 * h) / 4.0
+    c = -(2.0 * (v0 * v0 + v1 * v1 + v2 * v2) + (k1 + k2) * hd + k1 * k2 * h) / 4.0 * share
     pp = max(p0 * p0 + p1 * p1 + p2 * p2, 1e-12)
-    lam = max(c - (p0 * u0 + p1 * u1 + p2 * u2), 0.0) / pp * on
+    lam = max(c - (p0 * u0 + p1 * u1 + p2 * u2), 0.0) / pp * (1.0 if share > 0.0 else 0.0)
     return u0 + lam * p0, u1 + lam * p1, u2 + lam * p2
 
 

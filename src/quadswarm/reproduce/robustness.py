@@ -90,6 +90,70 @@ def _figure(tables: dict[str, dict], labels: dict[str, list[str]], path: Path) -
     return save_figure(fig, path)
 
 
+def _safety_study(root: Path, progress: bool) -> list[str]:
+    """Paper 000's Table-2 Monte-Carlo draws (repro preset, 10 per range) with and without the CBF filter at
+    two arm lengths: the convergence time and the closest approach per protocol and range."""
+    from ..scenarios.batching import restrict, with_draws
+    base = with_draws(restrict(pipeline.load("paper-000-comparison"), preset=["repro"]), 10)
+    arm = float(base.vehicle.arm_length)
+    rows = {}
+    t0 = time.perf_counter()
+    for tag, over in (("off", {}), ("on", {"safety": {"distance_m": 2.0 * arm, "sensing_range_m": 3.0}})):
+        s = pipeline.load(base, over) if over else base
+        ds = pipeline.simulate(pipeline.build(s), progress=progress)
+        summary = pipeline.analyse(ds, s)
+        pipeline.save(root / f"safety_{tag}", ds, summary)
+        for m in summary["runs"]:
+            if m.get("draw", -1) < 0:
+                continue
+            rows.setdefault((m["protocol"], m["range"]), {}).setdefault(tag, []).append(m)
+    elapsed = time.perf_counter() - t0
+    lines = ["### The safety filter on Table 2's draws", "",
+             "Paper 000's comparison (repro preset, 10 Monte-Carlo draws per range and protocol) without and with "
+             f"the CBF safety filter at two arm lengths ({2 * arm:.1f} m, sensing range 3 m; docs/robustness.md), "
+             f"{elapsed:.1f} s for both batches. Convergence: the real layer's adjacent-distance error below 0.05 m "
+             "(Table 2's measure; median and worst over the draws); closest approach between the samples too.", "",
+             "| protocol | range | converges at, off / on, median (s) | worst, off / on (s) | closest approach, "
+             "off / on, min (m) | draws below 2 arm lengths, off / on | of them after t = 0, on | runs failed, "
+             "off / on |", "|---|---|---|---|---|---|---|---|"]
+    for (proto, rng), d in rows.items():
+        off, on = d.get("off", []), d.get("on", [])
+
+        def below(ms, later=False):
+            """Draws closer than two arm lengths at some time (``later``: after t = 0, i.e. not from the start)."""
+            return sum(1 for m in ms if _num(m.get("closest_approach_m")) < 2 * arm
+                       and (not later or _num(m.get("closest_approach_time_s")) > 0.0))
+
+        def stat(ms, key, fn):
+            v = [_num(m.get(key)) for m in ms]
+            return fn(v) if v else math.nan
+        key = "convergence_time_s@0.05"
+        lines.append(
+            f"| {proto} | {rng} | {_f(stat(off, key, np.median))} / {_f(stat(on, key, np.median))} | "
+            f"{_f(stat(off, key, np.max))} / {_f(stat(on, key, np.max))} | "
+            f"{_f(stat(off, 'closest_approach_m', np.min), 3)} / {_f(stat(on, 'closest_approach_m', np.min), 3)} | "
+            f"{below(off)} / {below(on)} of {len(off)} | {below(on, later=True)} |"
+            f"{sum(1 for m in off if m.get('status', 0) != 0)} / {sum(1 for m in on if m.get('status', 0) != 0)} |")
+    def overall(tag):
+        v = [_num(m.get("closest_approach_m")) for d in rows.values() for m in d.get(tag, [])]
+        return min(v) if v else math.nan
+    later = sum(below(d.get("on", []), later=True) for d in rows.values())
+    n_on = sum(len(d.get("on", [])) for d in rows.values())
+    lines += ["", f"Closest approach over all these draws: {overall('off'):.3f} m without the filter, "
+              f"{overall('on'):.3f} m with it. Many draws start closer than two arm lengths (the uniform draws "
+              "in the range's square), which no filter can undo at t = 0; but in "
+              f"{later} of {n_on} filtered draws two agents also come closer than the filter distance later: "
+              "on these draws (agents closing fast from up to 20 m under the fixed-time and finite-time layers, "
+              "from the ground) the double-integrator guarantee does not survive paper 000's PID tracking layer "
+              "and attitude loop, through which the filtered command reaches the vehicle (in the two-agent "
+              "crossing of tests/sim/test_safety.py, same vehicle and PID at moderate speed, it holds). The "
+              "filter also slows convergence and stops it in some draws (agents that block each other's way: "
+              "the CBF deadlock). Not investigated further: a filter for this vehicle needs the tracking "
+              "layer's dynamics in the barrier.", "", "Data: `robustness/safety_off/`, `robustness/safety_on/`.",
+              ""]
+    return lines
+
+
 def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = False) -> str:
     """Run the network robustness study into ``out/robustness`` and return the report section (Markdown)."""
     t0 = time.perf_counter()
@@ -199,4 +263,7 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
               "the last sample and the tilted body's drag, not separated here). Sensor noise of this size costs "
               "little: the final errors grow about linearly with it and the settling times barely move.", "",
               "Data: `robustness/network/result.nc`, `robustness/network/metrics.json`.", ""]
+    if not quiet:
+        print("[robustness] the safety filter on paper 000's Table-2 draws", flush=True)
+    lines += _safety_study(root, progress)
     return "\n".join(lines)
