@@ -103,9 +103,13 @@ def _safety_study(root: Path, progress: bool) -> list[str]:
         ds = pipeline.simulate(pipeline.build(s), progress=progress)
         summary = pipeline.analyse(ds, s)
         pipeline.save(root / f"safety_{tag}", ds, summary)
-        for m in summary["runs"]:
+        p0 = ds.position.values[0]                                            # (runs, agents, 3) at t = 0
+        d0 = np.linalg.norm(p0[:, :, None, :] - p0[:, None, :, :], axis=-1)
+        d0[:, np.arange(d0.shape[1]), np.arange(d0.shape[1])] = np.inf
+        for r, m in enumerate(summary["runs"]):
             if m.get("draw", -1) < 0:
                 continue
+            m["start_distance_m"] = float(d0[r].min())
             rows.setdefault((m["protocol"], m["range"]), {}).setdefault(tag, []).append(m)
     elapsed = time.perf_counter() - t0
     lines = ["### The safety filter on Table 2's draws", "",
@@ -114,15 +118,15 @@ def _safety_study(root: Path, progress: bool) -> list[str]:
              f"{elapsed:.1f} s for both batches. Convergence: the real layer's adjacent-distance error below 0.05 m "
              "(Table 2's measure; median and worst over the draws); closest approach between the samples too.", "",
              "| protocol | range | converges at, off / on, median (s) | worst, off / on (s) | closest approach, "
-             "off / on, min (m) | draws below 2 arm lengths, off / on | of them after t = 0, on | runs failed, "
-             "off / on |", "|---|---|---|---|---|---|---|---|"]
+             "off / on, min (m) | draws below 2 arm lengths, off / on | of them starting farther apart, on | "
+             "runs failed, off / on |", "|---|---|---|---|---|---|---|---|"]
     for (proto, rng), d in rows.items():
         off, on = d.get("off", []), d.get("on", [])
 
         def below(ms, later=False):
-            """Draws closer than two arm lengths at some time (``later``: after t = 0, i.e. not from the start)."""
+            """Draws closer than two arm lengths at some time (``later``: that started farther apart)."""
             return sum(1 for m in ms if _num(m.get("closest_approach_m")) < 2 * arm
-                       and (not later or _num(m.get("closest_approach_time_s")) > 0.0))
+                       and (not later or m["start_distance_m"] >= 2 * arm))
 
         def stat(ms, key, fn):
             v = [_num(m.get(key)) for m in ms]
@@ -132,17 +136,20 @@ def _safety_study(root: Path, progress: bool) -> list[str]:
             f"| {proto} | {rng} | {_f(stat(off, key, np.median))} / {_f(stat(on, key, np.median))} | "
             f"{_f(stat(off, key, np.max))} / {_f(stat(on, key, np.max))} | "
             f"{_f(stat(off, 'closest_approach_m', np.min), 3)} / {_f(stat(on, 'closest_approach_m', np.min), 3)} | "
-            f"{below(off)} / {below(on)} of {len(off)} | {below(on, later=True)} |"
+            f"{below(off)} / {below(on)} of {len(off)} | {below(on, later=True)} | "
             f"{sum(1 for m in off if m.get('status', 0) != 0)} / {sum(1 for m in on if m.get('status', 0) != 0)} |")
     def overall(tag):
         v = [_num(m.get("closest_approach_m")) for d in rows.values() for m in d.get(tag, [])]
         return min(v) if v else math.nan
+    def below(ms, later=False):
+        return sum(1 for m in ms if _num(m.get("closest_approach_m")) < 2 * arm
+                   and (not later or m["start_distance_m"] >= 2 * arm))
     later = sum(below(d.get("on", []), later=True) for d in rows.values())
     n_on = sum(len(d.get("on", [])) for d in rows.values())
     lines += ["", f"Closest approach over all these draws: {overall('off'):.3f} m without the filter, "
               f"{overall('on'):.3f} m with it. Many draws start closer than two arm lengths (the uniform draws "
               "in the range's square), which no filter can undo at t = 0; but in "
-              f"{later} of {n_on} filtered draws two agents also come closer than the filter distance later: "
+              f"{later} of {n_on} filtered draws that started farther apart two agents still come closer: "
               "on these draws (agents closing fast from up to 20 m under the fixed-time and finite-time layers, "
               "from the ground) the double-integrator guarantee does not survive paper 000's PID tracking layer "
               "and attitude loop, through which the filtered command reaches the vehicle (in the two-agent "
