@@ -19,7 +19,7 @@ Each agent enforces this for its ``slots`` nearest neighbours in range (the lead
 projections of ``u`` onto the half-spaces (``sweeps`` passes; the exact minimum-norm QP for one
 constraint, a feasible point of the intersection after enough passes for several), in closed form and
 branch-free.  The vehicles track ``u`` through their attitude dynamics, not exactly: the guarantee of the
-double integrator holds up to that lag (checked in ``tests/sim/test_safety.py``, with the margin it
+double integrator holds up to that lag (checked in ``tests/sim/test_safety_filter.py``, with the margin it
 needs).  A prescribed leader is not filtered (it follows its plan).  Generated backend only; the filter
 is compiled into the composition's kernel (``Composition.safety``).
 """

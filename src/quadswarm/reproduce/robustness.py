@@ -153,7 +153,7 @@ def _safety_study(root: Path, progress: bool) -> list[str]:
               "on these draws (agents closing fast from up to 20 m under the fixed-time and finite-time layers, "
               "from the ground) the double-integrator guarantee does not survive paper 000's PID tracking layer "
               "and attitude loop, through which the filtered command reaches the vehicle (in the two-agent "
-              "crossing of tests/sim/test_safety.py, same vehicle and PID at moderate speed, it holds). The "
+              "crossing of tests/sim/test_safety_filter.py, same vehicle and PID at moderate speed, it holds). The "
               "filter also slows convergence and stops it in some draws (agents that block each other's way: "
               "the CBF deadlock). Not investigated further: a filter for this vehicle needs the tracking "
               "layer's dynamics in the barrier.", "", "Data: `robustness/safety_off/`, `robustness/safety_on/`.",
