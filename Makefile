@@ -16,7 +16,7 @@ reproduce: $(STAMP)
 	$(VENV)/bin/quadswarm reproduce --out out
 
 test: $(STAMP)
-	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist worksteal
+	$(PY) -m pytest -q -n auto --maxprocesses 4 --dist loadscope
 
 bench: $(STAMP)
 	$(PY) benchmarks/throughput.py

@@ -226,9 +226,10 @@ def _small_limits():
 # the comparison simulates 36 runs per example: fewer examples there; the MINCO ones only load;
 # vehicle-profiles: its vehicle is a profile name, so more of its numbers are graph indices that non-integer
 # scalings break: 14-21 % of its examples simulate (seen with 150 and 300), against the 15 % floor: a 10 % floor
-# robustness: 96 runs per example on the methods-on-rigid-body compositions (fuzzed there): 40
+# robustness: 180 runs per example on the methods-on-rigid-body compositions (fuzzed there): 20; those two
+# simulate several compositions per example: 80 for methods-on-rigid-body (the suite's time)
 EXAMPLES = {"paper-000-feasibility": 400, "paper-000-comparison": 150, "paper-002-open": 400,
-            "paper-002-forest": 400, "vehicle-profiles": 300, "robustness": 40}
+            "paper-002-forest": 400, "vehicle-profiles": 300, "robustness": 20, "methods-on-rigid-body": 80}
 SIMULATED_FLOOR = {"vehicle-profiles": 0.10}
 
 
