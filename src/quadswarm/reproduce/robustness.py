@@ -149,9 +149,10 @@ def _safety_study(root: Path, progress: bool) -> list[str]:
     lines += ["", f"Closest approach over all these draws: {overall('off'):.3f} m without the filter, "
               f"{overall('on'):.3f} m with it. Many draws start closer than two arm lengths (the uniform draws "
               "in the range's square), which no filter can undo at t = 0; but in "
-              f"{later} of {n_on} filtered draws that started farther apart two agents still come closer: "
-              "on these draws (agents closing fast from up to 20 m under the fixed-time and finite-time layers, "
-              "from the ground) the double-integrator guarantee does not survive paper 000's PID tracking layer "
+              f"{later} of {n_on} filtered draws that started farther apart two agents still come closer (in the "
+              "ranges " + ", ".join(sorted({rng for (_, rng), d in rows.items() if below(d.get("on", []), True)}))
+              + ": agents closing from metres away, from the ground): the double-integrator guarantee does not "
+              "survive paper 000's PID tracking layer "
               "and attitude loop, through which the filtered command reaches the vehicle (in the two-agent "
               "crossing of tests/sim/test_safety_filter.py, same vehicle and PID at moderate speed, it holds). The "
               "filter also slows convergence and stops it in some draws (agents that block each other's way: "
