@@ -4,11 +4,11 @@ import json
 
 import numpy as np
 import pytest
+from ring_scenario import SPREAD, ring
 
 from quadswarm.analysis.metrics import run_metrics
 from quadswarm.errors import ConfigError
-from quadswarm.scenarios import build_run_set, load_scenario, with_overrides
-from quadswarm.scenarios.loader import parse_scenario
+from quadswarm.scenarios import build_run_set
 from quadswarm.sim.runner import simulate
 
 EDGES = [[1, 2], [2, 3], [3, 4], [4, 1]]
@@ -16,16 +16,7 @@ EDGES = [[1, 2], [2, 3], [3, 4], [4, 1]]
 
 def base(**over):
     """Paper 000's ring of four followers (leader linked to 1), linear consensus, from the (3, 5) m start."""
-    s = load_scenario("paper-000-comparison")
-    d = s.model_dump(mode="json")
-    d["batch"] = None
-    d["initial"] = {"positions": [[3.8, 4.6, 0.0], [4.4, 4.0, 0.0], [3.2, 3.2, 0.0], [4.8, 3.6, 0.0]]}
-    d["coordination"] = {"protocol": "linear", "kv": 3.6, "kp": 4.2}
-    d["simulation"].update({"dt": 0.002, "duration": 3.0, "record": ["position", "virtual_position",
-                                                                     "reference_position"],
-                            "record_dtype": "float64", "record_rate_hz": 100.0})
-    s = parse_scenario(d, source="test")
-    return with_overrides(s, over) if over else s
+    return ring(["position", "virtual_position", "reference_position"], SPREAD, 3.0, **over)
 
 
 def run(s, **kw):

@@ -8,9 +8,10 @@ import math
 
 import numpy as np
 import pytest
+from ring_scenario import SPREAD, ring
 
 from quadswarm.errors import ConfigError
-from quadswarm.scenarios import build_run_set, load_scenario, with_overrides
+from quadswarm.scenarios import build_run_set, with_overrides
 from quadswarm.scenarios.loader import parse_scenario
 from quadswarm.sim.runner import simulate
 
@@ -20,16 +21,7 @@ LEADER_LINKS = [[1, 1.0]]
 
 def base(**over):
     """Four followers on a ring, leader linked to agent 1, linear consensus, short horizon."""
-    s = load_scenario("paper-000-comparison")
-    d = s.model_dump(mode="json")
-    d["batch"] = None
-    d["initial"] = {"positions": [[0.5, 0.5, 0.0], [-0.5, 0.5, 0.0], [-0.5, -0.5, 0.0], [0.5, -0.5, 0.0]]}
-    d["coordination"] = {"protocol": "linear", "kv": 3.6, "kp": 4.2}
-    d["simulation"].update({"dt": 0.002, "duration": 2.0, "record": ["position", "virtual_position",
-                                                                     "virtual_velocity"],
-                            "record_dtype": "float64", "record_rate_hz": 100.0})
-    s = parse_scenario(d, source="test")
-    return with_overrides(s, over) if over else s
+    return ring(["position", "virtual_position", "virtual_velocity"], **over)
 
 
 def run(s, **kw):
@@ -39,7 +31,7 @@ def run(s, **kw):
 @pytest.fixture(scope="module")
 def spread():
     """The comparison's (3, 5) m start: the consensus has work to do for the whole horizon."""
-    return base(**{"initial.positions": [[3.8, 4.6, 0.0], [4.4, 4.0, 0.0], [3.2, 3.2, 0.0], [4.8, 3.6, 0.0]]})
+    return base(**{"initial.positions": SPREAD})
 
 
 def test_an_ideal_network_is_the_unperturbed_loop_bit_for_bit(spread):

@@ -5,11 +5,11 @@ import math
 
 import numpy as np
 import pytest
+from ring_scenario import ring
 from scipy.signal import welch
 
 from quadswarm.errors import ConfigError
-from quadswarm.scenarios import build_run_set, load_scenario, with_overrides
-from quadswarm.scenarios.loader import parse_scenario
+from quadswarm.scenarios import build_run_set
 from quadswarm.sim.runner import simulate
 from quadswarm.vehicles import rigid_body as B
 from quadswarm.vehicles.euler_drag import EulerDragParams, derivative_air_t
@@ -17,15 +17,7 @@ from quadswarm.wind import DrydenConfig, dryden_psd
 
 
 def base(**over):
-    s = load_scenario("paper-000-comparison")
-    d = s.model_dump(mode="json")
-    d["batch"] = None
-    d["initial"] = {"positions": [[0.5, 0.5, 0.0], [-0.5, 0.5, 0.0], [-0.5, -0.5, 0.0], [0.5, -0.5, 0.0]]}
-    d["coordination"] = {"protocol": "linear", "kv": 3.6, "kp": 4.2}
-    d["simulation"].update({"dt": 0.002, "duration": 2.0, "record": ["position", "wind"],
-                            "record_dtype": "float64", "record_rate_hz": 100.0})
-    s = parse_scenario(d, source="test")
-    return with_overrides(s, over) if over else s
+    return ring(["position", "wind"], **over)
 
 
 def test_paper000_drag_acts_on_the_air_relative_velocity():

@@ -497,11 +497,7 @@ def _group(runs: list[tuple[int, RunSpec]], comp: Composition, plan: LeaderPlan,
 
 def _network_seed(spec: RunSpec) -> int:
     """A run's network seed: the section's, mixed with the run's draw seed (Monte-Carlo draws differ)."""
-    net = spec.scenario.network
-    if net is None:
-        return 0
-    draw = 0 if spec.seed is None else int(spec.seed) + 1
-    return int((net.seed * 0x9E3779B97F4A7C15 + draw) % (2**62))
+    return _section_seed(spec, "network", 0x9E3779B97F4A7C15)
 
 
 def _section_seed(spec: RunSpec, section: str, mult: int) -> int:
