@@ -18,6 +18,9 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
   run x agent kernel of ``sim/hierarchical_sampled.py``);
 * ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations, both
   controllers;
+* ``conditions``: paper 000's batch (1000 agent-runs) and paper 002's rigid body with rotors (1000 agents,
+  parasitic and rotor drag on), each ideal, with the network, with wind and Dryden turbulence, with
+  sensor noise and bias, and with all three (docs/robustness.md); ``slowdown_vs_ideal`` per row;
 * ``paper-002-formation``: paper 002 closed loop (flatness feed-forward, distributed law
   (17)-(18), mixer, motor lag, rigid body on SO(3), RK4 at 1 kHz), one run with N agents
   (leader + N - 1 followers on a 1 m lattice, every follower hears the leader, chain among
@@ -99,10 +102,10 @@ def _time_002(n_agents: int, steps: int, with_ref: bool, repeat: int = 5) -> dic
     return row
 
 
-def _runs_for(total_agents: int):
+def _runs_for(total_agents: int, over: dict | None = None):
     s = load_scenario("paper-000-feasibility")
     n_runs = max(1, total_agents // 5)
-    s = with_overrides(s, {"simulation.record": ["position"], "simulation.record_rate_hz": 1.0})
+    s = with_overrides(s, {"simulation.record": ["position"], "simulation.record_rate_hz": 1.0, **(over or {})})
     rs = build_run_set(s).groups[0]
     if n_runs > 1:
         rng = np.random.default_rng(0)
@@ -128,7 +131,19 @@ def _ring_runs(n_followers: int):
     return s, build_run_set(s).groups[0]
 
 
-CASES = ("paper-000-batch", "paper-000-ring", "paper-002-formation", "paper-000-network")
+CASES = ("paper-000-batch", "paper-000-ring", "paper-002-formation", "paper-000-network", "conditions")
+
+#: the real-conditions stages of the ``conditions`` case (docs/robustness.md), each alone and all together
+CONDITIONS = {
+    "network": {"network": {"delay_s": 0.05, "jitter_s": 0.01, "loss": 0.1, "own_state": "same-time"}},
+    "wind": {"wind": {"velocity": [5.0, 0.0, 0.0], "turbulence": {"w20_m_s": 5.0, "altitude_m": 10.0}}},
+    "sensors": {"sensors": {"position_noise_m": 0.01, "velocity_noise_m_s": 0.02, "attitude_noise_rad": 0.005,
+                            "position_bias_m": 0.005}},
+}
+#: the rigid body's drag terms (parasitic, RotorPy's Hummingbird rotor coefficients per rpm), on in every row of
+#: the rigid-body ``conditions`` case so that the wind has something to act on
+RIGID_DRAG = {"vehicle.parasitic_drag": [0.005, 0.005, 0.01],
+              "actuation.rotor_drag": {"k_d": 1.25e-5, "k_z": 2.43e-5, "k_h": 3.39e-3}}
 MIN_STEPS = 200   # steps of a timed paper-000 call (see the module docstring)
 
 
@@ -264,12 +279,41 @@ def main() -> None:
                "first_call_s": first}, args.json)
         _emit({**base, "network": "50 ms + 10 ms jitter, 10 % loss", "agent_steps_per_s": agents * runs * steps / sec_n,
                "seconds": sec_n, "first_call_s": first_n, "slowdown_vs_ideal": sec_n / sec}, args.json)
+    if "conditions" in args.cases:
+        _conditions(args, budget, min_steps, repeat)
     for n in sizes_002 if "paper-002-formation" in args.cases else ():
         n_eff = max(n, 2)  # N = 1: the leader alone needs one follower in a formation; reported as 2 agents
         steps = int(max(50, min(20000, budget / n_eff)))
         row = _time_002(n_eff, steps, with_ref=True, repeat=repeat)
         row["threads"] = args.threads
         _emit(row, args.json)
+
+
+def _conditions(args, budget: float, min_steps: int, repeat: int) -> None:
+    """The same composition and runs ideal, with each real-conditions stage, and with all of them, in this process:
+    paper 000's batch (200 runs of 5 agents) and paper 002's rigid body with rotors (one run of 1000 agents, 100
+    with --quick); ``slowdown_vs_ideal`` is the ratio of the best times."""
+    every = {k: v for c in CONDITIONS.values() for k, v in c.items()}
+    cases = [("ideal", {})] + list(CONDITIONS.items()) + [("all", every)]
+    total = 200 if args.quick else 1000
+    for family in ("paper-000", "rigid-body"):
+        ideal = None
+        for label, over in cases:
+            if family == "paper-000":
+                s, rs = _runs_for(total, over)
+                dt = 0.002
+            else:
+                s = with_overrides(_formation_002(max(total // 10, 2) if args.quick else total), {**RIGID_DRAG, **over})
+                rs = build_run_set(s).groups[0]
+                dt = s.simulation.dt
+            agents, runs = rs.n_agents, rs.n_runs
+            steps = int(max(min_steps, min(10000, budget / (agents * runs))))
+            sec, first = _time_kernel(rs, steps, dt=dt, repeat=repeat)
+            ideal = sec if ideal is None else ideal
+            _emit({"scenario": f"conditions-{family}", "conditions": label, "controller": "continuous",
+                   "agents": agents, "runs": runs, "steps": steps, "agent_steps_per_s": agents * runs * steps / sec,
+                   "seconds": sec, "first_call_s": first, "slowdown_vs_ideal": sec / ideal, "threads": args.threads,
+                   **_tags(rs)}, args.json)
 
 
 if __name__ == "__main__":

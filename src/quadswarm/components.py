@@ -117,7 +117,10 @@ class LaneLaw:
     * ``"state"``: the component's own state columns (a tuple); ``"x"``: the lane's whole state row
       (columns from 0, the vehicle's first);
     * ``"par"``: the component's parameter row (a tuple); ``"vpar"``: the vehicle's;
-    * ``"t"``: time (s); ``"pair"``: the weighted neighbour sum of ``pair`` (a tuple).
+    * ``"t"``: time (s); ``"pair"``: the weighted neighbour sum of ``pair`` (a tuple);
+    * ``"fault"``: the lane's rotor-fault values (a tuple of
+      :data:`quadswarm.vehicles.motors.N_ROTOR_FAULT`; :data:`~quadswarm.vehicles.motors.NO_FAULT` when
+      none is scheduled; ``faults.rotors``).
 
     Outputs (``outputs``, the returned tuple flattened in order): signal names (each its width of
     floats) and ``"dstate"`` (the derivative of the component's own state).
@@ -253,7 +256,7 @@ class Component:
 
     def _check_lane(self, lane: LaneLaw) -> None:
         """The lane law names only known inputs and outputs, and outputs only what the component writes."""
-        known = {"state", "x", "par", "vpar", "t", "pair"}
+        known = {"state", "x", "par", "vpar", "t", "pair", "fault"}
         for n in lane.inputs:
             if n not in known and n not in SIGNALS:
                 raise ValueError(f"component {self.name!r}: lane input {n!r} is not a signal or one of {sorted(known)}")

@@ -31,8 +31,9 @@ from pydantic import Field
 from .config import FiniteFloat, NonNegFloat, Strict
 from .errors import ConfigError
 from .graph import Topology
+from .vehicles.motors import DRIVEN, FREE, HOLD, NO_FAULT
 
-__all__ = ["TopologySwitch", "Dropout", "FaultsConfig", "Phases", "phases_of"]
+__all__ = ["TopologySwitch", "Dropout", "RotorFault", "FaultsConfig", "Phases", "phases_of"]
 
 
 class TopologySwitch(Strict):
@@ -50,11 +51,23 @@ class Dropout(Strict):
     at_s: NonNegFloat
 
 
+class RotorFault(Strict):
+    """Rotor ``rotor`` of agent ``agent`` from ``at_s`` on: ``efficiency`` of its thrust, ``stuck`` (module docstring)."""
+
+    agent: Annotated[int, Field(ge=0)]
+    rotor: Annotated[int, Field(ge=0, le=3)]
+    at_s: NonNegFloat
+    efficiency: Annotated[float, Field(ge=0, le=1, allow_inf_nan=False)] = 1.0
+    stuck: bool = False
+    stuck_rpm: NonNegFloat | None = None
+
+
 class FaultsConfig(Strict):
-    """Agents that drop out in flight, and how their neighbours re-wire (module docstring)."""
+    """Agents that drop out in flight, how their neighbours re-wire, rotor faults (module docstring)."""
 
     dropouts: list[Dropout] = []
     rewire: Literal["auto", "none"] = "auto"
+    rotors: list[RotorFault] = []
 
 
 @dataclass(frozen=True)
@@ -66,11 +79,17 @@ class Phases:
     indices: np.ndarray     # (nnz,) int64
     weights: np.ndarray     # (P, nnz) float: each phase's weights on the union's links (0: link down)
     dropped: np.ndarray     # (P, N+1) float: 1.0 where an agent has dropped out in that phase
-    info: list[dict]        # per phase: start_s, end_s, dropped, unreachable
+    info: list[dict]        # per phase: start_s, end_s, dropped, unreachable, rotor_faults
+    rotor: np.ndarray       # (P, N+1, N_ROTOR_FAULT) float: each agent's rotor-fault values in that phase
 
     @property
     def n(self) -> int:
         return int(self.steps.size)
+
+    @property
+    def rotor_faults(self) -> bool:
+        """Whether some phase has a rotor fault."""
+        return bool(np.any(self.rotor != np.asarray(NO_FAULT)))
 
     def connectivity_json(self) -> str:
         return json.dumps(self.info)
@@ -107,6 +126,11 @@ def phases_of(s, dt: float, duration: float) -> Phases:
         if dr.agent > t.followers:
             raise ConfigError(f"faults.dropouts[{k}].agent", f"must be a follower 1..{t.followers}, got {dr.agent}")
         events.setdefault(int(round(dr.at_s / dt)), []).append(("drop", k))
+    rotor_faults = faults.rotors if faults is not None else []
+    if rotor_faults:
+        _check_rotor_faults(s, rotor_faults)
+    for k, rf in enumerate(rotor_faults):
+        events.setdefault(int(round(rf.at_s / dt)), []).append(("rotor", k))
     n_steps = int(round(duration / dt))
     base = Topology.from_edges(t.followers, t.edges, t.leader_links, directed=t.directed).adjacency
     graphs = []
@@ -118,15 +142,21 @@ def phases_of(s, dt: float, duration: float) -> Phases:
     starts = [0] + sorted(k for k in events if 0 < k < n_steps)
     if 0 in events:
         pass
-    mats, drops, info = [], [], []
+    mats, drops, info, rotors = [], [], [], []
     current = base
     dropped = np.zeros(n1)
+    rotor = np.tile(np.asarray(NO_FAULT, float), (n1, 1))
     for p, k0 in enumerate(starts):
         for kind, idx in sorted(events.get(k0, []), key=lambda e: e[0] != "switch"):
             if kind == "switch":
                 current = graphs[idx]
-            else:
+            elif kind == "drop":
                 dropped[faults.dropouts[idx].agent] = 1.0
+            else:
+                rf = rotor_faults[idx]
+                rotor[rf.agent, rf.rotor] = rf.efficiency
+                rotor[rf.agent, 4 + rf.rotor] = (HOLD if rf.stuck_rpm is None else DRIVEN) if rf.stuck else FREE
+                rotor[rf.agent, 8 + rf.rotor] = (rf.stuck_rpm or 0.0) if rf.stuck else 0.0
         a = current.copy()
         for d in np.flatnonzero(dropped):
             if faults.rewire == "auto":
@@ -135,11 +165,15 @@ def phases_of(s, dt: float, duration: float) -> Phases:
             a[:, int(d)] = 0.0
         mats.append(a)
         drops.append(dropped.copy())
+        rotors.append(rotor.copy())
         reach = Topology(a).unreachable_followers()
         end = starts[p + 1] if p + 1 < len(starts) else n_steps
         info.append({"start_s": k0 * dt, "end_s": end * dt,
                      "dropped": [int(d) for d in np.flatnonzero(dropped)],
-                     "unreachable": [i for i in reach if dropped[i] == 0.0]})
+                     "unreachable": [i for i in reach if dropped[i] == 0.0],
+                     "rotor_faults": [[i, r, float(rotor[i, r]), ("free", "stuck", "stuck")[int(rotor[i, 4 + r])]]
+                                      for i in range(n1) for r in range(4)
+                                      if rotor[i, r] != 1.0 or rotor[i, 4 + r] != FREE]})
     union = np.zeros((n1, n1), bool)
     for a in mats:
         union |= a > 0
@@ -154,7 +188,25 @@ def phases_of(s, dt: float, duration: float) -> Phases:
         w = w.reshape(len(mats), 0)
     return Phases(steps=np.asarray(starts, np.int64), indptr=np.asarray(indptr, np.int64),
                   indices=np.asarray(indices, np.int64), weights=np.ascontiguousarray(w),
-                  dropped=np.asarray(drops, float), info=info)
+                  dropped=np.asarray(drops, float), info=info, rotor=np.ascontiguousarray(np.asarray(rotors, float)))
+
+
+def _check_rotor_faults(s, faults) -> None:
+    """Rotor faults need the rotor actuator, a simulated agent and a reachable stuck speed."""
+    if s.actuation.model != "rotors":
+        raise ConfigError("faults.rotors", "rotor faults need the rotor actuator (actuation.model: rotors), "
+                          f"got actuation.model: {s.actuation.model}")
+    for k, rf in enumerate(faults):
+        if rf.agent > s.topology.followers:
+            raise ConfigError(f"faults.rotors[{k}].agent", f"must be 0..{s.topology.followers}, got {rf.agent}")
+        if rf.agent == 0 and s.leader.mode == "prescribed":
+            raise ConfigError(f"faults.rotors[{k}].agent", "the leader is prescribed (leader.mode: prescribed): "
+                              "it has no rotors to fail; use a follower or leader.mode: tracked")
+        if rf.stuck_rpm is not None and rf.stuck_rpm > s.actuation.rpm_max:
+            raise ConfigError(f"faults.rotors[{k}].stuck_rpm",
+                              f"must be <= actuation.rpm_max = {s.actuation.rpm_max:g}, got {rf.stuck_rpm:g}")
+        if rf.stuck_rpm is not None and not rf.stuck:
+            raise ConfigError(f"faults.rotors[{k}].stuck_rpm", "is the speed of a stuck rotor: set stuck: true")
 
 
 def drop_times(s) -> np.ndarray:

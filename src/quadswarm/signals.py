@@ -43,6 +43,7 @@ attitude.guard         1      1          Assumption-4 guard flag (geometric atti
 actuator.thrust        1      N          thrust acting on the body (actuate)
 actuator.torque        3      N m        torque acting on the body (actuate)
 actuator.rotor_raw     4      rpm        unclamped rotor-speed commands (rotor actuator)
+actuator.force         3      N          force besides the thrust, body axes (rotor drag; rotor actuator)
 =====================  =====  =========  ==========================================================
 """
 
@@ -112,6 +113,7 @@ _SPEC = (
     ("actuator.thrust", 1, "N", "thrust acting on the body"),
     ("actuator.torque", 3, "N m", "torque acting on the body"),
     ("actuator.rotor_raw", 4, "rpm", "unclamped rotor-speed commands"),
+    ("actuator.force", 3, "N", "force on the body besides the thrust, body axes (rotor drag)"),
 )
 
 
@@ -172,3 +174,4 @@ ATT_GUARD = SIGNALS["attitude.guard"].offset
 ACT_THRUST = SIGNALS["actuator.thrust"].offset
 ACT_TORQUE = SIGNALS["actuator.torque"].offset
 ACT_ROTOR_RAW = SIGNALS["actuator.rotor_raw"].offset
+ACT_FORCE = SIGNALS["actuator.force"].offset

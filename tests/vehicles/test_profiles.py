@@ -1,8 +1,9 @@
 """Vehicle profiles (quadswarm.vehicles.profiles): loading, overriding, refusing, hover, and RotorPy.
 
 The RotorPy checks compare our rigid body (eq. (3) of paper 002) and rotor chain with RotorPy's
-``Multirotor`` (aerodynamics off: RotorPy's drag terms have no counterpart in our model) given the same
-profile and the same rotor-speed commands, rotors placed in our "+" layout:
+``Multirotor`` given the same profile and the same rotor-speed commands, rotors placed in our "+" layout,
+aerodynamics off (the profiles have no drag coefficients) and, separately, on (RotorPy's rotor drag,
+induced inflow, translational lift, flapping and parasitic drag, with its Hummingbird coefficients):
 
 * the state derivative at random states and commands: the same to rounding (the two evaluate the same
   physics in different orders: tolerance 1e-13 relative, 100x the ~1e-15 seen);
@@ -155,7 +156,8 @@ def test_the_builtin_batch_flies_every_profile():
 
 
 # --------------------------------------------------------------------------- against RotorPy
-def _rotorpy(p, **kw):
+def _rotorpy(p, aero=None, **kw):
+    """RotorPy's Multirotor with profile ``p`` in our layout; ``aero``: RotorPy's drag coefficients (per rad/s)."""
     mr = pytest.importorskip("rotorpy.vehicles.multirotor", reason="RotorPy is in the test extra")
     d = p.arm_length
     per = 1.0 / RAD_S_PER_RPM ** 2                                  # N/rpm^2 -> N/(rad/s)^2
@@ -169,7 +171,8 @@ def _rotorpy(p, **kw):
               "k_d": 0.0, "k_z": 0.0, "k_h": 0.0, "k_flap": 0.0, "tau_m": p.motor_time_constant,
               "rotor_speed_min": p.rpm_min * RAD_S_PER_RPM, "rotor_speed_max": p.rpm_max * RAD_S_PER_RPM,
               "motor_noise_std": 0.0, "k_w": 1.0, "k_v": 10.0, "kp_att": 1.0, "kd_att": 1.0}
-    return mr.Multirotor(params, aero=False, **kw)
+    params.update(aero or {})
+    return mr.Multirotor(params, aero=aero is not None, **kw)
 
 
 def _rotation_of(q):
@@ -246,3 +249,93 @@ def test_an_open_loop_flight_converges_to_rotorpys_at_fourth_order(name):
     assert np.abs(ref[:3] - [0.0, 0.0, 1.0]).max() > 1e-2           # it flew somewhere (seen 1.8-8.5 cm)
     assert e1.max() < 1e-8
     assert 12.0 < e1.max() / e2.max() < 20.0
+
+
+# RotorPy's hummingbird_params drag coefficients (per rad/s), and a flapping coefficient of the same order
+# (RotorPy ships 0 for it) so that every term of the rotor model is exercised
+AERO = {"c_Dx": 0.5e-2, "c_Dy": 0.5e-2, "c_Dz": 1e-2, "k_d": 1.19e-4, "k_z": 2.32e-4, "k_h": 3.39e-3,
+        "k_flap": 1.0e-4}
+
+
+def _aero_rows(p, aero):
+    """Our body and rotor rows with RotorPy's coefficients ``aero``: per rad/s -> per rpm (x 2 pi / 60)."""
+    from quadswarm.vehicles.motors import RotorParams
+    rp = RotorParams(kF=p.kF, kM=p.kM, arm_length=p.arm_length, time_constant=p.motor_time_constant,
+                     rpm_min=p.rpm_min, rpm_max=p.rpm_max, k_d=aero["k_d"] * RAD_S_PER_RPM,
+                     k_z=aero["k_z"] * RAD_S_PER_RPM, k_h=aero["k_h"], k_flap=aero["k_flap"] * RAD_S_PER_RPM)
+    bp = B.RigidBodyParams(mass=p.mass, g=9.81, inertia=tuple(map(tuple, np.diag(p.inertia))), rotor=rp,
+                           parasitic_drag=(aero["c_Dx"], aero["c_Dy"], aero["c_Dz"]))
+    return bp.row(), rp.row()
+
+
+def _derivative_aero(x, wc, wind, bp, rp):
+    """Our composed right-hand side: the rotor actuator's wrench and drag force (rotors_t, no fault) into the
+    rigid body (rigid_lane_t), the motor lag towards the commanded speeds ``wc`` (rpm)."""
+    from quadswarm.vehicles.actuators import rotors_t
+    from quadswarm.vehicles.models import rigid_lane_t
+    from quadswarm.vehicles.motors import M_TAU, NO_FAULT
+    w = tuple(x[B.S_ROTOR:B.S_ROTOR + 4])
+    a = rotors_t(w, tuple(x), 0.0, (0.0, 0.0, 0.0), tuple(wind), NO_FAULT, tuple(rp))
+    d = rigid_lane_t(tuple(x), a[4], (a[5], a[6], a[7]), (a[8], a[9], a[10]), tuple(wind), tuple(bp))
+    return np.concatenate([d, (np.asarray(wc) - x[B.S_ROTOR:B.S_ROTOR + 4]) / rp[M_TAU]])
+
+
+@pytest.mark.parametrize("name", ["crazyflie-2.x", "asctec-hummingbird"])
+def test_the_rotor_aerodynamics_equal_rotorpys(name):
+    """Rotor drag (H-force), induced inflow, translational lift, flapping and parasitic drag on: the state
+    derivative at random states, winds and rotor speeds equals RotorPy's with ``aero=True`` (1e-12 relative:
+    the same physics summed in other orders; seen ~1e-15), and the aerodynamic terms are not negligible
+    there (they move v_dot or omega_dot by > 1 % of its size, so an error in them could not hide)."""
+    from scipy.spatial.transform import Rotation
+    p = PROFILES[name]
+    mr = _rotorpy(p, aero=AERO)
+    bp, rp = _aero_rows(p, AERO)
+    bp0, rp0 = _aero_rows(p, dict.fromkeys(AERO, 0.0))
+    rng = np.random.default_rng(2)
+    w_h = p.hover_rpm()
+    effect = 0.0
+    for _ in range(25):
+        q = Rotation.random(random_state=int(rng.integers(1 << 30))).as_quat()
+        R, dR = _rotation_of(q)
+        x = np.zeros(B.N_STATE)
+        x[0:3], x[3:6] = rng.normal(size=3), 4.0 * rng.normal(size=3)
+        x[B.S_ROT:B.S_ROT + 9] = R.ravel()
+        x[B.S_OMEGA:B.S_OMEGA + 3] = 3.0 * rng.normal(size=3)
+        x[B.S_ROTOR:B.S_ROTOR + 4] = w_h * rng.uniform(0.7, 1.3, 4)
+        wind = 3.0 * rng.normal(size=3)
+        wc = w_h * rng.uniform(0.7, 1.3, 4)
+        ours = _derivative_aero(x, wc, wind, bp, rp)
+        plain = _derivative_aero(x, wc, wind, bp0, rp0)
+        s = np.zeros(20)
+        s[0:3], s[3:6], s[6:10], s[10:13] = x[0:3], x[3:6], q, x[B.S_OMEGA:B.S_OMEGA + 3]
+        s[13:16] = wind
+        s[16:20] = x[B.S_ROTOR:B.S_ROTOR + 4] * RAD_S_PER_RPM
+        theirs = mr._s_dot_fn(0.0, s, wc * RAD_S_PER_RPM)
+        pairs = [(ours[0:3], theirs[0:3]), (ours[3:6], theirs[3:6]),
+                 (ours[B.S_OMEGA:B.S_OMEGA + 3], theirs[10:13]),
+                 (ours[B.S_ROTOR:B.S_ROTOR + 4] * RAD_S_PER_RPM, theirs[16:20]),
+                 (ours[B.S_ROT:B.S_ROT + 9], dR(theirs[6:10]).ravel())]
+        for a, b in pairs:
+            np.testing.assert_allclose(a, b, rtol=0, atol=1e-12 * np.abs(b).max())
+        for sl in (slice(3, 6), slice(B.S_OMEGA, B.S_OMEGA + 3)):
+            effect = max(effect, np.abs(ours[sl] - plain[sl]).max() / np.abs(ours[sl]).max())
+    assert effect > 0.01, effect
+
+
+def test_zero_rotor_drag_coefficients_add_exact_zeros():
+    """With every aerodynamic coefficient 0 the composed derivative is the plain chain's bit for bit
+    (B.derivative: the wrench of rotor_wrench, no drag force), in still air."""
+    p = PROFILES["paper-002"]
+    bp, rp = _rows(p)
+    bpa, rpa = _aero_rows(p, dict.fromkeys(AERO, 0.0))
+    rng = np.random.default_rng(3)
+    from scipy.spatial.transform import Rotation
+    for _ in range(10):
+        x = np.zeros(B.N_STATE)
+        x[3:6] = rng.normal(size=3)
+        x[B.S_ROT:B.S_ROT + 9] = Rotation.random(random_state=int(rng.integers(1 << 30))).as_matrix().ravel()
+        x[B.S_OMEGA:B.S_OMEGA + 3] = rng.normal(size=3)
+        x[B.S_ROTOR:B.S_ROTOR + 4] = p.hover_rpm() * rng.uniform(0.8, 1.2, 4)
+        wc = p.hover_rpm() * rng.uniform(0.8, 1.2, 4)
+        np.testing.assert_array_equal(_derivative_aero(x, wc, np.zeros(3), bpa, rpa),
+                                      _derivative(x, wc, bp, rp))

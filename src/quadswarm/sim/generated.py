@@ -85,6 +85,7 @@ class _Body:
         self.dstate: dict[int, str] = {}          # state column -> variable of its derivative
         self.lines: list[str] = []
         self.plan_used: set[int] = set()
+        self.uses_fault = False
 
     # -- values of input names
     def _plan(self, name: str) -> list[str]:
@@ -109,6 +110,10 @@ class _Body:
             return "P_vehicle"
         if name == "t":
             return "t"
+        if name == "fault":
+            from ..vehicles.motors import N_ROTOR_FAULT
+            self.uses_fault = True
+            return "(" + ", ".join(f"rf{k}" for k in range(N_ROTOR_FAULT)) + ",)"
         if name == "pair":
             return "(" + ", ".join(f"nb{k}" for k in range(c.lane.pair_width)) + ",)"
         s = SIGNALS[name]
@@ -233,6 +238,9 @@ class _Body:
                     if o + k in cols:
                         L.append(f"        DG[{(o + k) * self.NL} + q] = {v}")
         pre += [f"        pl{b} = PL[{b * self.NL} + q]" for b in sorted(self.plan_used)]
+        if self.uses_fault:
+            from ..vehicles.motors import N_ROTOR_FAULT
+            pre += [f"        rf{k} = RF[{k * self.NL} + q]" for k in range(N_ROTOR_FAULT)]
         return "\n".join(pre + L)
 
 
@@ -366,7 +374,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
     """Advance every run from global step s0 to s1 (the engine's integrator contract, quadswarm.sim.engine)."""
     (lead_b, lead_c, h_b, h_c, yaw, indptr, indices, weights, pc, pp, pa, pu, pv, lay, lim, gptr, gruns, HT,
      NET, seeds, ns_all, pcol_arr, pcol_row, TB, tseeds, gust_all, PH_STEP, PH_W, PH_DROP, SR, sseeds, bias_all,
-     saf_row) = model
+     saf_row, PH_ROT) = model
     SAF = (saf_row[0], saf_row[1], saf_row[2], saf_row[3])
     noisy = SR[S_ON_SENSOR] > 0.5
     turb = TB[T_ON_TURB] > 0.5
@@ -459,6 +467,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 for i in range(n1):
                     LIVE[k * n1 + i] = 0.0
         drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
+        RF = np.zeros(N_ROTOR_FAULT * n)   # the rotor faults of the phase (quadswarm.faults), per lane
+        fault_lanes(PH_ROT[ph], m, n1, n, RF)
         t_plan = np.nan
         h2 = 0.5 * dt
         for s in range(s0, s1):
@@ -467,6 +477,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 ph += 1
                 neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
                 drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
+                fault_lanes(PH_ROT[ph], m, n1, n, RF)
             m1, m2 = control_modes(s, ctrl_every)
             recording = s % rec_every == 0
             # stage 1
@@ -490,11 +501,11 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
             if recording:
-                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m1, nl{pargs})
+                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m1, nl{pargs})
                 leader_signals(DG, LEADBUS, m, n1, n)
                 record_group(rec, s // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
             else:
-                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m1, nl{pargs})
+                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m1, nl{pargs})
             # stages 2-4
             stage_rows(XS, Z, K1, h2, nl)
             if not (t + h2) == t_plan:
@@ -504,13 +515,13 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
-            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m2, nl{pargs})
+            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
             stage_rows(XS, Z, K2, h2, nl)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
-            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m2, nl{pargs})
+            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
             stage_rows(XS, Z, K3, dt, nl)
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
@@ -519,7 +530,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
-            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, m2, nl{pargs})
+            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
             rk4_rows(Z, K1, K2, K3, K4, dt, nl)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
             prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
@@ -535,7 +546,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
-            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, 1 if ctrl_every > 1 else 0, nl{pargs})
+            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, 1 if ctrl_every > 1 else 0, nl{pargs})
             leader_signals(DG, LEADBUS, m, n1, n)
             record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
         unpack(Z, x, runs, m, n1, n, S)
@@ -624,6 +635,15 @@ def drop_lanes(dropped, m, n1, LIVE, CHECKED):
 
 
 @njit
+def fault_lanes(faults, m, n1, n, RF):
+    """Each lane's rotor-fault values from the phase's ``faults (N+1, N_ROTOR_FAULT)`` into the rows ``RF``."""
+    for k in range(m):
+        for i in range(n1):
+            for c in range(N_ROTOR_FAULT):
+                RF[c * ROW + k * n1 + i] = faults[i, c]
+
+
+@njit
 def leader_signals(DG, LEADBUS, m, n1, n):
     """A prescribed leader's recorded signals: its plan and flat wrench, the rest zero (as the reference's bus)."""
     if not PRESCRIBED:
@@ -686,6 +706,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             "from quadswarm.sensors import S_ON as S_ON_SENSOR, noise_init, noise_step",
             "from quadswarm.safety_filter import SLOTS, proximity",
             "from quadswarm.signals import PLAN_WIND",
+            "from quadswarm.vehicles.motors import N_ROTOR_FAULT",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
             f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"N_STATE = {comp.n_state}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",
@@ -694,7 +715,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             f"HAS_COORD_PRESCRIBE = {comp.components['coordinate'].prescribe is not None}",
             f"SAFETY = {bool(comp.safety)}", ""]
     pnames = [f"P_{st}" for st in _ORDER]
-    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, mode, n, " + ", ".join(pnames)
+    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, mode, n, " + ", ".join(pnames)
     body = []
     copies = (True,) if ONE_COPY else (False, True)
     for rec in copies:

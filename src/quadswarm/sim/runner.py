@@ -183,7 +183,10 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         raise ConfigError("wind.velocity", "the sampled paper-000 kernel has no wind; use controller: continuous")
     phases = rs.phases
     if phases.n > 1 and kernel != "generated":
-        raise ConfigError("faults", "topology switches and drop-outs run on the generated backend only "
+        raise ConfigError("faults", "topology switches, drop-outs and rotor faults run on the generated backend only "
+                          "(simulation.backend: auto, controller: continuous)")
+    if phases.rotor_faults and kernel != "generated":
+        raise ConfigError("faults.rotors", "rotor faults run on the generated backend only "
                           "(simulation.backend: auto, controller: continuous)")
     if rs.network_row[0] > 0.5 and kernel != "generated":
         raise ConfigError("network", "an imperfect network runs on the generated backend only (simulation.backend: "
@@ -213,7 +216,7 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 model = (_composed_model(rs, phases) + (gptr, gruns, ht) + netm
                          + (rs.turbulence_row, rs.turbulence_seeds, gust, phases.steps, phases.weights,
                             phases.dropped, rs.sensor_row, rs.sensor_seeds, np.zeros((n_runs, n_agents, 9)),
-                            safety_row(rs.runs[0].scenario.safety)))
+                            safety_row(rs.runs[0].scenario.safety), phases.rotor))
                 n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
             else:
                 from ..signals import N_BUS

@@ -5,6 +5,8 @@
   speeds clipped at 0, speeds clamped to ``[rpm_min, rpm_max]``, first-order motor lag
   ``w_dot = (w_cmd - w) / tau`` (state: the four rotor speeds, rpm), and the wrench from the
   actual speeds.  Needs a vehicle whose input is a body wrench in N, N m (the rigid body).
+  Optional rotor aerodynamics (``rotor_drag``: H-force, induced inflow, translational lift, flapping, as
+  RotorPy's multirotor; :mod:`quadswarm.vehicles.motors`) and rotor faults (``faults.rotors``).
 """
 
 from __future__ import annotations
@@ -17,10 +19,23 @@ from pydantic import model_validator
 from .._jit import njit, njit_inline
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
-from ..signals import ACT_ROTOR_RAW, ACT_THRUST, ACT_TORQUE, CMD_THRUST, CMD_TORQUE
-from .motors import M_TAU, RotorParams, command_speed, hover_rpm, mixer_squared, rotor_wrench
+from ..signals import ACT_FORCE, ACT_ROTOR_RAW, ACT_THRUST, ACT_TORQUE, CMD_THRUST, CMD_TORQUE, PLAN_WIND
+from .motors import (DRIVEN, HOLD, M_TAU, NO_FAULT, RotorParams, command_speed, hover_rpm, mixer_squared, rotor_aero,
+                     rotor_wrench_faulty)
 
-__all__ = ["IdealActuation", "RotorActuation", "rotor_params"]
+__all__ = ["IdealActuation", "RotorActuation", "RotorDrag", "rotor_params"]
+
+
+class RotorDrag(Strict):
+    """Rotor aerodynamics of RotorPy's multirotor model, coefficients per rpm (RotorPy's per rad/s x 2 pi / 60).
+
+    ``k_d`` rotor drag (H-force) and ``k_z`` induced inflow, N / (rpm m/s); ``k_h`` translational lift,
+    N / (m/s)^2; ``k_flap`` flapping moment, N m / (rpm m/s) (:mod:`quadswarm.vehicles.motors`)."""
+
+    k_d: NonNegFloat = 0.0
+    k_z: NonNegFloat = 0.0
+    k_h: NonNegFloat = 0.0
+    k_flap: NonNegFloat = 0.0
 
 
 class IdealActuation(Strict):
@@ -38,6 +53,7 @@ class RotorActuation(Strict):
     motor_time_constant: PositiveFloat = 0.033  # s
     rpm_min: NonNegFloat = 1200.0
     rpm_max: PositiveFloat = 35000.0
+    rotor_drag: RotorDrag = RotorDrag()         # off (all 0) by default
 
     @model_validator(mode="after")
     def _rpm(self) -> RotorActuation:
@@ -48,8 +64,9 @@ class RotorActuation(Strict):
 
 def rotor_params(a: RotorActuation, arm_length: float) -> RotorParams:
     """The :class:`RotorParams` of a rotor block on a vehicle with arm length ``arm_length`` (m)."""
+    d = a.rotor_drag
     return RotorParams(kF=a.kF, kM=a.kM, arm_length=arm_length, time_constant=a.motor_time_constant,
-                       rpm_min=a.rpm_min, rpm_max=a.rpm_max)
+                       rpm_min=a.rpm_min, rpm_max=a.rpm_max, k_d=d.k_d, k_z=d.k_z, k_h=d.k_h, k_flap=d.k_flap)
 
 
 @njit_inline
@@ -69,12 +86,17 @@ def ideal_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
 
 
 @njit_inline
-def rotors_t(w, thrust, tq, par):
+def rotors_t(w, x, thrust, tq, wind, fault, par):
     """Mixer -> clamped speed commands -> motor lag; the wrench from the actual rotor speeds (lane form).
 
-    ``w (4)`` rotor speeds (rpm), ``thrust`` (N), ``tq (3)`` (N m), ``par`` the rotor row.  Returns the
-    4 speed derivatives (rpm/s), the thrust (N) and torque (3, N m) of the actual speeds and the 4
-    unclamped speed commands (rpm).
+    ``w (4)`` rotor speeds (rpm), ``x`` the lane's state (the rigid body's first: v at 3:6, R at 6:15,
+    omega at 15:18), ``thrust`` (N), ``tq (3)`` (N m), ``wind (3)`` (m/s), ``fault (12)`` the rotor faults
+    (:data:`quadswarm.vehicles.motors.NO_FAULT`: none), ``par`` the rotor row.  Returns the 4 speed
+    derivatives (rpm/s), the thrust (N) along z_B, torque (3, N m) and rotor drag force (3, N, body axes)
+    of the actual speeds and the 4 unclamped speed commands (rpm).  A rotor in mode ``HOLD`` keeps its
+    speed, one ``DRIVEN`` goes to ``fault[8 + k]`` rpm through the lag; the thrust and torque of rotor
+    ``k`` are scaled by ``fault[k]``.  No fault and zero aerodynamic coefficients give the bits of the
+    plain chain.
     """
     q0, q1, q2, q3 = mixer_squared(thrust, tq[0], tq[1], tq[2], par)
     w0, r0 = command_speed(q0, par)
@@ -82,23 +104,35 @@ def rotors_t(w, thrust, tq, par):
     w2, r2 = command_speed(q2, par)
     w3, r3 = command_speed(q3, par)
     tau = par[M_TAU]
-    ft, tx, ty, tz = rotor_wrench(w[0], w[1], w[2], w[3], par)
-    return ((w0 - w[0]) / tau, (w1 - w[1]) / tau, (w2 - w[2]) / tau, (w3 - w[3]) / tau, ft, tx, ty, tz,
-            r0, r1, r2, r3)
+    g0 = fault[8] if fault[4] == DRIVEN else w0
+    g1 = fault[9] if fault[5] == DRIVEN else w1
+    g2 = fault[10] if fault[6] == DRIVEN else w2
+    g3 = fault[11] if fault[7] == DRIVEN else w3
+    ft, tx, ty, tz = rotor_wrench_faulty(w[0], w[1], w[2], w[3], fault, par)
+    # the air velocity in body axes, u_B = R^T (v - wind)
+    ux, uy, uz = x[3] - wind[0], x[4] - wind[1], x[5] - wind[2]
+    ub = (x[6] * ux + x[9] * uy + x[12] * uz, x[7] * ux + x[10] * uy + x[13] * uz,
+          x[8] * ux + x[11] * uy + x[14] * uz)
+    ae = rotor_aero(w[0], w[1], w[2], w[3], ub, (x[15], x[16], x[17]), par)
+    return (0.0 if fault[4] == HOLD else (g0 - w[0]) / tau, 0.0 if fault[5] == HOLD else (g1 - w[1]) / tau,
+            0.0 if fault[6] == HOLD else (g2 - w[2]) / tau, 0.0 if fault[7] == HOLD else (g3 - w[3]) / tau,
+            ft + ae[0], tx + ae[1], ty + ae[2], tz + ae[3], ae[4], ae[5], ae[6], r0, r1, r2, r3)
 
 
 @njit
 def rotors_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
-    """:func:`rotors_t` of agent ``i`` (its rotor speeds at state columns ``s0:s0+4``)."""
+    """:func:`rotors_t` of agent ``i`` (its rotor speeds at state columns ``s0:s0+4``; no rotor faults)."""
     si = sg[i]
     dxi = dx[i]
-    a = rotors_t(x[i, s0:s0 + 4], si[CMD_THRUST], si[CMD_TORQUE:CMD_TORQUE + 3], par)
+    a = rotors_t(x[i, s0:s0 + 4], x[i], si[CMD_THRUST], si[CMD_TORQUE:CMD_TORQUE + 3], si[PLAN_WIND:PLAN_WIND + 3],
+                 NO_FAULT, par)
     for k in range(4):
         dxi[s0 + k] = a[k]
-        si[ACT_ROTOR_RAW + k] = a[8 + k]
+        si[ACT_ROTOR_RAW + k] = a[11 + k]
     si[ACT_THRUST] = a[4]
     for k in range(3):
         si[ACT_TORQUE + k] = a[5 + k]
+        si[ACT_FORCE + k] = a[8 + k]
 
 
 @njit
@@ -130,9 +164,10 @@ register(Component(
 
 register(Component(
     stage="actuate", name="rotors", config=RotorActuation, row=_rotor_row, fn=rotors_lane,
-    reads=("command.thrust", "command.torque"), writes=("actuator.thrust", "actuator.torque", "actuator.rotor_raw"),
+    reads=("command.thrust", "command.torque", "plan.wind"),
+    writes=("actuator.thrust", "actuator.torque", "actuator.force", "actuator.rotor_raw"),
     state=(StateBlock("rotor_speed", 4, "rpm", "rotor speeds"),), channels={"rotor_command_raw": "actuator.rotor_raw"},
     requires=("wrench",), equations="paper 002 Sec. 5 rotor chain (mixer, motor lag, rpm limits)",
     init=_rotor_init, prescribe=rotors_prescribe,
-    lane=LaneLaw(fn=rotors_t, inputs=("state", "command.thrust", "command.torque", "par"),
-                 outputs=("dstate", "actuator.thrust", "actuator.torque", "actuator.rotor_raw"))))
+    lane=LaneLaw(fn=rotors_t, inputs=("state", "x", "command.thrust", "command.torque", "plan.wind", "fault", "par"),
+                 outputs=("dstate", "actuator.thrust", "actuator.torque", "actuator.force", "actuator.rotor_raw"))))

@@ -28,6 +28,7 @@ from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict
 from ..control.flatness import F_C, F_M, F_OMEGA, F_R, YAW_EXACT, YAW_MELLINGER, flat_agent_trig
 from ..rotations import orthonormalize9_t
 from ..signals import (
+    ACT_FORCE,
     ACT_THRUST,
     ACT_TORQUE,
     PLAN_ACC,
@@ -189,14 +190,16 @@ def rigid_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     """Eq. (3) under the body wrench ``actuator.thrust`` (N), ``actuator.torque`` (N m)."""
     si = sg[i]
     B.body_derivative(x[i], si[ACT_THRUST], si[ACT_TORQUE], si[ACT_TORQUE + 1], si[ACT_TORQUE + 2], par[B.B_ARM], par,
-                      dx[i], (si[PLAN_WIND], si[PLAN_WIND + 1], si[PLAN_WIND + 2]))
+                      dx[i], (si[PLAN_WIND], si[PLAN_WIND + 1], si[PLAN_WIND + 2]),
+                      (si[ACT_FORCE], si[ACT_FORCE + 1], si[ACT_FORCE + 2]))
 
 
 @njit_inline
-def rigid_lane_t(x, ft, tq, wind, bp):
-    """Eq. (3) of one vehicle under the body wrench in the wind ``plan.wind`` (lane form): the 18 derivatives
-    of p, v, R, omega (:func:`quadswarm.vehicles.rigid_body.body_derivative_air_t`)."""
-    return B.body_derivative_air_t(x, ft, tq[0], tq[1], tq[2], wind, bp[B.B_ARM], bp)
+def rigid_lane_t(x, ft, tq, fb, wind, bp):
+    """Eq. (3) of one vehicle under the body wrench, the rotors' drag ``actuator.force`` and in the wind
+    ``plan.wind`` (lane form): the 18 derivatives of p, v, R, omega
+    (:func:`quadswarm.vehicles.rigid_body.body_derivative_aero_t`)."""
+    return B.body_derivative_aero_t(x, ft, tq[0], tq[1], tq[2], fb, wind, bp[B.B_ARM], bp)
 
 
 @njit_inline
@@ -290,10 +293,11 @@ register(Component(
 register(Component(
     stage="vehicle", name="rigid-body", config=RigidBodyVehicle,
     row=lambda cfg, ctx: rigid_body_params(ctx.scenario).row(), fn=rigid_lane,
-    reads=("actuator.thrust", "actuator.torque", "plan.wind"),
+    reads=("actuator.thrust", "actuator.torque", "actuator.force", "plan.wind"),
     state=(StateBlock("position", 3, "m"), StateBlock("velocity", 3, "m/s"),
            StateBlock("rotation", 9, "1 (body to world)"), StateBlock("angular_velocity", 3, "rad/s")),
     provides=("rotation", "wrench"), equations="paper 002 eq. (3)", init=_rigid_init, prescribe=rigid_prescribe,
     post=rigid_post, check=rigid_check,
-    lane=LaneLaw(fn=rigid_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "plan.wind", "par"),
+    lane=LaneLaw(fn=rigid_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "actuator.force", "plan.wind",
+                                          "par"),
                  outputs=("dstate",), post=rigid_post_t, check=rigid_check_t, measure=rigid_measure_t)))

@@ -81,7 +81,16 @@ def body_derivative_t(x, ft, tx, ty, tz, d, bp):
 
 @njit_inline
 def body_derivative_air_t(x, ft, tx, ty, tz, wind, d, bp):
+    """:func:`body_derivative_aero_t` with no force besides the thrust."""
+    return body_derivative_aero_t(x, ft, tx, ty, tz, (0.0, 0.0, 0.0), wind, d, bp)
+
+
+@njit_inline
+def body_derivative_aero_t(x, ft, tx, ty, tz, fb, wind, d, bp):
     """Eq. (3) for one vehicle under the body wrench ``(ft, tx, ty, tz)`` (N, N m), as a tuple.
+
+    ``fb`` (3, N, body axes) is a force besides the thrust (the rotors' drag, ``actuator.force``), acting
+    as ``R fb / m`` (zeros add exact zeros).
 
     Drag acts on the velocity relative to the air ``u = v - wind`` (``wind`` m/s, 3; docs/robustness.md):
     the optional sphere drag ``-0.1 pi d^2 |u| u`` (``drag``) and the parasitic drag of RotorPy's multirotor,
@@ -126,6 +135,10 @@ def body_derivative_air_t(x, ft, tx, ty, tz, wind, d, bp):
     ax = ax + (r00 * q0 + r01 * q1 + r02 * q2)
     ay = ay + (r10 * q0 + r11 * q1 + r12 * q2)
     az = az + (r20 * q0 + r21 * q1 + r22 * q2)
+    f0, f1, f2 = fb[0] / m, fb[1] / m, fb[2] / m
+    ax = ax + (r00 * f0 + r01 * f1 + r02 * f2)
+    ay = ay + (r10 * f0 + r11 * f1 + r12 * f2)
+    az = az + (r20 * f0 + r21 * f1 + r22 * f2)
     wx, wy, wz = x[S_OMEGA], x[S_OMEGA + 1], x[S_OMEGA + 2]
     # R_dot = R hat(omega)
     # J omega_dot = M - omega x J omega
@@ -147,9 +160,9 @@ def body_derivative_air_t(x, ft, tx, ty, tz, wind, d, bp):
 
 
 @njit
-def body_derivative(x, ft, tx, ty, tz, d, bp, out, wind=(0.0, 0.0, 0.0)):
-    """:func:`body_derivative_air_t` written into ``out[0:18]`` (the reference engine's row form)."""
-    dx = body_derivative_air_t(x, ft, tx, ty, tz, wind, d, bp)
+def body_derivative(x, ft, tx, ty, tz, d, bp, out, wind=(0.0, 0.0, 0.0), fb=(0.0, 0.0, 0.0)):
+    """:func:`body_derivative_aero_t` written into ``out[0:18]`` (the reference engine's row form)."""
+    dx = body_derivative_aero_t(x, ft, tx, ty, tz, fb, wind, d, bp)
     for k in range(18):
         out[k] = dx[k]
 
