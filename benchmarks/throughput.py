@@ -289,6 +289,12 @@ def main() -> None:
         _emit(row, args.json)
 
 
+def _rigid_runs(n_agents: int, over: dict):
+    """Paper 002's formation of ``n_agents`` (:func:`_formation_002`) with the drag terms and the overrides ``over``."""
+    s = with_overrides(_formation_002(n_agents), {**RIGID_DRAG, **over})
+    return s, build_run_set(s).groups[0]
+
+
 def _conditions(args, budget: float, min_steps: int, repeat: int) -> None:
     """The same composition and runs ideal, with each real-conditions stage, and with all of them, in this process:
     paper 000's batch (200 runs of 5 agents) and paper 002's rigid body with rotors (one run of 1000 agents, 100
@@ -303,8 +309,7 @@ def _conditions(args, budget: float, min_steps: int, repeat: int) -> None:
                 s, rs = _runs_for(total, over)
                 dt = 0.002
             else:
-                s = with_overrides(_formation_002(max(total // 10, 2) if args.quick else total), {**RIGID_DRAG, **over})
-                rs = build_run_set(s).groups[0]
+                s, rs = _rigid_runs(max(total // 10, 2) if args.quick else total, over)
                 dt = s.simulation.dt
             agents, runs = rs.n_agents, rs.n_runs
             steps = int(max(min_steps, min(10000, budget / (agents * runs))))

@@ -43,7 +43,9 @@ def bench(monkeypatch):
                 "seconds": 0.01, "first_call_s": 0.02}
 
     monkeypatch.setattr(mod, "_ring_runs", fake_runs)
-    monkeypatch.setattr(mod, "_runs_for", lambda total: fake_runs(total - 1))
+    monkeypatch.setattr(mod, "_runs_for", lambda total, over=None: fake_runs(total - 1))
+    monkeypatch.setattr(mod, "_rigid_runs", lambda n, over: (SimpleNamespace(simulation=SimpleNamespace(dt=0.001)),
+                                                             fake_runs(n - 1)[1]))
     monkeypatch.setattr(mod, "_time_kernel", fake_time)
     monkeypatch.setattr(mod, "_time_002", fake_002)
     monkeypatch.setattr(mod, "_sampled", lambda rs: rs)
