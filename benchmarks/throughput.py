@@ -193,6 +193,9 @@ def _emit(row: dict, as_json: bool) -> None:
         return
     extra = f"  x{row['speedup_vs_numpy']:.1f} vs numpy" if "speedup_vs_numpy" in row else ""
     ctrl = f" [{row['controller']}]" if "controller" in row else ""
+    if "conditions" in row:
+        ctrl = f" [{row['conditions']}]"
+        extra = f"  x{row['slowdown_vs_ideal']:.2f} of ideal's time"
     print(f"{row['scenario'] + ctrl:30s} agents={row['agents']:6d} runs={row['runs']:6d} steps={row['steps']:6d} "
           f"{row['agent_steps_per_s'] / 1e6:8.2f} M agent-steps/s{extra}  [{row.get('backend', '?')}, "
           f"{CACHE} start {row.get('compile_s', float('nan')):.2f} s]", flush=True)

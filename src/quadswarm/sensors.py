@@ -82,7 +82,14 @@ def noise_init(BIAS, nl, row, AG, SEED, SR):
 
 @njit
 def noise_step(s, NZ, BIAS, nl, row, AG, SEED, SR):
-    """The measurement errors of global step ``s`` into ``NZ (9 * row)``: bias + a fresh noise sample."""
-    for q in range(nl):
-        for c in range(N_NOISE):
-            NZ[c * row + q] = BIAS[c * row + q] + SR[S_NOISE + c // 3] * _normal(SEED[q], AG[q], s, 32 + 2 * c)
+    """The measurement errors of global step ``s`` into ``NZ (9 * row)``: bias + a fresh noise sample (a
+    quantity without noise, sigma 0, is its bias: its samples are not drawn)."""
+    for b in range(3):
+        sigma = SR[S_NOISE + b]
+        for c in range(3 * b, 3 * b + 3):
+            if sigma == 0.0:
+                for q in range(nl):
+                    NZ[c * row + q] = BIAS[c * row + q]
+            else:
+                for q in range(nl):
+                    NZ[c * row + q] = BIAS[c * row + q] + sigma * _normal(SEED[q], AG[q], s, 32 + 2 * c)
