@@ -195,7 +195,8 @@ def _emit(row: dict, as_json: bool) -> None:
     ctrl = f" [{row['controller']}]" if "controller" in row else ""
     if "conditions" in row:
         ctrl = f" [{row['conditions']}]"
-        extra = f"  x{row['slowdown_vs_ideal']:.2f} of ideal's time"
+        extra = (f"  x{row['slowdown_vs_ideal']:.2f} of ideal's time (ideal "
+                 f"{row['ideal_agent_steps_per_s'] / 1e6:.2f} M, interleaved)")
     print(f"{row['scenario'] + ctrl:30s} agents={row['agents']:6d} runs={row['runs']:6d} steps={row['steps']:6d} "
           f"{row['agent_steps_per_s'] / 1e6:8.2f} M agent-steps/s{extra}  [{row.get('backend', '?')}, "
           f"{CACHE} start {row.get('compile_s', float('nan')):.2f} s]", flush=True)
@@ -301,27 +302,34 @@ def _rigid_runs(n_agents: int, over: dict):
 def _conditions(args, budget: float, min_steps: int, repeat: int) -> None:
     """The same composition and runs ideal, with each real-conditions stage, and with all of them, in this process:
     paper 000's batch (200 runs of 5 agents) and paper 002's rigid body with rotors (one run of 1000 agents, 100
-    with --quick); ``slowdown_vs_ideal`` is the ratio of the best times."""
+    with --quick).  This machine's speed drifts by tens of percent within minutes, so each condition is timed
+    interleaved with the ideal run (ideal, condition, ideal, condition, ...): ``slowdown_vs_ideal`` is the ratio of
+    the two best times of that series."""
     every = {k: v for c in CONDITIONS.values() for k, v in c.items()}
-    cases = [("ideal", {})] + list(CONDITIONS.items()) + [("all", every)]
+    cases = list(CONDITIONS.items()) + [("all", every)]
     total = 200 if args.quick else 1000
     for family in ("paper-000", "rigid-body"):
-        ideal = None
-        for label, over in cases:
+        def runs(over):
             if family == "paper-000":
-                s, rs = _runs_for(total, over)
-                dt = 0.002
-            else:
-                s, rs = _rigid_runs(max(total // 10, 2) if args.quick else total, over)
-                dt = s.simulation.dt
-            agents, runs = rs.n_agents, rs.n_runs
-            steps = int(max(min_steps, min(10000, budget / (agents * runs))))
-            sec, first = _time_kernel(rs, steps, dt=dt, repeat=repeat)
-            ideal = sec if ideal is None else ideal
-            _emit({"scenario": f"conditions-{family}", "conditions": label, "controller": "continuous",
-                   "agents": agents, "runs": runs, "steps": steps, "agent_steps_per_s": agents * runs * steps / sec,
-                   "seconds": sec, "first_call_s": first, "slowdown_vs_ideal": sec / ideal, "threads": args.threads,
-                   **_tags(rs)}, args.json)
+                return _runs_for(total, over)[1], 0.002
+            s, rs = _rigid_runs(max(total // 10, 2) if args.quick else total, over)
+            return rs, s.simulation.dt
+        rs0, dt = runs({})
+        agents, runs0 = rs0.n_agents, rs0.n_runs
+        steps = int(max(min_steps, min(10000, budget / (agents * runs0))))
+        for label, over in cases:
+            rs, _ = runs(over)
+            best0, best, first = np.inf, np.inf, None
+            for _ in range(repeat):
+                sec0, _f0 = _time_kernel(rs0, steps, dt=dt, repeat=1)
+                sec, f = _time_kernel(rs, steps, dt=dt, repeat=1)
+                first = f if first is None else first
+                best0, best = min(best0, sec0), min(best, sec)
+            base = {"scenario": f"conditions-{family}", "controller": "continuous", "agents": agents, "runs": runs0,
+                    "steps": steps, "threads": args.threads, **_tags(rs)}
+            _emit({**base, "conditions": label, "agent_steps_per_s": agents * runs0 * steps / best, "seconds": best,
+                   "first_call_s": first, "ideal_agent_steps_per_s": agents * runs0 * steps / best0,
+                   "slowdown_vs_ideal": best / best0}, args.json)
 
 
 if __name__ == "__main__":

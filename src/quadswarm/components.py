@@ -136,8 +136,11 @@ class LaneLaw:
     pair
         Neighbour coupling: ``pair(*own, *neighbour, par) -> tuple`` of ``pair_width`` floats, summed
         over the CSR neighbours with weights ``a_ij`` into the input ``"pair"``; its arguments are the
-        values of ``pair_inputs`` (``"x"``, ``"state"`` and plan signals only, which every lane has
-        before the stage loop) for the agent, then for the neighbour, then the parameter row.
+        values of ``pair_inputs`` (``"x"``, ``"pv"`` -- the vehicle's position and velocity, state columns
+        0:6, which every vehicle's state begins with --, ``"state"`` and plan signals only, which every lane
+        has before the stage loop) for the agent, then for the neighbour, then the parameter row.  A pair
+        term should ask for the narrowest input it reads: the generated kernel copies every column of
+        its inputs per neighbour and stage, and a network carries them in every packet.
     pair_inputs, pair_width
         See ``pair``.
     post, post_inputs
@@ -263,8 +266,9 @@ class Component:
         if "pair" in lane.inputs and (lane.pair is None or lane.pair_width <= 0):
             raise ValueError(f"component {self.name!r}: lane input 'pair' needs a pair function and pair_width > 0")
         for n in lane.pair_inputs:
-            if n not in ("x", "state") and not n.startswith("plan."):
-                raise ValueError(f"component {self.name!r}: pair input {n!r} must be 'x', 'state' or a plan.* signal")
+            if n not in ("x", "pv", "state") and not n.startswith("plan."):
+                raise ValueError(f"component {self.name!r}: pair input {n!r} must be 'x', 'pv', 'state' or a plan.* "
+                                 "signal")
         for n in lane.outputs:
             if n == "dstate":
                 continue

@@ -169,7 +169,8 @@ def formation_leader_t(x, rp, rv, ra, pair, par, vp):
 
 @njit_inline
 def formation_pair_lane(xi, hpi, hvi, xj, hpj, hvj, par):
-    """The neighbour term of eq. (18) from two lanes' state rows and formation references (:func:`formation_pair_t`)."""
+    """The neighbour term of eq. (18) from two lanes' positions and velocities (``xi``, ``xj``: state columns 0:6,
+    or whole state rows) and formation references (:func:`formation_pair_t`)."""
     return formation_pair_t(xi[0:3], xi[3:6], hpi, hvi, xj[0:3], xj[3:6], hpj, hvj)
 
 
@@ -221,7 +222,7 @@ register(Component(
     equations="paper 002 eq. (18)",
     lane=LaneLaw(fn=formation_t, leader_fn=formation_leader_t,
                  inputs=("x",) + _REF + ("pair", "par", "vpar"), outputs=_OUT,
-                 pair=formation_pair_lane, pair_inputs=("x", "plan.offset", "plan.offset_velocity"), pair_width=6)))
+                 pair=formation_pair_lane, pair_inputs=("pv", "plan.offset", "plan.offset_velocity"), pair_width=6)))
 
 register(Component(
     stage="position", name="se3-tracking", config=Se3Position, row=_kp_kv, fn=se3_tracking_lane,

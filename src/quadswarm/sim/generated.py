@@ -252,6 +252,8 @@ def _pair_inputs(comp, st: str) -> list[tuple[str, str, range]]:
     for name in comp_st.lane.pair_inputs:
         if name == "x":
             out.append((name, "XS", range(comp.n_state)))
+        elif name == "pv":                       # the vehicle's position and velocity (state columns 0:6)
+            out.append((name, "XS", range(6)))
         elif name == "state":
             out.append((name, "XS", range(o0, o0 + comp_st.n_state)))
         else:
@@ -298,7 +300,7 @@ def _gather_source(comp) -> str:
         for a, (name, arr, rows) in enumerate(inputs):
             cols = [ref(arr, r, g + k) for k, r in enumerate(rows)]
             g += len(rows)
-            scalar = len(rows) == 1 and name not in ("x", "state")
+            scalar = len(rows) == 1 and name not in ("x", "pv", "state")
             lines.append(f"{tag}{a} = " + (cols[0] if scalar else "(" + ", ".join(cols) + ",)"))
             names.append(f"{tag}{a}")
         return lines, names
