@@ -22,7 +22,7 @@ __all__ = ["reproduce_robustness", "cell_table", "predicted_lag"]
 
 METHODS = ("fixed-time", "finite-time", "linear", "distributed")
 AXES = (("delay", "link delay"), ("loss", "packet loss"), ("wind", "mean wind + Dryden gusts"),
-        ("noise", "sensor noise (position)"))
+        ("noise", "sensor noise (position)"), ("rotor", "rotor 0 of follower 1 from 10 s: efficiency"))
 
 
 def _num(v) -> float:
@@ -44,7 +44,8 @@ def cell_table(runs: list[dict], axis: str) -> dict[tuple[str, str], dict]:
                     "final_median": float(np.median([_num(m.get("final_formation_error_m")) for m in ms])),
                     "closest": float(np.min([_num(m.get("closest_approach_m")) for m in ms])),
                     "colliding": int(sum(1 for m in ms if (m.get("colliding_pairs") or 0) > 0)),
-                    "failed": int(sum(1 for m in ms if m.get("status", 0) != 0))}
+                    "failed": int(sum(1 for m in ms if m.get("status", 0) != 0)),
+                    "statuses": sorted({int(m.get("status", 0)) for m in ms if m.get("status", 0) != 0})}
     return out
 
 
@@ -58,6 +59,14 @@ def predicted_lag(topology) -> np.ndarray:
     return np.linalg.solve(H, d)
 
 
+def _cell_outcome(c: dict) -> str:
+    """A cell's median final error (m), or the status of its runs when every one failed."""
+    if c and c["failed"] == c["n"]:
+        from ..sim.status import status_name
+        return "failed (" + ", ".join(status_name(k) for k in c["statuses"]) + ")"
+    return _f(c.get("final_median", math.nan), 4) + " m"
+
+
 def _f(v: float, nd: int = 2) -> str:
     if math.isnan(v):
         return "-"
@@ -68,9 +77,11 @@ def _f(v: float, nd: int = 2) -> str:
 
 def _figure(tables: dict[str, dict], labels: dict[str, list[str]], path: Path) -> Path:
     from ..viz.style import new_figure, save_figure
-    fig = new_figure(10.0, 7.0)
-    axes = fig.subplots(2, 2).ravel()
-    for ax, (axis, unit) in zip(axes, AXES, strict=True):
+    fig = new_figure(14.0, 7.0)
+    axes = fig.subplots(2, 3).ravel()
+    for ax in axes[len(AXES):]:
+        ax.set_visible(False)
+    for ax, (axis, unit) in zip(axes, AXES, strict=False):
         tab = tables[axis]
         xs = labels[axis]
         for meth in METHODS:
@@ -168,21 +179,24 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
     root = Path(out) / "robustness"
     s = pipeline.load("robustness")
     if not quiet:
-        print("[robustness] robustness: 4 methods x (5 delays, 3 losses, 4 winds, 3 noise levels) x 3 seeds",
-              flush=True)
+        print("[robustness] robustness: 4 methods x (5 delays, 3 losses, 4 winds, 3 noise levels) x 3 seeds "
+              "+ 4 methods x 3 rotor faults", flush=True)
     ds, summary = pipeline.run(s, root / "network", progress=progress, figures=False)
     elapsed = time.perf_counter() - t0
     runs = summary["runs"]
     ideal = cell_table(runs, "delay")
     labels = {"delay": list(s.batch[0].axes[1].values), "loss": ["0 %"] + list(s.batch[1].axes[1].values),
-              "wind": list(s.batch[2].axes[1].values), "noise": ["0"] + list(s.batch[3].axes[1].values)}
+              "wind": list(s.batch[2].axes[1].values), "noise": ["0"] + list(s.batch[3].axes[1].values),
+              "rotor": ["100 %"] + list(s.batch[4].axes[1].values)}
     loss = cell_table(runs, "loss")
     noise = cell_table(runs, "noise")
-    for meth in METHODS:                                  # 0 % loss and no noise are the 0 ms delay cell
+    rotor = cell_table(runs, "rotor")
+    for meth in METHODS:                                  # 0 % loss, no noise, no fault: the 0 ms delay cell
         if (meth, "0 ms") in ideal:
             loss[(meth, "0 %")] = ideal[(meth, "0 ms")]
             noise[(meth, "0")] = ideal[(meth, "0 ms")]
-    tables = {"delay": ideal, "loss": loss, "wind": cell_table(runs, "wind"), "noise": noise}
+            rotor[(meth, "100 %")] = ideal[(meth, "0 ms")]
+    tables = {"delay": ideal, "loss": loss, "wind": cell_table(runs, "wind"), "noise": noise, "rotor": rotor}
     fig = _figure(tables, labels, root / "robustness_settling.png")
     # the formation error at the leader's top speed (mid-flight) against the steady lag the delay predicts
     from ..scenarios.build import topology_of
@@ -199,7 +213,7 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
         key = (str(ds.method.values[r]), str(ds.delay.values[r]))
         if key[1] in delay_s:
             mid.setdefault(key, []).append(float(err[r]))
-    lines = ["## Robustness: network, wind, sensor noise", "",
+    lines = ["## Robustness: network, wind, sensor noise, rotor faults", "",
              "The methods of the previous section (same vehicle, leader, formation, start and gains) with every "
              "neighbour link -- the leader's included -- carrying packets: a transport delay with a uniform "
              "0-5 ms jitter, or Bernoulli packet loss with the last packet held, sent every 1 ms step, the own "
@@ -218,8 +232,9 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
                 c = tab.get((meth, lab))
                 if c is None:
                     continue
+                final = "failed" if c["failed"] == c["n"] else _f(c["final_median"], 4)   # not a failed run's last value
                 row = (f"| {meth} | {lab} | {_f(c['t_median'])} | {_f(c['t_worst'])} | "
-                       f"{_f(c['final_median'], 4)} | {_f(c['closest'], 3)} | {c['colliding']} of {c['n']} | "
+                       f"{final} | {_f(c['closest'], 3)} | {c['colliding']} of {c['n']} | "
                        f"{c['failed']} |")
                 if axis == "delay":
                     row += (f" {_f(float(np.median(mid.get((meth, lab), [math.nan]))), 3)} | "
@@ -270,6 +285,15 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
               f"the measured final errors above are {wind_ratio[0]:.2f}-{wind_ratio[1]:.2f} times it (the gusts at "
               "the last sample and the tilted body's drag, not separated here). Sensor noise of this size costs "
               "little: the final errors grow about linearly with it and the settling times barely move.", "",
+              "Rotor fault: from 10 s on, rotor 0 (+x_B) of follower 1 gives the fraction of its thrust and drag "
+              "torque in the label; the controller is not told (docs/robustness.md, `faults.rotors`). The vehicle "
+              "keeps flying (its other rotors and the SE(3) law take the torque imbalance) but, with no integral "
+              "action anywhere, it holds the mixer's torque bias with a steady attitude error, hence a tilted "
+              "thrust and a steady position offset, which grows faster than the lost fraction; at some loss the "
+              "run fails. Final errors (median, ideal -> " + " / ".join(labels["rotor"][1:]) + "): "
+              + "; ".join(f"{meth} {_f(rotor[(meth, '100 %')]['final_median'], 4)} -> "
+                          + " / ".join(_cell_outcome(rotor.get((meth, lab), {})) for lab in labels['rotor'][1:])
+                          for meth in METHODS if (meth, "100 %") in rotor) + ".", "",
               "Data: `robustness/network/result.nc`, `robustness/network/metrics.json`.", ""]
     if not quiet:
         print("[robustness] the safety filter on paper 000's Table-2 draws", flush=True)

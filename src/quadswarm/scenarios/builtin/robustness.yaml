@@ -1,7 +1,8 @@
 # Robustness of the coordination methods (docs/robustness.md): the methods-on-rigid-body set-up (every method
 # on paper 002's rigid body with rotors and SE(3) control, the same leader, formation and start) with each
 # neighbour link delayed (0-200 ms, + 0-5 ms jitter) or lossy (10-50 % Bernoulli), in wind with Dryden gusts,
-# or with sensor noise; three seeds per cell (the Monte-Carlo draws of the packets, gusts or noise).  The methods-on-rigid-body notes:
+# or with sensor noise; three seeds per cell (the Monte-Carlo draws of the packets, gusts or noise); and with one
+# rotor of follower 1 losing efficiency in flight.  The methods-on-rigid-body notes:
 #
 # The coordination methods of both papers on one vehicle, the same leader, formation and start:
 # paper 002's rigid body with rotors (mixer, motor lag, rpm limits) and geometric SE(3) attitude
@@ -16,7 +17,7 @@ category: robustness
 description: >
   The four coordination methods of methods-on-rigid-body under a delayed (0-200 ms) or lossy
   (0-50 %) network between neighbours, in wind with Dryden gusts (0-10 m/s), and with sensor
-  noise; three seeds per cell.
+  noise, three seeds per cell; and with one rotor losing 20-60 % of its thrust in flight.
 vehicle:
   model: rigid-body
   mass: 0.98
@@ -115,6 +116,14 @@ batch:
           "5 cm": {sensors: {position_noise_m: 0.05, velocity_noise_m_s: 0.1, attitude_noise_rad: 0.01}}
           "10 cm": {sensors: {position_noise_m: 0.1, velocity_noise_m_s: 0.2, attitude_noise_rad: 0.02}}
       - {name: seed, field: sensors.seed, values: [0, 1, 2]}
+    set: {network.loss: 0.0}
+  - axes:                            # follower 1's rotor 0 keeps a fraction of its thrust from 10 s on (deterministic)
+      - *methods
+      - name: rotor
+        values:
+          "80 %": {faults: {rotors: [{agent: 1, rotor: 0, at_s: 10.0, efficiency: 0.8}]}}
+          "60 %": {faults: {rotors: [{agent: 1, rotor: 0, at_s: 10.0, efficiency: 0.6}]}}
+          "40 %": {faults: {rotors: [{agent: 1, rotor: 0, at_s: 10.0, efficiency: 0.4}]}}
     set: {network.loss: 0.0}
 metrics:
   epsilons: [0.05]
