@@ -309,7 +309,7 @@ def _conditions(args, budget: float, min_steps: int, repeat: int) -> None:
     cases = list(CONDITIONS.items()) + [("all", every)]
     total = 200 if args.quick else 1000
     for family in ("paper-000", "rigid-body"):
-        def runs(over):
+        def runs(over, family=family):
             if family == "paper-000":
                 return _runs_for(total, over)[1], 0.002
             s, rs = _rigid_runs(max(total // 10, 2) if args.quick else total, over)

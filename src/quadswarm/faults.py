@@ -52,7 +52,7 @@ class Dropout(Strict):
 
 
 class RotorFault(Strict):
-    """Rotor ``rotor`` of agent ``agent`` from ``at_s`` on: ``efficiency`` of its thrust, ``stuck`` (module docstring)."""
+    """Rotor ``rotor`` of agent ``agent`` from ``at_s`` on: its ``efficiency``, ``stuck`` (module docstring)."""
 
     agent: Annotated[int, Field(ge=0)]
     rotor: Annotated[int, Field(ge=0, le=3)]

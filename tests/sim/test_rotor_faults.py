@@ -101,7 +101,7 @@ def test_a_dead_rotor_flips_the_vehicle_and_the_run_says_so():
 ])
 def test_bad_rotor_faults_are_refused_naming_the_field(over, field):
     with pytest.raises(ConfigError) as e:
-        build_run_set(hover(**over)).groups[0].phases
+        _ = build_run_set(hover(**over)).groups[0].phases
     assert e.value.field.startswith(field), e.value.field
 
 

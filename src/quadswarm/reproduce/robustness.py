@@ -232,7 +232,8 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
                 c = tab.get((meth, lab))
                 if c is None:
                     continue
-                final = "failed" if c["failed"] == c["n"] else _f(c["final_median"], 4)   # not a failed run's last value
+                # a cell whose runs all failed: not their last finite value
+                final = "failed" if c["failed"] == c["n"] else _f(c["final_median"], 4)
                 row = (f"| {meth} | {lab} | {_f(c['t_median'])} | {_f(c['t_worst'])} | "
                        f"{final} | {_f(c['closest'], 3)} | {c['colliding']} of {c['n']} | "
                        f"{c['failed']} |")

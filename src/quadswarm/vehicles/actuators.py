@@ -20,8 +20,18 @@ from .._jit import njit, njit_inline
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
 from ..signals import ACT_FORCE, ACT_ROTOR_RAW, ACT_THRUST, ACT_TORQUE, CMD_THRUST, CMD_TORQUE, PLAN_WIND
-from .motors import (DRIVEN, HOLD, M_TAU, NO_FAULT, RotorParams, command_speed, hover_rpm, mixer_squared, rotor_aero,
-                     rotor_wrench_faulty)
+from .motors import (
+    DRIVEN,
+    HOLD,
+    M_TAU,
+    NO_FAULT,
+    RotorParams,
+    command_speed,
+    hover_rpm,
+    mixer_squared,
+    rotor_aero,
+    rotor_wrench_faulty,
+)
 
 __all__ = ["IdealActuation", "RotorActuation", "RotorDrag", "rotor_params"]
 
