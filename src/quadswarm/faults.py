@@ -15,7 +15,7 @@ Each interval of constant graph is a *phase*.  The kernel runs on the union of t
 neighbour slots) and switches each phase's weights in at the phase's first step.  The theorems' graph
 condition (every active follower reachable from the leader) is checked for every phase; a phase that
 fails it is reported as lost connectivity (the result's ``connectivity`` attribute and the metric
-``disconnected_s``), not refused.  Only the generated backend runs more than one phase.
+``disconnected_s``), not refused.  Only the generated backend runs more than one phase, or rotor faults.
 """
 
 from __future__ import annotations
@@ -128,7 +128,7 @@ def phases_of(s, dt: float, duration: float) -> Phases:
         events.setdefault(int(round(dr.at_s / dt)), []).append(("drop", k))
     rotor_faults = faults.rotors if faults is not None else []
     if rotor_faults:
-        _check_rotor_faults(s, rotor_faults)
+        check_rotor_faults(s, rotor_faults)
     for k, rf in enumerate(rotor_faults):
         events.setdefault(int(round(rf.at_s / dt)), []).append(("rotor", k))
     n_steps = int(round(duration / dt))
@@ -191,8 +191,10 @@ def phases_of(s, dt: float, duration: float) -> Phases:
                   dropped=np.asarray(drops, float), info=info, rotor=np.ascontiguousarray(np.asarray(rotors, float)))
 
 
-def _check_rotor_faults(s, faults) -> None:
-    """Rotor faults need the rotor actuator, a simulated agent and a reachable stuck speed."""
+def check_rotor_faults(s, faults) -> None:
+    """Rotor faults need the rotor actuator, a simulated agent, a reachable stuck speed and one fault per rotor
+    and step (ConfigError naming the field).  A fault at or after the run's end has no effect (as a drop-out's:
+    a shortened run keeps its scenario valid)."""
     if s.actuation.model != "rotors":
         raise ConfigError("faults.rotors", "rotor faults need the rotor actuator (actuation.model: rotors), "
                           f"got actuation.model: {s.actuation.model}")
@@ -207,6 +209,13 @@ def _check_rotor_faults(s, faults) -> None:
                               f"must be <= actuation.rpm_max = {s.actuation.rpm_max:g}, got {rf.stuck_rpm:g}")
         if rf.stuck_rpm is not None and not rf.stuck:
             raise ConfigError(f"faults.rotors[{k}].stuck_rpm", "is the speed of a stuck rotor: set stuck: true")
+    seen: dict[tuple[int, int, int], int] = {}
+    for k, rf in enumerate(faults):
+        key = (rf.agent, rf.rotor, int(round(rf.at_s / s.simulation.dt)))
+        if key in seen:
+            raise ConfigError(f"faults.rotors[{k}]", f"agent {rf.agent}'s rotor {rf.rotor} already has a fault at "
+                              f"that step (faults.rotors[{seen[key]}]): give one fault per rotor and time")
+        seen[key] = k
 
 
 def drop_times(s) -> np.ndarray:

@@ -128,6 +128,9 @@ def _build() -> dict[str, Signal]:
 
 #: every signal of the bus, by name
 SIGNALS: dict[str, Signal] = _build()
+#: signals that read as 0 when no stage writes them (a stage may read them without a writer): the force
+#: besides the thrust is zero for an actuator that models none (every actuator but the rotor chain)
+ZERO_WHEN_UNWRITTEN = frozenset({"actuator.force"})
 #: columns of a bus row
 N_BUS = sum(s.width for s in SIGNALS.values())
 

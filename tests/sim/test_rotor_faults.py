@@ -51,6 +51,8 @@ def test_an_efficiency_loss_is_compensated_at_the_exact_equilibrium_speeds():
     e = 0.7
     ds = run(hover(12.0, faults={"rotors": [{"agent": 1, "rotor": 0, "at_s": 0.5, "efficiency": e}]}))
     assert int(ds.status.values[0]) == 0
+    import json
+    assert json.loads(ds.attrs["connectivity"])[1]["rotor_faults"] == [[1, 0, e, "free"]]
     w = ds.rotor_speed.values[:, 0]                               # (time, agent, rotor)
     np.testing.assert_allclose(w[-1, 1], [W_HOVER / np.sqrt(e), W_HOVER, W_HOVER, W_HOVER], rtol=1e-3)
     np.testing.assert_allclose(w[-1, 2:], W_HOVER, rtol=1e-3)
@@ -98,10 +100,13 @@ def test_a_dead_rotor_flips_the_vehicle_and_the_run_says_so():
      "faults.rotors[0].stuck_rpm"),
     ({"faults": {"rotors": [{"agent": 1, "rotor": 0, "at_s": 1.0, "stuck_rpm": 100.0}]}},
      "faults.rotors[0].stuck_rpm"),
+    ({"faults": {"rotors": [{"agent": 1, "rotor": 0, "at_s": 1.0, "efficiency": 0.5},
+                            {"agent": 1, "rotor": 0, "at_s": 1.0, "stuck": True}]}}, "faults.rotors[1]"),
 ])
 def test_bad_rotor_faults_are_refused_naming_the_field(over, field):
+    """Refused when the scenario is built (before anything runs), naming the field."""
     with pytest.raises(ConfigError) as e:
-        _ = build_run_set(hover(**over)).groups[0].phases
+        hover(**over)
     assert e.value.field.startswith(field), e.value.field
 
 

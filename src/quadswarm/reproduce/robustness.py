@@ -97,7 +97,7 @@ def _figure(tables: dict[str, dict], labels: dict[str, list[str]], path: Path) -
         ax.axhline(35.0, color="0.6", lw=0.8)
         ax.text(0, 35.3, "35 s = never settled", fontsize=7, color="0.4")
     axes[0].legend(fontsize=8)
-    axes[0].set_title("median (o) and worst (x) of 3 seeds", fontsize=9)
+    axes[0].set_title("median (o) and worst (x) of 3 seeds (rotor faults: one run)", fontsize=9)
     return save_figure(fig, path)
 
 

@@ -27,7 +27,7 @@ from pydantic import ValidationError
 from .. import limits
 from ..components import DISCRIMINATORS, SECTIONS, STAGES, components
 from ..errors import ConfigError
-from ..signals import SIGNALS
+from ..signals import SIGNALS, ZERO_WHEN_UNWRITTEN
 from .build import composition_of, expand_batch, range_label, topology_of
 from .schema import scenario_model
 
@@ -111,7 +111,8 @@ def check_composition(s) -> None:
     """Refuse a composition whose components cannot work together (ConfigError naming the fields).
 
     * every stage's ``requires`` must be among the vehicle's ``provides``;
-    * every signal a stage reads must be written by the plan or an earlier stage;
+    * every signal a stage reads must be written by the plan or an earlier stage (or read as 0 unwritten,
+      :data:`quadswarm.signals.ZERO_WHEN_UNWRITTEN`);
     * the sampled controller exists for the paper-000 composition only (docs/architecture.md).
     """
     comp = composition_of(s)
@@ -123,10 +124,15 @@ def check_composition(s) -> None:
             raise ConfigError(f"{SECTIONS[st]}.{DISCRIMINATORS[st]}",
                               f"{c.name!r} needs a vehicle with {', '.join(missing)}; vehicle.model "
                               f"{veh.name!r} provides {', '.join(veh.provides) or 'none'}")
+    drag = getattr(s.actuation, "rotor_drag", None)
+    if drag is not None and any(v != 0.0 for v in drag.model_dump().values()) and "actuator.force" not in veh.reads:
+        raise ConfigError("actuation.rotor_drag", f"vehicle.model {veh.name!r} does not read actuator.force (the "
+                          "rotors' drag force): its H-force would be lost; use a vehicle that reads it "
+                          "(rigid-body) or set the coefficients to 0")
     have = set(PLAN_SIGNALS)
     for st in STAGES[1:]:
         c = comp.components[st]
-        missing = [r for r in c.reads if r not in have]
+        missing = [r for r in c.reads if r not in have and r not in ZERO_WHEN_UNWRITTEN]
         if missing:
             raise ConfigError(f"{SECTIONS[st]}.{DISCRIMINATORS[st]}",
                               f"{c.name!r} reads {', '.join(missing)}, which no earlier stage writes")
@@ -181,6 +187,9 @@ def _cross_check(s) -> None:
                           "(explicit RK4 on the motor lag needs dt < 2.78 tau)")
     _check_plan_times(s)
     check_composition(s)
+    if s.faults is not None and s.faults.rotors:
+        from ..faults import check_rotor_faults
+        check_rotor_faults(s, s.faults.rotors)
 
 
 def _check_plan_times(s) -> None:

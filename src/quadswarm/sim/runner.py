@@ -235,7 +235,7 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
     check_recording(rec, layout, rec_every * dt, status, status_time, status_agent)
     classify_runs(rec, layout, rec_every * dt, rs, status, status_time, status_agent)
     ds = _to_dataset(rs, rec, layout, n_rec, rec_every * dt, status, status_time, status_agent, kernel)
-    if phases.n > 1:
+    if phases.n > 1 or phases.rotor_faults:
         from ..faults import drop_times
         ds["dropped_at"] = (("run", "agent"), np.stack([drop_times(sp.scenario) for sp in rs.runs]))
         ds["dropped_at"].attrs["units"] = "s"

@@ -1,6 +1,6 @@
 """Actuate-stage components: commanded thrust and torque -> the wrench acting on the body.
 
-* ``ideal`` -- the command is applied as it is (``actuator.* = command.*``).
+* ``ideal`` -- the command is applied as it is (``actuator.thrust/torque = command.*``, no other force).
 * ``rotors`` -- the rotor chain of paper 002 (:mod:`quadswarm.vehicles.motors`): "+" mixer, squared
   speeds clipped at 0, speeds clamped to ``[rpm_min, rpm_max]``, first-order motor lag
   ``w_dot = (w_cmd - w) / tau`` (state: the four rotor speeds, rpm), and the wrench from the
@@ -81,8 +81,8 @@ def rotor_params(a: RotorActuation, arm_length: float) -> RotorParams:
 
 @njit_inline
 def ideal_t(thrust, tq):
-    """``actuator.thrust/torque = command.thrust/torque`` (lane form)."""
-    return thrust, tq[0], tq[1], tq[2]
+    """``actuator.thrust/torque = command.thrust/torque``, no other force (``actuator.force = 0``; lane form)."""
+    return thrust, tq[0], tq[1], tq[2], 0.0, 0.0, 0.0
 
 
 @njit
@@ -93,6 +93,7 @@ def ideal_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
     si[ACT_THRUST] = a[0]
     for k in range(3):
         si[ACT_TORQUE + k] = a[1 + k]
+        si[ACT_FORCE + k] = a[4 + k]
 
 
 @njit_inline
@@ -167,17 +168,17 @@ def _rotor_init(cfg: RotorActuation, ctx, x0: np.ndarray) -> None:
 
 register(Component(
     stage="actuate", name="ideal", config=IdealActuation, row=lambda cfg, ctx: np.zeros(1), fn=ideal_lane,
-    reads=("command.thrust", "command.torque"), writes=("actuator.thrust", "actuator.torque"),
+    reads=("command.thrust", "command.torque"), writes=("actuator.thrust", "actuator.torque", "actuator.force"),
     equations="ideal actuation",
     lane=LaneLaw(fn=ideal_t, inputs=("command.thrust", "command.torque"),
-                 outputs=("actuator.thrust", "actuator.torque"))))
+                 outputs=("actuator.thrust", "actuator.torque", "actuator.force"))))
 
 register(Component(
     stage="actuate", name="rotors", config=RotorActuation, row=_rotor_row, fn=rotors_lane,
     reads=("command.thrust", "command.torque", "plan.wind"),
     writes=("actuator.thrust", "actuator.torque", "actuator.force", "actuator.rotor_raw"),
     state=(StateBlock("rotor_speed", 4, "rpm", "rotor speeds"),), channels={"rotor_command_raw": "actuator.rotor_raw"},
-    requires=("wrench",), equations="paper 002 Sec. 5 rotor chain (mixer, motor lag, rpm limits)",
+    requires=("wrench", "rotation"), equations="paper 002 Sec. 5 rotor chain (mixer, motor lag, rpm limits)",
     init=_rotor_init, prescribe=rotors_prescribe,
     lane=LaneLaw(fn=rotors_t, inputs=("state", "x", "command.thrust", "command.torque", "plan.wind", "fault", "par"),
                  outputs=("dstate", "actuator.thrust", "actuator.torque", "actuator.force", "actuator.rotor_raw"))))
