@@ -121,3 +121,33 @@ def test_rotor_faults_need_the_rotor_actuator_exit_2(tmp_path, capsys):
     assert main(["run", str(p), "--out", str(tmp_path / "o"), "--quiet", "--no-figures"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "faults.rotors" in err[0] and "actuation.model" in err[0]
+
+
+def test_rotor_drag_on_a_vehicle_that_ignores_the_rotor_force_is_refused():
+    """A user vehicle that provides a wrench but does not read ``actuator.force`` would lose the rotors'
+    H-force: a nonzero ``actuation.rotor_drag`` is refused naming that field; zero coefficients are accepted."""
+    from dataclasses import replace
+    from typing import Literal
+
+    from quadswarm import components as C
+    from quadswarm.scenarios.loader import parse_scenario
+    from quadswarm.vehicles.models import RigidBodyVehicle
+
+    class NoForceVehicle(RigidBodyVehicle):
+        model: Literal["rigid-body-no-force"] = "rigid-body-no-force"
+
+    base = C.components("vehicle")["rigid-body"]
+    C.register(replace(base, name="rigid-body-no-force", config=NoForceVehicle,
+                       reads=("actuator.thrust", "actuator.torque", "plan.wind")), replace=True)
+    try:
+        d = hover().model_dump(mode="json")
+        d["vehicle"]["model"] = "rigid-body-no-force"
+        d["vehicle"].pop("profile", None)
+        parse_scenario(d, source="test")                               # zero coefficients: fine
+        d["actuation"]["rotor_drag"] = {"k_d": 1e-5}
+        with pytest.raises(ConfigError) as e:
+            parse_scenario(d, source="test")
+        assert e.value.field == "actuation.rotor_drag" and "actuator.force" in e.value.message
+    finally:                                                           # leave the registry as it was
+        del C._REGISTRY["vehicle"]["rigid-body-no-force"]
+        C._VERSION[0] += 1
