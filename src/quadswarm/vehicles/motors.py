@@ -79,16 +79,15 @@ class RotorParams:
 
 @njit_inline
 def rotor_wrench(w0, w1, w2, w3, rp):
-    """Forward model: rotor speeds (rpm) -> ``(f, M_x, M_y, M_z)`` in N and N m."""
-    kf, km, d = rp[M_KF], rp[M_KM], rp[M_ARM]
-    s0, s1, s2, s3 = w0 * w0, w1 * w1, w2 * w2, w3 * w3
-    return (kf * (s0 + s1 + s2 + s3), kf * d * (s2 - s3), kf * d * (s1 - s0), km * (s0 + s1 - s2 - s3))
+    """Forward model: rotor speeds (rpm) -> ``(f, M_x, M_y, M_z)`` in N and N m (healthy rotors:
+    :func:`rotor_wrench_faulty` at full efficiency, the same bits)."""
+    return rotor_wrench_faulty(w0, w1, w2, w3, (1.0, 1.0, 1.0, 1.0), rp)
 
 
 @njit_inline
 def rotor_wrench_faulty(w0, w1, w2, w3, e, rp):
-    """:func:`rotor_wrench` with rotor ``k`` giving the fraction ``e[k]`` of its thrust and torque
-    (``e = 1``: the same bits)."""
+    """The forward model (module docstring) with rotor ``k`` giving the fraction ``e[k]`` of its thrust and
+    torque (``e = 1``: healthy rotors, :func:`rotor_wrench`)."""
     kf, km, d = rp[M_KF], rp[M_KM], rp[M_ARM]
     s0, s1, s2, s3 = e[0] * (w0 * w0), e[1] * (w1 * w1), e[2] * (w2 * w2), e[3] * (w3 * w3)
     return (kf * (s0 + s1 + s2 + s3), kf * d * (s2 - s3), kf * d * (s1 - s0), km * (s0 + s1 - s2 - s3))
