@@ -235,6 +235,7 @@ def network_step(s, XS, PL, NS, NBR, NW, WEFF, n_slots, nl, row, AG, SEED, cols_
     p_gb, p_bg, p_bad = NET[NT_P_GB], NET[NT_P_BG], NET[NT_LOSS_BAD]
     draw_loss = ge_on or p_loss > 0.0
     rng2 = NET[NT_RANGE] * NET[NT_RANGE]
+    same = NET[NT_SAME] > 0.5
     nc = cols_arr.size
     h0, rx0, rxo0, rxk0, ge0, arr0, width = _layout_k(NET, n_slots, nc)
     depth = int(NET[NT_DEPTH])
@@ -289,7 +290,9 @@ def network_step(s, XS, PL, NS, NBR, NW, WEFF, n_slots, nl, row, AG, SEED, cols_
                 hs = take % depth
                 for g in range(nc):
                     NS[(rx0 + sl * nc + g) * row + q] = NS[(h0 + hs * nc + g) * row + j]
-                    NS[(rxo0 + sl * nc + g) * row + q] = NS[(h0 + hs * nc + g) * row + q]
+                if same:                  # the own columns of the same send time (read only then)
+                    for g in range(nc):
+                        NS[(rxo0 + sl * nc + g) * row + q] = NS[(h0 + hs * nc + g) * row + q]
                 NS[(rxk0 + sl) * row + q] = float(take)
                 if NW[sl * row + q] != 0.0:
                     NS[got_c * row + q] += 1.0

@@ -382,6 +382,9 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
     turb = TB[T_ON_TURB] > 0.5
     net = NET[NT_ON] > 0.5
     same = NET[NT_SAME] > 0.5
+    # with same-time packets both sides of every pair term are the packets of the step's start: the neighbour
+    # sums are those of stage 1 at every RK4 stage (gathered once per step)
+    fixed_pairs = net and same
     W_NS = ns_all.shape[2]
     n1 = x.shape[1]
     S = x.shape[2]
@@ -514,13 +517,15 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + h2
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
-            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+            if not fixed_pairs:
+                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
             stage_rows(XS, Z, K2, h2, nl)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
-            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+            if not fixed_pairs:
+                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
@@ -529,7 +534,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
             prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
-            gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+            if not fixed_pairs:
+                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
