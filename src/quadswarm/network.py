@@ -21,7 +21,7 @@ section, the coupled law of a composition (the consensus neighbour terms, paper 
 * a link whose agents are farther apart than ``range_m`` (real positions, now) has weight 0: the graph
   follows the distances.
 
-Random draws come from a counter-based hash (splitmix64) of ``(seed, receiver, sender, packet, kind)``,
+Random draws come from a counter-based hash (quadswarm.counter_rng) of ``(seed, receiver, sender, packet, kind)``,
 so a run's network is the same whatever the batch it shares, the chunks or the threads.  Every agent
 knows its neighbours' initial states (packet 0 is delivered at t = 0).  An ideal network (no delay,
 no loss, no rate, no range) is switched off: the composition runs exactly as without the section.
@@ -36,6 +36,7 @@ from pydantic import Field, model_validator
 
 from ._jit import njit, njit_inline
 from .config import PositiveFloat, Strict
+from .counter_rng import uniform
 from .errors import ConfigError
 
 __all__ = ["NetworkConfig", "BurstLoss", "network_row", "state_width", "uniform", "N_NET", "network_step",
@@ -153,25 +154,6 @@ def check_memory(row: np.ndarray, n_runs: int, n_agents: int, n_slots: int, n_co
         raise ConfigError("network.delay_s", f"the packet buffers need {need / 1e9:.3g} GB "
                           f"({int(row[NT_DEPTH])} packets in flight per agent); lower the delay or the message "
                           "rate, or split the batch")
-
-
-# ----------------------------------------------------------------------------- counter-based random numbers
-@njit_inline
-def _mix(z):
-    """The splitmix64 finaliser (a bijection of uint64 with full avalanche)."""
-    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
-    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-    return z ^ (z >> np.uint64(31))
-
-
-@njit_inline
-def uniform(seed, link, packet, salt):
-    """A uniform number in [0, 1) (53 random bits) from the integers ``(seed, link, packet, salt)``: the
-    keys are combined by odd multipliers (Weyl sequences, distinct per key) and mixed twice."""
-    z = (np.uint64(seed) * np.uint64(0x9E3779B97F4A7C15) + np.uint64(link) * np.uint64(0xD1B54A32D192ED03)
-         + np.uint64(salt) * np.uint64(0x8CB92BA72F3D8DD7))
-    z = _mix(_mix(z) ^ (np.uint64(packet) * np.uint64(0xAEF17502108EF2D9)))
-    return float(z >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
 # ----------------------------------------------------------------------------- the kernel's network pass

@@ -11,13 +11,13 @@ and a constant bias ``b`` per agent and axis drawn once, ``N(0, bias^2)``.  The 
 by the vehicle: to the Euler angles (paper 000's vehicle) or as a rotation ``R Exp(delta)`` of the body
 frame (the rigid body, Rodrigues' formula).  The dynamics, the coordinating layer's virtual states and
 the states the neighbours exchange stay true (the exchanged states can be delayed and lost by the
-``network`` instead).  The random numbers are a counter-based hash of ``(seed, agent, step, axis)``.
+``network`` instead).  The random numbers are counter-based normals (quadswarm.counter_rng: ziggurat)
+of ``(seed, agent, step, axis)``.
 Sensor noise runs on the generated backend only.
 """
 
 from __future__ import annotations
 
-import math
 from typing import Annotated
 
 import numpy as np
@@ -25,7 +25,7 @@ from pydantic import Field
 
 from ._jit import njit
 from .config import NonNegFloat, Strict
-from .network import uniform
+from .counter_rng import normal
 
 __all__ = ["SensorConfig", "sensor_row", "N_SENSOR", "noise_step", "noise_init"]
 
@@ -66,18 +66,11 @@ def sensor_row(cfg: SensorConfig | None) -> np.ndarray:
 
 
 @njit
-def _normal(seed, key, step, salt):
-    u1 = uniform(seed, key, step, salt)
-    u2 = uniform(seed, key, step, salt + 1)
-    return math.sqrt(-2.0 * math.log(1.0 - u1)) * math.cos(2.0 * math.pi * u2)
-
-
-@njit
 def noise_init(BIAS, nl, row, AG, SEED, SR):
     """Each lane's constant biases ``BIAS (9 * row)`` (drawn once, step key -1)."""
     for q in range(nl):
         for c in range(N_NOISE):
-            BIAS[c * row + q] = SR[S_BIAS + c // 3] * _normal(SEED[q], AG[q], -1 + (1 << 40), 64 + 2 * c)
+            BIAS[c * row + q] = SR[S_BIAS + c // 3] * normal(SEED[q], AG[q], -1 + (1 << 40), 64 + c)
 
 
 @njit
@@ -92,4 +85,4 @@ def noise_step(s, NZ, BIAS, nl, row, AG, SEED, SR):
                     NZ[c * row + q] = BIAS[c * row + q]
             else:
                 for q in range(nl):
-                    NZ[c * row + q] = BIAS[c * row + q] + sigma * _normal(SEED[q], AG[q], s, 32 + 2 * c)
+                    NZ[c * row + q] = BIAS[c * row + q] + sigma * normal(SEED[q], AG[q], s, 32 + c)

@@ -20,9 +20,9 @@ with neither feels no wind).  ``plan.wind`` is the constant ``wind.velocity`` pl
 * each filter is sampled exactly at the integration steps (the zero-order-hold discretisation of its
   state and noise covariance, Van Loan), starts in its stationary distribution, and the gust is held
   over a step (the RK4 stages of a step see one value);
-* the noise is a counter-based hash of ``(seed, agent, step, axis)`` (Box-Muller), so a run's gusts do
-  not depend on its batch, chunks or threads.  Every agent has its own realisation (no spatial
-  correlation between agents).
+* the noise is a counter-based normal (quadswarm.counter_rng: ziggurat) of ``(seed, agent, step,
+  axis)``, so a run's gusts do not depend on its batch, chunks or threads.  Every agent has its own
+  realisation (no spatial correlation between agents).
 
 Constant wind runs on every backend; turbulence on the generated backend (continuous controller).
 """
@@ -35,9 +35,9 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field, model_validator
 
-from ._jit import njit
+from ._jit import njit, njit_inline
 from .config import NonNegFloat, PositiveFloat, Strict, Vec3
-from .network import uniform
+from .counter_rng import normal
 
 __all__ = ["WindConfig", "DrydenConfig", "dryden_parameters", "turbulence_row", "N_TURB", "turbulence_step",
            "turbulence_init", "dryden_psd"]
@@ -165,13 +165,11 @@ def turbulence_row(wind: WindConfig | None, dt: float) -> np.ndarray:
     return dryden_parameters(wind.turbulence, np.asarray(wind.velocity, float), dt)
 
 
-@njit
+@njit_inline
 def _normal2(seed, lane_key, step, axis):
-    """Two independent standard normals (Box-Muller on two hashed uniforms)."""
-    u1 = uniform(seed, lane_key, step, 16 + 2 * axis)
-    u2 = uniform(seed, lane_key, step, 17 + 2 * axis)
-    r = math.sqrt(-2.0 * math.log(1.0 - u1))
-    return r * math.cos(2.0 * math.pi * u2), r * math.sin(2.0 * math.pi * u2)
+    """Two independent standard normals of an axis's filter (quadswarm.counter_rng.normal, salts 16 + 2 axis
+    and 17 + 2 axis)."""
+    return normal(seed, lane_key, step, 16 + 2 * axis), normal(seed, lane_key, step, 17 + 2 * axis)
 
 
 @njit
