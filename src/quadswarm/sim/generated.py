@@ -58,6 +58,9 @@ _ORDER = ("coordinate", "position", "attitude", "actuate", "vehicle")
 #: one copy compiles in 65 s against 83 s (cold, the composition's whole kernel) and runs 0-25 % slower
 #: (1000 agents 1.24-1.55 against 1.68-1.74 M agent-steps/s); compile time is what the test suite pays.
 ONE_COPY = True
+#: the compute loops run over the lanes rounded up to a multiple of this (one 512-bit vector of float64):
+#: a group of a few agents then runs in the loops' vector bodies, not their scalar remainders (pad_lanes)
+LANE_PAD = 8
 _HELD = ("command.thrust", "command.torque")
 #: the stages whose laws see the measured vehicle state (quadswarm.sensors): the controller's
 _MEASURED = ("position", "attitude")
@@ -474,6 +477,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
         RF = np.zeros(N_ROTOR_FAULT * n)   # the rotor faults of the phase (quadswarm.faults), per lane
         fault_lanes(PH_ROT[ph], m, n1, n, RF)
+        nv = pad_lanes(Z, PL, HELD, LIVE, CHECKED, nl)
         t_plan = np.nan
         h2 = 0.5 * dt
         for s in range(s0, s1):
@@ -506,13 +510,13 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
             if recording:
-                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m1, nl{pargs})
+                derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m1, nv{pargs})
                 leader_signals(DG, LEADBUS, m, n1, n)
                 record_group(rec, s // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
             else:
-                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m1, nl{pargs})
+                derivs(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m1, nv{pargs})
             # stages 2-4
-            stage_rows(XS, Z, K1, h2, nl)
+            stage_rows(XS, Z, K1, h2, nv)
             if not (t + h2) == t_plan:
                 plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + h2
@@ -521,15 +525,15 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
-            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
-            stage_rows(XS, Z, K2, h2, nl)
+            derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
+            stage_rows(XS, Z, K2, h2, nv)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             if not fixed_pairs:
                 gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
-            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
-            stage_rows(XS, Z, K3, dt, nl)
+            derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
+            stage_rows(XS, Z, K3, dt, nv)
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
@@ -538,8 +542,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
-            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nl{pargs})
-            rk4_rows(Z, K1, K2, K3, K4, dt, nl)
+            derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
+            rk4_rows(Z, K1, K2, K3, K4, dt, nv)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
             prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             if bad:
@@ -554,7 +558,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
-            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, 1 if ctrl_every > 1 else 0, nl{pargs})
+            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, 1 if ctrl_every > 1 else 0, nv{pargs})
             leader_signals(DG, LEADBUS, m, n1, n)
             record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
         unpack(Z, x, runs, m, n1, n, S)
@@ -566,6 +570,27 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         if noisy:
             unpack(BIAS, bias_all, runs, m, n1, n, 9)
 
+
+
+@njit
+def pad_lanes(Z, PL, HELD, LIVE, CHECKED, nl):
+    """The lane count ``nv`` of the compute loops: ``nl`` rounded up to a multiple of ``LANE_PAD`` (within the row).
+
+    The derivative and RK4 loops run over ``nv`` lanes, so that a small group (a few agents) runs in the
+    loops' vector bodies instead of their scalar remainders; the padding lanes hold copies of lane 0's state,
+    plan and held rows (finite values: no slow or exceptional arithmetic) and are not live (their derivative
+    is 0) nor checked, recorded, gathered or sent.  The real lanes' values are the same bits either way."""
+    nv = min(-(-nl // LANE_PAD) * LANE_PAD, ROW)
+    for q in range(nl, nv):
+        for c in range(N_STATE):
+            Z[c * ROW + q] = Z[c * ROW]
+        for c in range(N_PLAN):
+            PL[c * ROW + q] = PL[c * ROW]
+        for c in range(N_HELD):
+            HELD[c * ROW + q] = HELD[c * ROW]
+        LIVE[q] = 0.0
+        CHECKED[q] = 0.0
+    return nv
 
 
 @njit
@@ -716,7 +741,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             "from quadswarm.signals import PLAN_WIND",
             "from quadswarm.vehicles.motors import N_ROTOR_FAULT",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
-            f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"N_STATE = {comp.n_state}",
+            f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"LANE_PAD = {LANE_PAD}", f"N_STATE = {comp.n_state}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",
             f"N_PAIR_IN = {len(_pair_columns(comp))}",
             f"PRESCRIBED = {not tracked}",
