@@ -128,12 +128,16 @@ class FirstCallLocked:
         self.name = name
         self._compiled = False
 
-    def __call__(self, *args):
+    def compile_for(self, *args) -> None:
+        """Compile (or load) for the types of ``args`` under the lock, once (before threads call it)."""
         if not self._compiled:
             with compile_lock(self.name):
                 if hasattr(self.fn, "compile"):
                     self.fn.compile(tuple(numba.typeof(a) for a in args))
             self._compiled = True
+
+    def __call__(self, *args):
+        self.compile_for(*args)
         return self.fn(*args)
 
 
@@ -154,6 +158,14 @@ def njit(fn=None, *, cache: bool = True):
     if fn is None:
         return lambda f: _compile(f, cache=cache)
     return _compile(fn, cache=cache)
+
+
+def njit_nogil(fn, *, cache: bool = True):
+    """Compile a kernel that releases the GIL, so that Python threads can run it on disjoint work side by
+    side (the generated kernel's groups, :func:`quadswarm.sim.runner.run_groups`): numba's ``parallel``
+    pipeline (parfors) costs 15-20 s of compile time on the generated kernel and buys nothing a thread
+    pool over independent groups does not."""
+    return _compile(fn, cache=cache, nogil=True)
 
 
 def njit_parallel(fn, *, cache: bool = True):

@@ -29,7 +29,7 @@ import math
 
 import numpy as np
 
-from ._jit import njit_inline
+from ._jit import njit, njit_inline
 
 __all__ = ["bits", "uniform", "normal", "ZIG_R", "ZIG_LAYERS"]
 
@@ -86,17 +86,15 @@ def uniform(seed, key, counter, salt):
     return float(bits(seed, key, counter, salt) >> np.uint64(11)) * (1.0 / 9007199254740992.0)
 
 
-@njit_inline
-def normal(seed, key, counter, salt):
-    """A standard normal from the integers ``(seed, key, counter, salt)`` (ziggurat, module docstring).
-
-    Each attempt hashes ``salt + 65536 n``: bits 0-7 pick the layer, bit 8 the sign, bits 12-63 the
-    abscissa; a wedge or tail test draws further uniforms of the same attempt (salts ``+ 32768``,
-    ``+ 49152``).  ``salt`` must be below 16384 (the salts of
-    different draws stay distinct)."""
+@njit
+def _normal_attempts(seed, key, counter, salt):
+    """The ziggurat's attempts from the first (the whole draw of :func:`normal`, called when its first attempt
+    falls outside the layer's rectangle: 1.2 % of the draws; not inlined, so that every call site of
+    :func:`normal` stays small to compile)."""
     X = ZIG_X
     F = ZIG_F
     x = 0.0
+    neg = np.uint64(0)
     for n in range(_MAX_ATTEMPTS):
         sa = salt + _ATTEMPT * n
         b = bits(seed, key, counter, sa)
@@ -119,3 +117,19 @@ def normal(seed, key, counter, salt):
         if y < math.exp(-0.5 * x * x):         # the wedge, under the curve
             break
     return -x if neg else x
+
+
+@njit_inline
+def normal(seed, key, counter, salt):
+    """A standard normal from the integers ``(seed, key, counter, salt)`` (ziggurat, module docstring).
+
+    Each attempt hashes ``salt + 65536 n``: bits 0-7 pick the layer, bit 8 the sign, bits 12-63 the
+    abscissa; a wedge or tail test draws further uniforms of the same attempt (salts ``+ 32768``,
+    ``+ 49152``).  ``salt`` must be below 16384 (the salts of different draws stay distinct).  The first
+    attempt's rectangle test is inlined; the rest is :func:`_normal_attempts`."""
+    b = bits(seed, key, counter, salt)
+    i = int(b & np.uint64(255))
+    x = float(b >> np.uint64(12)) * (1.0 / 4503599627370496.0) * ZIG_X[i]
+    if x < ZIG_X[i + 1]:
+        return -x if (b >> np.uint64(8)) & np.uint64(1) else x
+    return _normal_attempts(seed, key, counter, salt)

@@ -21,6 +21,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any
 
+import numba
 import numpy as np
 import xarray as xr
 
@@ -29,7 +30,7 @@ from ..errors import ConfigError
 from .compile_notice import compile_notice
 from .status import DIVERGED_POSITION, DIVERGED_RECORD_NONFINITE, RUNNING, STATUS_NAMES
 
-__all__ = ["simulate", "kernel_of", "ModelSpec", "channel_layout", "check_recording", "classify_runs",
+__all__ = ["simulate", "kernel_of", "run_groups", "ModelSpec", "channel_layout", "check_recording", "classify_runs",
            "POSITION_BOUND_M"]
 
 #: extra dimension names of a channel by its width
@@ -213,7 +214,9 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
                 netm = _network_model(rs)
                 gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
-                model = (_composed_model(rs, phases) + (gptr, gruns, ht) + netm
+                base = _composed_model(rs, phases)
+                gptr_at = len(base)            # the model's group pointers (run_groups splits them)
+                model = (base + (gptr, gruns, ht) + netm
                          + (rs.turbulence_row, rs.turbulence_seeds, gust, phases.steps, phases.weights,
                             phases.dropped, rs.sensor_row, rs.sensor_seeds, np.zeros((n_runs, n_agents, 9)),
                             safety_row(rs.runs[0].scenario.safety), phases.rotor))
@@ -226,8 +229,12 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
             held = np.zeros((n_runs, n_agents, max(n_held, 1)))  # zero-order hold, persists across chunks
             for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-                integrate(model, x, held, n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every, ctrl_every,
-                          chan_idx, rec, status, status_time, status_agent)
+                args = (x, held, n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every, ctrl_every,
+                        chan_idx, rec, status, status_time, status_agent)
+                if kernel == "generated":
+                    run_groups(integrate, model, gptr_at, args, numba.get_num_threads())
+                else:
+                    integrate(model, *args)
                 if bar is not None:
                     bar.update(int(s1 - s0))
     if bar is not None:
@@ -245,6 +252,29 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         ds["packets_sent"] = (("run", "agent"), netm[2][:, :, -2].copy())
         ds["packets_used"] = (("run", "agent"), netm[2][:, :, -1].copy())
     return _add_derived(ds, rs, derived)
+
+
+def run_groups(integrate, model: tuple, gptr_at: int, args: tuple, threads: int) -> None:
+    """Run the generated kernel ``integrate(model, *args)`` over its groups in at most ``threads`` contiguous
+    blocks of groups, one Python thread each (the kernel releases the GIL; :func:`quadswarm._jit.njit_nogil`).
+
+    ``model[gptr_at]`` is the group pointer array ``gptr (G+1,)`` into the runs ``gruns``; a block of groups
+    ``[a, b)`` is the same model with ``gptr[a:b+1]``.  Groups touch disjoint runs (their rows of the state,
+    records and statuses), so the result is the same bits whatever the number of threads."""
+    gptr = model[gptr_at]
+    n_blocks = min(max(int(threads), 1), gptr.size - 1)
+    if n_blocks <= 1:
+        integrate(model, *args)
+        return
+    cuts = np.linspace(0, gptr.size - 1, n_blocks + 1).round().astype(np.int64)
+    blocks = [model[:gptr_at] + (gptr[a:b + 1],) + model[gptr_at + 1:]
+              for a, b in zip(cuts[:-1], cuts[1:], strict=True)]
+    if hasattr(integrate, "compile_for"):
+        integrate.compile_for(blocks[0], *args)        # compile (or load) once, before the threads call it
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(max_workers=n_blocks) as pool:
+        for f in [pool.submit(integrate, b, *args) for b in blocks]:
+            f.result()
 
 
 def _composed_model(rs, phases=None) -> tuple:
