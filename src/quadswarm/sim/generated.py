@@ -426,9 +426,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         x1 = np.zeros((1, S))
         bus1 = np.zeros((1, N_BUS))
         wk = np.zeros(N_WORK)
-        n_slots = 0
-        for i in range(n1):
-            n_slots = max(n_slots, indptr[i + 1] - indptr[i])
+        n_slots = max_degree(indptr, n1)    # an int64 at every call site (a literal 0 would compile gather twice)
         NBR = np.zeros(max(n_slots, 1) * n, dtype=np.int64)
         NW = np.zeros(max(n_slots, 1) * n)
         ph = 0                        # the graph's phase at s0 (quadswarm.faults), its weights in the slots
@@ -571,6 +569,15 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         if noisy:
             unpack(BIAS, bias_all, runs, m, n1, n, 9)
 
+
+
+@njit
+def max_degree(indptr, n1):
+    """The largest number of neighbours of an agent (the neighbour slots per lane), an int64."""
+    d = indptr[1] - indptr[0]
+    for i in range(1, n1):
+        d = max(d, indptr[i + 1] - indptr[i])
+    return d
 
 
 @njit
