@@ -52,8 +52,8 @@ def test_the_draws_are_standard_normal(draws):
 
 
 def test_the_tail_and_the_wedges_are_drawn(draws):
-    """The fraction beyond the base strip's edge r = 3.654 is 2 P(Z > r) = 2.6e-4 of the draws within 5 binomial standard
-    deviations (the tail branch works), and draws fall in every layer's wedge region (between X[i+1] and X[i])."""
+    """The fraction beyond the base strip's edge r = 3.654 is 2 P(Z > r) = 2.6e-4 of the draws within 5 binomial
+    standard deviations (the tail branch works), and draws fall in every layer's wedge region (X[i+1] to X[i])."""
     p = 2 * stats.norm.sf(ZIG_R)
     beyond = np.mean(np.abs(draws) > ZIG_R)
     assert abs(beyond - p) < 5 * np.sqrt(p * (1 - p) / N)

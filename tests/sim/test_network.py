@@ -122,6 +122,34 @@ def test_the_same_seed_gives_the_same_network_whatever_the_batch_and_chunks(spre
     assert not np.array_equal(batch.position.values[:, 0], a.position.values[:, 0])
 
 
+def test_groups_run_by_threads_give_the_same_bits_as_one_thread(spread):
+    """Sixty runs of five agents with a network are two groups of at most 256 lanes (network.MAX_LANES_NETWORK);
+    runner.run_groups gives each its own thread: the result is the one-thread result bit for bit, and each run
+    is the run alone."""
+    import numba
+
+    from quadswarm.network import MAX_LANES_NETWORK
+
+    s = with_overrides(spread, {"network": {"delay_s": 0.01, "jitter_s": 0.01, "loss": 0.2, "seed": 3}})
+    d = s.model_dump(mode="json")
+    seeds = list(range(60))
+    d["batch"] = [{"axes": [{"name": "seed", "field": "network.seed", "values": seeds}]}]
+    many = parse_scenario(d, source="test")
+    assert len(seeds) * 5 > MAX_LANES_NETWORK                     # more than one group
+    old = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        one = run(many)
+        numba.set_num_threads(2)
+        two = run(many)
+    finally:
+        numba.set_num_threads(old)
+    np.testing.assert_array_equal(one.position.values, two.position.values)
+    np.testing.assert_array_equal(one.packets_used.values, two.packets_used.values)
+    alone = run(s)
+    np.testing.assert_array_equal(two.position.values[:, 3], alone.position.values[:, 0])
+
+
 def test_links_out_of_range_carry_nothing(spread):
     """Agents 0.57 m or more apart with a 0.5 m range: no link is up, so every virtual state keeps its initial
     velocity (zero) and position exactly."""
