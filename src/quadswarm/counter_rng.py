@@ -13,10 +13,11 @@ the lane width or the number of threads (docs/robustness.md).
   Method for Generating Random Variables", J. Stat. Softw. 5(8)) with 256 layers: one hash, a table
   look-up and a comparison for 98.8 % of the draws, an exponential or logarithm only in the wedges and
   the tail.  The method is exact: its output has the normal distribution to the resolution of the 52-bit
-  mantissa (tests/sim/test_counter_rng.py: Kolmogorov-Smirnov, moments, the tail beyond the base strip).
-  Box-Muller costs a logarithm, a square root and a cosine per sample, which the compiled kernels call
-  one lane at a time (no vector maths library here): the ziggurat is about 5x cheaper per sample
-  (benchmarks/throughput.py --cases conditions).
+  mantissa (tests/sim/test_counter_rng.py: Kolmogorov-Smirnov, a chi-square of |x|, moments, the tail
+  beyond the base strip).  Box-Muller costs a logarithm, a square root and a cosine per sample, which the
+  compiled kernels call one lane at a time (no vector maths library here); with the ziggurat the sensor
+  stage of benchmarks/throughput.py --cases conditions costs x1.07 of the ideal rigid-body run instead of
+  x1.25 (9 samples per lane and step; docs/robustness.md, Cost).
 
 The tables are computed here at import from the layer recurrence (``x_1 = r``, ``x_{i+1} =
 f^-1(v / x_i + f(x_i))``, ``f(x) = exp(-x^2/2)``, every layer of area ``v``) and checked to close

@@ -39,7 +39,7 @@ from .config import PositiveFloat, Strict
 from .counter_rng import uniform
 from .errors import ConfigError
 
-__all__ = ["NetworkConfig", "BurstLoss", "network_row", "state_width", "uniform", "N_NET", "network_step",
+__all__ = ["NetworkConfig", "BurstLoss", "network_row", "state_width", "N_NET", "network_step",
            "network_init", "check_memory", "net_offsets",
            "network_lanes", "MAX_LANES_NETWORK"]
 
