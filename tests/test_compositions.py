@@ -98,16 +98,20 @@ def test_distributed_law_behind_the_piecewise_acceleration_leader():
 
 def test_composed_engine_equals_the_generated_paper000_kernel():
     """The paper-000 composition on the composed reference engine and on the generated kernel: the same lane laws
-    in the same order, equal up to FMA contraction (observed 2e-17 m after 1 s); torques (~700 N m at the start,
-    gain 500 on rounding-level attitude differences) to 1e-12 relative."""
+    in the same order, equal up to FMA contraction (observed 2e-17 m after 1 s); the commands to 1e-12 of their
+    largest value: the torque (~860 N m at the start, gain 500 on rounding-level attitude differences) carries a
+    rounding error relative to that scale, not to its value at a later sample (observed 8.7e-12 N m on 5.5 N m)."""
     s = qs.load("paper-000-feasibility", {"simulation.duration": 2.0})
     from quadswarm.sim.runner import simulate
     rs = qs.build(s)
     a = simulate(rs, kernel="generated")
     b = simulate(rs, kernel="composed")
     assert a.kernel.values[0] == "generated" and qs.simulate(rs).kernel.values[0] == "generated"   # backend auto
-    for v in ("position", "attitude", "virtual_position", "thrust", "torque"):
+    for v in ("position", "attitude", "virtual_position"):
         np.testing.assert_allclose(b[v].values, a[v].values, atol=1e-12, rtol=1e-12, err_msg=v)
+    for v in ("thrust", "torque"):
+        scale = float(np.abs(a[v].values).max())
+        np.testing.assert_allclose(b[v].values, a[v].values, atol=1e-12 * scale, rtol=0.0, err_msg=v)
 
 
 def test_a_moving_formation_on_the_consensus_layer():

@@ -174,6 +174,12 @@ def njit_parallel(fn, *, cache: bool = True):
 
 
 def njit_inline(fn):
-    """Like :func:`njit`, and inlined into every caller at numba-IR level (needed for a helper
-    called inside a loop that LLVM should vectorise)."""
-    return _compile(fn, inline="always")
+    """Like :func:`njit`, and always inlined into its callers by LLVM (``forceinline``: the LLVM attribute
+    ``alwaysinline``), for a helper called inside a loop that LLVM should vectorise (a call left in the
+    loop keeps it scalar: LLVM's default threshold does not inline a lane law).
+
+    Not numba's IR-level ``inline="always"``, which deep-copies the callee's IR into every call site
+    before typing it again: measured 2026-12-21 (numba's compile events, cold cache), that cost paper 002's
+    composition 54 s and paper 000's 51 s of first-call compile, against 37-38 s each with ``forceinline``,
+    and the kernels run at the same speed (within this machine's noise) with results equal to rounding."""
+    return _compile(fn, forceinline=True)
