@@ -174,12 +174,13 @@ def njit_parallel(fn, *, cache: bool = True):
 
 
 def njit_inline(fn):
-    """Like :func:`njit`, and always inlined into its callers by LLVM (``forceinline``: the LLVM attribute
-    ``alwaysinline``), for a helper called inside a loop that LLVM should vectorise (a call left in the
-    loop keeps it scalar: LLVM's default threshold does not inline a lane law).
+    """Like :func:`njit`, and inlined into every caller at numba-IR level (needed for a helper
+    called inside a loop that LLVM should vectorise).
 
-    Not numba's IR-level ``inline="always"``, which deep-copies the callee's IR into every call site
-    before typing it again: measured 2026-12-21 (numba's compile events, cold cache), that cost paper 002's
-    composition 54 s and paper 000's 51 s of first-call compile, against 37-38 s each with ``forceinline``,
-    and the kernels run at the same speed (within this machine's noise) with results equal to rounding."""
-    return _compile(fn, forceinline=True)
+    Not LLVM's inliner (numba's ``forceinline``, the ``alwaysinline`` attribute), although that compiles
+    ~30 % faster (measured 2026-12-21: the first call of paper 002's and paper 000's compositions 54 and 51 s
+    against 37 s each, numba deep-copies a callee's IR at every call site): with it, a kernel compiled in
+    this process and the same kernel loaded from the cache gave different results (paper 000's fixed-time
+    batch, 2.6e-4 m after 4 s: FMA contraction decided differently on the two paths, amplified by
+    ``sig^0.2`` at consensus).  Results must not depend on the cache."""
+    return _compile(fn, inline="always")
