@@ -102,7 +102,7 @@ def test_a_quick_case_runs_and_has_the_full_keys():
     assert r.returncode == 0, r.stderr[-2000:]
     rows = [json.loads(ln) for ln in r.stdout.splitlines() if ln.strip()]
     assert [x["controller"] for x in rows] == ["continuous", "sampled"]
-    assert [x["backend"] for x in rows] == ["generated", "sampled"]
+    assert [x["backend"] for x in rows] == ["generated", "generated"]
     for x in rows:
         assert KEYS <= set(x) and x["scenario"] == "paper-000-ring" and x["agents"] == 101
         assert x["agent_steps_per_s"] > 0 and x["compile_s"] >= 0 and x["cache"] == "warm"

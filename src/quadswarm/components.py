@@ -211,6 +211,12 @@ class Component:
         Unit overrides and component labels of record channels (e.g. ``"roll phi"``).
     lane
         The law as a function of scalars (:class:`LaneLaw`): lets the generated backend compose it.
+    integrates
+        Pairs ``(i, j)`` of the component's own state columns with ``d x_i / dt = x_j + (the rest)``
+        (a double integrator: a virtual position and its velocity).  Used by the sampled controller
+        (``simulation.controller: sampled``, :mod:`quadswarm.sim.sampled`): it holds ``the rest`` over a
+        controller tick instead of the whole derivative, so the memory advances by the exact hold
+        discretisation ``x_i += h (x_j + c) + h^2/2 x_j'``, not the rectangular rule.  Controller stages only.
     """
 
     stage: str
@@ -235,6 +241,7 @@ class Component:
     channel_units: dict[str, str] = field(default_factory=dict)
     axis_labels: dict[str, tuple[str, ...]] = field(default_factory=dict)
     lane: LaneLaw | None = None
+    integrates: tuple[tuple[int, int], ...] = ()
 
     def __post_init__(self) -> None:
         if self.stage not in STAGES:
@@ -256,6 +263,15 @@ class Component:
             raise ValueError(f"component {self.name!r} needs a compiled lane function fn")
         if self.lane is not None:
             self._check_lane(self.lane)
+        if self.integrates and self.stage not in ("coordinate", "position", "attitude"):
+            raise ValueError(f"component {self.name!r}: integrates is for the controller's stages (coordinate, "
+                             f"position, attitude), not {self.stage!r}")
+        for i, j in self.integrates:
+            if not (0 <= i < self.n_state and 0 <= j < self.n_state and i != j):
+                raise ValueError(f"component {self.name!r}: integrates pair ({i}, {j}) must name two different own "
+                                 f"state columns in 0..{self.n_state - 1}")
+        if len({i for i, _ in self.integrates}) != len(self.integrates):
+            raise ValueError(f"component {self.name!r}: integrates names a column twice")
 
     def _check_lane(self, lane: LaneLaw) -> None:
         """The lane law names only known inputs and outputs, and outputs only what the component writes."""
@@ -361,4 +377,5 @@ def component_hash(c: Component) -> str:
     for f in (c.fn, c.prescribe, c.post, c.check, c.leader_fn, *lane_fns):
         if f is not None:
             h.update(_fn_source(f).encode())
+    h.update(repr(c.integrates).encode())
     return h.hexdigest()[:12]

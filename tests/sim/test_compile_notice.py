@@ -33,7 +33,7 @@ def cold_runs(monkeypatch):
                                                                "simulation.record": ["position"]})
     batch = build_run_set(s)
     fresh = _noop_integrator()
-    monkeypatch.setattr(composed, "compiled_model", lambda comp: fresh)
+    monkeypatch.setattr(composed, "compiled_model", lambda comp, sampled=False: fresh)
     return lambda: batch
 
 

@@ -8,6 +8,7 @@ of each other channel's largest magnitude) is the issue's agreement bound; the d
 
 import numpy as np
 import pytest
+from agreement import assert_agree
 
 from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.loader import load_scenario, with_overrides
@@ -19,21 +20,6 @@ from quadswarm.sim.status import DIVERGED_BOUND, RUNNING
 def _groups(name: str, over: dict):
     s = with_overrides(load_scenario(name), {"simulation.duration": 1.0, "simulation.record": "all", **over})
     return [g for g in build_run_set(s).groups if eligible(g.composition)]
-
-
-def _assert_agree(a, r):
-    assert (a.status.values == r.status.values).all()
-    for v in r.data_vars:
-        if r[v].dtype.kind != "f" or v.startswith(("plan_", "formation_")):
-            continue
-        x, y = a[v].values, r[v].values
-        assert (np.isnan(x) == np.isnan(y)).all(), v
-        ok = ~np.isnan(y)
-        # relative to the channel's scale, not element-wise: a small value that is the difference of large
-        # ones (a rotor command near its floor: sqrt of a mixer sum that nearly cancels) carries the large
-        # ones' rounding (seen 1.5e-9 relative at 905 of ~16 000 rpm)
-        scale = max(1.0, float(np.abs(y[ok]).max())) if ok.any() else 1.0
-        np.testing.assert_allclose(x[ok], y[ok], rtol=0, atol=1e-9 * scale, err_msg=v)
 
 
 @pytest.mark.parametrize("name,over", [
@@ -60,7 +46,7 @@ def test_generated_agrees_with_reference(name, over):
         a = simulate(g)
         r = simulate(g, kernel="composed")
         assert a.kernel.values[0] == "generated" and r.kernel.values[0] == "composed"
-        _assert_agree(a, r)
+        assert_agree(a, r)
         assert np.abs(a.position.values - r.position.values).max() < 1e-9
 
 
@@ -72,7 +58,7 @@ def test_generated_divergence_status_matches_reference():
     assert (a.status.values == DIVERGED_BOUND).all()
     np.testing.assert_array_equal(a.status_time.values, r.status_time.values)
     np.testing.assert_array_equal(a.status_agent.values, r.status_agent.values)
-    _assert_agree(a, r)
+    assert_agree(a, r)
 
 
 def test_generated_is_independent_of_batch_and_chunks():

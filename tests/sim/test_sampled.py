@@ -1,13 +1,13 @@
-"""The sampled (digital) controller kernel: convergence to the continuous loop, batching, divergence."""
+"""The sampled (digital) controller (quadswarm.sim.sampled): the generated backend against the reference, the exact
+hold of the controller's memory, convergence to the continuous loop, batching, divergence."""
 
 import numpy as np
 import pytest
+from agreement import assert_agree
 
 from quadswarm.analysis.metrics import run_metrics
-from quadswarm.errors import ConfigError
 from quadswarm.scenarios import build_run_set, load_scenario, with_overrides
 from quadswarm.scenarios.batching import restrict, with_draws
-from quadswarm.scenarios.loader import parse_scenario
 from quadswarm.sim.hierarchical_sampled import protocol_coefficients
 from quadswarm.sim.paper000_kernels import view
 from quadswarm.sim.runner import simulate
@@ -151,12 +151,73 @@ def test_protocol_coefficients_reproduce_each_law(proto):
     np.testing.assert_allclose(out[:3], pd, rtol=1e-13, atol=1e-13)
 
 
-def test_sampled_controller_is_refused_for_paper_002():
-    s = load_scenario("paper-002-open").model_dump(mode="json")
-    s["simulation"]["controller"] = "sampled"
-    with pytest.raises(ConfigError) as e:
-        parse_scenario(s)
-    assert "simulation" in str(e.value) and "controller" in str(e.value)
+@pytest.mark.parametrize("name,over", [
+    ("paper-000-feasibility", {"simulation.control_rate_hz": 250.0}),     # prescribed leader, virtual layer, PID
+    ("paper-002-open", {"simulation.control_rate_hz": 100.0}),            # tracked leader, (18) + SE(3), rotors
+])
+def test_generated_sampled_controller_agrees_with_the_reference(name, over):
+    """Both backends hold the same values between ticks (the same laws in the same order): they agree to rounding,
+    within 1e-9 m after 1 s (observed ~1e-15 m), and every recorded channel within 1e-9 of its scale."""
+    s = with_overrides(load_scenario(name), {"simulation.duration": 1.0, "simulation.record": "all",
+                                             "simulation.controller": "sampled", **over})
+    for g in build_run_set(s).groups:
+        a = simulate(g)
+        r = simulate(g, kernel="composed")
+        assert a.kernel.values[0] == "generated" and r.kernel.values[0] == "composed"
+        assert (a.status.values == 0).all()
+        assert_agree(a, r)
+        assert np.abs(a.position.values - r.position.values).max() < 1e-9
+        # the held commands are piecewise constant: the thrust changes only at the 4 ms / 10 ms ticks
+        k = int(round(1.0 / (over["simulation.control_rate_hz"] * s.simulation.dt)))
+        rec = int(round(1.0 / (s.simulation.record_rate_hz * s.simulation.dt)))
+        if k > rec and k % rec == 0:
+            thrust = a.thrust.values[:, :, 1:]
+            within = [i for i in range(1, thrust.shape[0]) if (i * rec) % k != 0]
+            np.testing.assert_array_equal(thrust[within], thrust[[i - 1 for i in within]])
+
+
+def test_the_sampled_controllers_memory_advances_by_the_exact_hold():
+    """Within a tick the virtual layer is a double integrator under held inputs: the virtual velocity is linear in
+    time with the held v_hat_dot as slope, the virtual position quadratic with it as curvature (p += h (v + c) +
+    h^2/2 v_hat_dot, not the rectangular rule), the integrators linear.  Checked step by step over a 10-step tick
+    to rounding (1e-12 m: positions of ~10 m, steps of 1 ms)."""
+    dt, k = 0.001, 10
+    s = with_overrides(_feasibility(), {"simulation.controller": "sampled", "simulation.dt": dt,
+                                        "simulation.control_rate_hz": 1.0 / (k * dt), "simulation.duration": 0.05,
+                                        "simulation.record_rate_hz": 1.0 / dt,
+                                        "simulation.record": ["virtual_position", "virtual_velocity",
+                                                              "virtual_acceleration", "position_integral"]})
+    out = simulate(build_run_set(s))
+    p, v = out.virtual_position.values[:, 0, 1:], out.virtual_velocity.values[:, 0, 1:]
+    a, ip = out.virtual_acceleration.values[:, 0, 1:], out.position_integral.values[:, 0, 1:]
+    assert np.abs(a).max() > 1.0                      # the inputs are not trivial
+    for t0 in range(0, 40, k):
+        ticks = slice(t0, t0 + k + 1)
+        np.testing.assert_array_equal(a[t0 + 1:t0 + k], np.broadcast_to(a[t0], a[t0 + 1:t0 + k].shape))
+        np.testing.assert_allclose(np.diff(v[ticks], axis=0), np.broadcast_to(dt * a[t0], (k,) + a[t0].shape),
+                                   rtol=0, atol=1e-12)
+        curv = np.broadcast_to(dt * dt * a[t0], (k - 1,) + a[t0].shape)
+        np.testing.assert_allclose(np.diff(p[ticks], 2, axis=0), curv,
+                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(np.diff(ip[ticks], 2, axis=0), 0.0, rtol=0, atol=1e-12)
+    # and the next tick sees new inputs
+    assert not np.array_equal(a[k], a[0])
+
+
+def test_the_old_hand_written_sampled_kernel_agrees():
+    """Temporary (deleted with the kernel): the hand-written paper-000 sampled kernel (hierarchical_sampled) and
+    the generated sampled controller to rounding (observed 1.9e-14 m).  The vehicles and the commands agree at every
+    sample; the controller's memory at the ticks (the old kernel advanced it by a whole tick at the tick, so between
+    ticks it recorded the next tick's value, the generated kernel integrates the hold through the tick)."""
+    s = with_overrides(_feasibility(), {"simulation.controller": "sampled", "simulation.duration": 2.0,
+                                        "simulation.control_rate_hz": 250.0, "simulation.record_rate_hz": 50.0})
+    rs = build_run_set(s)
+    a = simulate(rs)
+    b = simulate(rs, kernel="sampled")
+    assert a.kernel.values[0] == "generated"
+    np.testing.assert_allclose(a.position.values, b.position.values, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(a.thrust.values, b.thrust.values, rtol=1e-12, atol=1e-9)
+    np.testing.assert_allclose(a.virtual_position.values, b.virtual_position.values, rtol=0, atol=1e-12)
 
 
 def _graph_runs(directed: bool, protocol: str):

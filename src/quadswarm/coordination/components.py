@@ -227,7 +227,7 @@ for _name, _cfg, _eq in (("fixed-time", FixedTimeCoordination, "paper 000 eqs. (
         stage="coordinate", name=_name, config=_cfg, row=consensus_row, fn=consensus_lane,
         reads=_PLAN_READS + ("plan.jerk", "plan.snap"), writes=_REF_SIGNALS, state=VIRTUAL_STATE,
         channels={"virtual_acceleration": "reference.acceleration"}, equations=_eq, init=init_virtual_state,
-        prescribe=consensus_prescribe, kernel_key="coordinate:consensus",
+        prescribe=consensus_prescribe, kernel_key="coordinate:consensus", integrates=((0, 3), (1, 4), (2, 5)),
         lane=LaneLaw(fn=consensus_t, inputs=("state", "pair", "plan.offset_accel", "plan.leader_accel", "plan.jerk",
                                              "plan.snap", "par"),
                      outputs=("dstate",) + _REF_SIGNALS, pair=consensus_pair_t,

@@ -112,8 +112,7 @@ def check_composition(s) -> None:
 
     * every stage's ``requires`` must be among the vehicle's ``provides``;
     * every signal a stage reads must be written by the plan or an earlier stage (or read as 0 unwritten,
-      :data:`quadswarm.signals.ZERO_WHEN_UNWRITTEN`);
-    * the sampled controller exists for the paper-000 composition only (docs/architecture.md).
+      :data:`quadswarm.signals.ZERO_WHEN_UNWRITTEN`).
     """
     comp = composition_of(s)
     veh = comp.components["vehicle"]
@@ -146,13 +145,6 @@ def check_composition(s) -> None:
                                   f"available: {', '.join(names)}")
         if not rec:
             raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
-    if s.simulation.controller == "sampled":
-        from ..sim.paper000_kernels import eligible
-        why = eligible(comp, s)
-        if why:
-            raise ConfigError("simulation.controller", f"'sampled' is available for the paper-000 composition "
-                              f"(consensus + pid + euler-pid + ideal + euler-drag, prescribed leader, constant "
-                              f"formation) only: {why}")
 
 
 def _cross_check(s) -> None:

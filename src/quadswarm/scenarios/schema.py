@@ -135,8 +135,8 @@ class SimulationConfig(Strict):
     control_rate_hz: PositiveFloat | None = None                  # None: every step (see `controller`)
     # "continuous": the controller is part of the ODE (evaluated at every RK4 stage); with
     # control_rate_hz set, only the thrust and torque commands are held between ticks.
-    # "sampled": a digital controller (coordination + tracking once per tick, outputs held;
-    # the paper-000 composition's fast kernel, docs/architecture.md).
+    # "sampled": a digital controller (coordinate, position and attitude laws once per tick, their
+    # outputs and memory derivatives held; the plant integrated under them: quadswarm.sim.sampled).
     controller: Literal["continuous", "sampled"] = "continuous"
     record_rate_hz: PositiveFloat = 100.0
     record: list[str] | Literal["all"] = "all"                    # channel names (checked against the composition)

@@ -131,6 +131,10 @@ VEH_PRESCRIBE = None
 VEH_POST = None
 VEH_CHECK = None
 LEADER_PRESCRIBED = True
+# the sampled controller's held bus columns, memory columns and the columns they integrate (_sampled_columns)
+HS_COLS = np.zeros(0, dtype=np.int64)
+MEM_COLS = np.zeros(0, dtype=np.int64)
+MEM_SRC = np.zeros(0, dtype=np.int64)
 
 
 def _rhs(t, x, dx, sg, held, mode, work, r, model):
@@ -167,7 +171,9 @@ def _rhs(t, x, dx, sg, held, mode, work, r, model):
             dx[0, c] = 0.0
         first = 1
     for i in range(first, n):
-        if i == 0:   # a tracked leader: its reference is its plan, its law the single-agent one
+        if mode == 4:
+            pass
+        elif i == 0:   # a tracked leader: its reference is its plan, its law the single-agent one
             for c in range(x.shape[1]):
                 dx[0, c] = 0.0
             plan_reference_lane(0, t, x, dx, sg, cpar, sc, indptr, indices, weights, vpar, wk)
@@ -176,7 +182,12 @@ def _rhs(t, x, dx, sg, held, mode, work, r, model):
         else:
             COORDINATE(i, t, x, dx, sg, cpar, sc, indptr, indices, weights, vpar, wk)
             POSITION(i, t, x, dx, sg, ppar, sp, indptr, indices, weights, vpar, wk)
-        ATTITUDE(i, t, x, dx, sg, apar, sa, indptr, indices, weights, vpar, wk)
+        if mode == 4:       # the sampled controller between ticks: its held outputs and memory derivatives
+            _unlatch(i, x, dx, sg, held, HS_COLS, MEM_COLS, MEM_SRC)
+        else:
+            ATTITUDE(i, t, x, dx, sg, apar, sa, indptr, indices, weights, vpar, wk)
+        if mode == 3:
+            _latch(i, x, dx, sg, held, HS_COLS, MEM_COLS, MEM_SRC)
         si = sg[i]
         if mode == 1:
             held[i, 0] = si[CMD_THRUST]
@@ -188,6 +199,32 @@ def _rhs(t, x, dx, sg, held, mode, work, r, model):
                 si[CMD_TORQUE + k] = held[i, 1 + k]
         ACTUATE(i, t, x, dx, sg, upar, su, indptr, indices, weights, vpar, wk)
         VEHICLE(i, t, x, dx, sg, vpar, 0, indptr, indices, weights, vpar, wk)
+
+
+@njit
+def _latch(i, x, dx, sg, held, hs_cols, mem_cols, mem_src):
+    """The sampled controller's tick (:mod:`quadswarm.sim.sampled`): agent ``i``'s controller signals (bus columns
+    ``hs_cols``) and memory derivatives (state columns ``mem_cols``; for a column that integrates column
+    ``mem_src >= 0``, the rest) into ``held``."""
+    o = hs_cols.size
+    for k in range(o):
+        held[i, k] = sg[i, hs_cols[k]]
+    for k in range(mem_cols.size):
+        j = mem_src[k]
+        d = dx[i, mem_cols[k]]
+        held[i, o + k] = d - x[i, j] if j >= 0 else d
+
+
+@njit
+def _unlatch(i, x, dx, sg, held, hs_cols, mem_cols, mem_src):
+    """Between ticks: the held signals into the bus, the memory derivatives (:func:`_latch`) into ``dx``."""
+    o = hs_cols.size
+    for k in range(o):
+        sg[i, hs_cols[k]] = held[i, k]
+    for k in range(mem_cols.size):
+        j = mem_src[k]
+        h = held[i, o + k]
+        dx[i, mem_cols[k]] = h + x[i, j] if j >= 0 else h
 
 
 def _post_step(t, x, work, r, model):
@@ -231,7 +268,23 @@ def _in_package(f) -> bool:
 _KERNELS: dict[str, object] = {}
 
 
-def _compiled(key: str, comp):
+def _sampled_columns(comp) -> dict:
+    """The sampled controller's columns of ``comp`` (:mod:`quadswarm.sim.sampled`), bound as the slots' constants."""
+    from .sampled import bus_columns, memory
+    cols, src = memory(comp)
+    return {"HS_COLS": np.array(bus_columns(comp), dtype=np.int64), "MEM_COLS": np.array(cols, dtype=np.int64),
+            "MEM_SRC": np.array(src, dtype=np.int64)}
+
+
+def held_width(comp, sampled: bool) -> int:
+    """Held floats per agent: the commands (continuous loop) or the sampled controller's signals and memory."""
+    if not sampled:
+        return N_HELD
+    from .sampled import bus_columns, memory
+    return len(bus_columns(comp)) + len(memory(comp)[0])
+
+
+def _compiled(key: str, comp, sampled: bool = False):
     c = comp.components
     g = dict(_rhs.__globals__)
     g.update(COORDINATE=c["coordinate"].fn, COORD_PRESCRIBE=c["coordinate"].prescribe or _noop_hook,
@@ -245,16 +298,20 @@ def _compiled(key: str, comp):
     cache = all(_in_package(g[k]) for k in ("COORDINATE", "COORD_PRESCRIBE", "POSITION", "POSITION_LEADER",
                                              "ATTITUDE", "ACTUATE", "ACT_PRESCRIBE", "VEHICLE", "VEH_PRESCRIBE",
                                              "VEH_POST", "VEH_CHECK"))
+    if sampled:
+        g.update(_sampled_columns(comp))
+        key = key + "_sampled"
     rhs = _bind(_rhs, g, f"rhs_{key}", cache)
     post = _bind(_post_step, g, f"post_step_{key}", cache)
-    integrate = make_integrator(rhs, post, f"composed_{key}", cache=cache)
+    integrate = make_integrator(rhs, post, f"composed_{key}", cache=cache, sampled=sampled)
     # the first call compiles (or loads another process's compilation) under a lock: one compile per machine
     return FirstCallLocked(integrate, f"composed_{key}") if cache else integrate
 
 
-def compiled_model(comp):
-    """The compiled RK4 integrator of composition ``comp`` (cached per process and on disk)."""
-    key = comp.key
+def compiled_model(comp, sampled: bool = False):
+    """The compiled RK4 integrator of composition ``comp`` (cached per process and on disk); ``sampled``: with the
+    sampled controller (:mod:`quadswarm.sim.sampled`)."""
+    key = comp.key + ("_sampled" if sampled else "")
     if key not in _KERNELS:
-        _KERNELS[key] = _compiled(key, comp)
+        _KERNELS[key] = _compiled(comp.key, comp, sampled)
     return _KERNELS[key]

@@ -10,7 +10,9 @@ on disk independently and no function objects are passed through compiled signat
     ``dx (N+1, S)`` and the diagnostics ``diag (N+1, D)`` (commands, references).
     ``mode`` implements multi-rate control: 0 = controller evaluated at every RK4
     stage (continuous-time controller), 1 = compute the actuator command and latch it
-    into ``held``, 2 = apply the latched command (zero-order hold between controller ticks).
+    into ``held``, 2 = apply the latched command (zero-order hold between controller ticks);
+    the sampled controller (:mod:`quadswarm.sim.sampled`): 3 = a tick (the controller's laws,
+    their outputs and memory derivatives latched), 4 = the plant only, under the held values.
 ``post_step(t, x, work, r, model) -> (code, agent)``
     Called after every step: enforces algebraic constraints (e.g. a prescribed leader,
     re-orthonormalisation of R) and reports model-specific divergence (``code != 0``).
@@ -71,6 +73,28 @@ def control_modes(s, ctrl_every):
     if s % ctrl_every == 0:
         return 1, 2
     return 2, 2
+
+
+@njit
+def final_mode(n_total, ctrl_every):
+    """The mode of the evaluation that records the final state (continuous loop: latch when held)."""
+    return 1 if ctrl_every > 1 else 0
+
+
+@njit
+def sampled_modes(s, ctrl_every):
+    """The sampled controller's ``(mode of stage 1, mode of stages 2-4)`` (:mod:`quadswarm.sim.sampled`): ``(3, 4)``
+    on a controller tick (the controller's laws, latched), ``(4, 4)`` between ticks (the plant under the held
+    values)."""
+    if s % ctrl_every == 0:
+        return 3, 4
+    return 4, 4
+
+
+@njit
+def sampled_final_mode(n_total, ctrl_every):
+    """The sampled controller at the final state: a tick when the last step ends on one, else held."""
+    return 3 if n_total % ctrl_every == 0 else 4
 
 
 # placeholders: make_integrator() binds the model's compiled functions to these names
@@ -155,11 +179,11 @@ def _integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total,
                 break
         if status[r] == RUNNING and s1 == n_total and n_total % rec_every == 0:
             t = t0 + n_total * dt
-            RHS(t, xr, k1, diag, held, 1 if ctrl_every > 1 else 0, work, r, model)
+            RHS(t, xr, k1, diag, held, final_mode(n_total, ctrl_every), work, r, model)
             _record(rec, n_total // rec_every, r, xr, diag, chan_idx)
 
 
-def make_integrator(rhs, post_step, name: str, *, cache: bool = True):
+def make_integrator(rhs, post_step, name: str, *, cache: bool = True, sampled: bool = False):
     """Compile the RK4 integrator of :func:`_integrate` for one model.
 
     Parameters
@@ -171,6 +195,9 @@ def make_integrator(rhs, post_step, name: str, *, cache: bool = True):
     cache
         Cache the compiled integrator on disk (off for models with functions defined outside the
         package, whose changes the package-keyed cache directory cannot see).
+    sampled
+        The sampled controller's modes (:func:`sampled_modes`) instead of the continuous loop's
+        (:func:`control_modes`).
 
     Returns
     -------
@@ -180,6 +207,9 @@ def make_integrator(rhs, post_step, name: str, *, cache: bool = True):
     g = dict(_integrate.__globals__)
     g["RHS"] = rhs
     g["POST_STEP"] = post_step
+    if sampled:
+        g["control_modes"] = sampled_modes
+        g["final_mode"] = sampled_final_mode
     fn = types.FunctionType(_integrate.__code__, g, f"integrate_{name}", _integrate.__defaults__)
     fn.__qualname__ = f"integrate_{name}"
     fn.__doc__ = _integrate.__doc__

@@ -47,8 +47,9 @@ from pathlib import Path
 from .._jit import FirstCallLocked, cache_dir
 from ..components import N_WORK, STAGES
 from ..signals import N_BUS, SIGNALS
+from .sampled import CONTROL_STAGES, lane_signals, memory
 
-__all__ = ["eligible", "compiled_kernel", "source"]
+__all__ = ["eligible", "compiled_kernel", "source", "held_width"]
 
 #: lanes per group (one thread each): ~1000-4000 lanes keep a group's rows within L2
 MAX_LANES = 1024
@@ -205,33 +206,73 @@ class _Body:
             L.append(f"        saf_a{k} = sf[{k}]")
             L.append(f"        saf_u{k} = sf[{3 + k}]")
 
-    def build(self, record: bool) -> str:
+    def latch(self) -> None:
+        """Sampled controller, at a tick: every signal the controller's laws wrote and the derivative of its
+        memory (for a column that integrates another, the rest; quadswarm.sim.sampled) into ``HELD``."""
+        L = self.lines
+        h = 0
+        for name, width in lane_signals(self.comp):
+            for k in range(width):
+                L.append(f"        HELD[{h * self.NL} + q] = {self.sig[name][k]}")
+                h += 1
+        cols, src = memory(self.comp)
+        for c, j in zip(cols, src, strict=True):
+            d = self.dstate.get(c, "0.0")
+            L.append(f"        HELD[{h * self.NL} + q] = {d if j < 0 else f'{d} - x{j}'}")
+            h += 1
+
+    def unlatch(self) -> None:
+        """Sampled controller, between ticks: the held signals and memory derivatives (see :meth:`latch`)."""
+        L = self.lines
+        h = 0
+        for name, width in lane_signals(self.comp):
+            vs = []
+            for _ in range(width):
+                L.append(f"        hs{h} = HELD[{h * self.NL} + q]")
+                vs.append(f"hs{h}")
+                h += 1
+            self.sig[name] = vs
+        cols, src = memory(self.comp)
+        for c, j in zip(cols, src, strict=True):
+            L.append(f"        d{c} = HELD[{h * self.NL} + q]" + ("" if j < 0 else f" + x{j}"))
+            self.dstate[c] = f"d{c}"
+            h += 1
+
+    def build(self, record: bool, part: str = "all") -> str:
+        """The loop body: ``part`` "all" (every law, the continuous loop), "control" (a sampled controller's
+        tick: the controller's laws, latched into HELD) or "plant" (actuate and vehicle under the held values)."""
+        stages = {"all": _ORDER, "control": CONTROL_STAGES, "plant": ("actuate", "vehicle")}[part]
         pre = ["        lead = LEADF[q] > 0.5", "        live = LIVE[q] > 0.5"]
         pre += [f"        x{k} = XS[{k * self.NL} + q]" for k in range(self.S)]
-        for st in _ORDER:
+        for st in stages:
             lane = self.comp.components[st].lane
             if "pair" in lane.inputs:
                 pre += [f"        nb{k} = NB[{k * self.NL} + q]" for k in range(lane.pair_width)]
         veh = self.comp.components["vehicle"]
-        if veh.lane.measure is not None:
+        if veh.lane.measure is not None and part != "plant":
             nv = veh.n_state
             pre += [f"        nz{k} = NZ[{k * self.NL} + q]" for k in range(9)]
             pre.append("        mm = MEASURE((" + ", ".join(f"x{k}" for k in range(nv)) + ",), ("
                        + ", ".join(f"nz{k}" for k in range(9)) + ",))")
             pre += [f"        mx{k} = mm[{k}]" for k in range(nv)]
-        if self.comp.safety:
+        if self.comp.safety and part != "plant":
             from ..safety_filter import SLOTS
             pre += [f"        px{k} = PX[{k * self.NL} + q]" for k in range(SLOTS * 7)]
-        for st in _ORDER:
+        if part == "plant":
+            self.unlatch()
+        for st in stages:
             self.law(st)
             if st == "position" and self.comp.safety:
                 self.safety()
-            if st == "attitude":
+            if st == "attitude" and part == "all":
                 self.hold()
         L = self.lines
-        for k in range(self.S):
-            d = self.dstate.get(k)
-            L.append(f"        K[{k * self.NL} + q] = {d if d else 0.0} if live else 0.0")
+        if part == "control":
+            self.latch()
+        else:
+            for k in range(self.S):
+                d = self.dstate.get(k)
+                L.append(f"        K[{k * self.NL} + q] = {d if d else 0.0} if live else 0.0")
         if record:
             # the signals a result can record (the composition's bus channels; the plan ones come from PL)
             cols = {c for _, kind, c0, w, _, _ in self.comp.channels() if kind == "bus" for c in range(c0, c0 + w)}
@@ -479,32 +520,24 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         nv = pad_lanes(Z, PL, HELD, LIVE, CHECKED, nl)
         t_plan = np.nan
         h2 = 0.5 * dt
+{steps}        unpack(Z, x, runs, m, n1, n, S)
+        unpack(HELD, held_all, runs, m, n1, n, N_HELD)
+        if net:
+            unpack(NS, ns_all, runs, m, n1, n, W_NS)
+        if turb:
+            unpack(GS, gust_all, runs, m, n1, n, 6)
+        if noisy:
+            unpack(BIAS, bias_all, runs, m, n1, n, 9)
+
+
+'''
+
+_STEPS_CONTINUOUS = '''
         for s in range(s0, s1):
             t = t0 + s * dt
-            if ph + 1 < PH_STEP.size and s == PH_STEP[ph + 1]:
-                ph += 1
-                neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
-                drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
-                fault_lanes(PH_ROT[ph], m, n1, n, RF)
             m1, m2 = control_modes(s, ctrl_every)
             recording = s % rec_every == 0
-            # stage 1
-            if not t == t_plan:
-                plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
-                t_plan = t
-            if noisy:
-                if s == 0:
-                    noise_init(BIAS, nl, n, AG, SSEED, SR)
-                noise_step(s, NZ, BIAS, nl, n, AG, SSEED, SR)
-            if turb:
-                if s == 0:
-                    turbulence_init(GS, nl, n, AG, TSEED, TB)
-                turbulence_step(s, PL, GS, nl, n, AG, TSEED, TB, WIND0, PLAN_WIND)
-            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, recording)
-            if net:
-                if s == 0:
-                    network_init(Z, PL, NS, NBR, n_slots, nl, n, pcol_arr, pcol_row, NET)
-                network_step(s, Z, PL, NS, NBR, NW, WEFF, n_slots, nl, n, AG, SEED, pcol_arr, pcol_row, NET)
+{start}            # stage 1
             gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
@@ -542,6 +575,77 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
+{end}            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+            if SAFETY:
+                proximity(Z, PX, nl, n1, n, SAF)
+            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, 1 if ctrl_every > 1 else 0, nv{pargs})
+            leader_signals(DG, LEADBUS, m, n1, n)
+            record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
+'''
+
+_STEPS_SAMPLED = '''
+        # the sampled controller (quadswarm.sim.sampled): its laws at a tick on the state of the step's start,
+        # latched; the plant (actuate, vehicle) at every RK4 stage under the held values
+        for s in range(s0, s1):
+            t = t0 + s * dt
+            tick = s % ctrl_every == 0
+            recording = s % rec_every == 0
+{start}            if tick:
+{tick}            plant(t, Z, K1, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
+            if recording:
+                leader_signals(DG, LEADBUS, m, n1, n)
+                record_group(rec, s // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
+            # stages 2-4: the plant only (the prescribed leader's stage states are read by no law here)
+            stage_rows(XS, Z, K1, h2, nv)
+            if not (t + h2) == t_plan:
+                plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                t_plan = t + h2
+            plant(t + h2, XS, K2, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
+            stage_rows(XS, Z, K2, h2, nv)
+            plant(t + h2, XS, K3, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
+            stage_rows(XS, Z, K3, dt, nv)
+            if not (t + dt) == t_plan:
+                plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                t_plan = t + dt
+            plant(t + dt, XS, K4, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
+{end}            if n_total % ctrl_every == 0:         # a tick at the end: what the controller computes there
+{tick}            plant(t, Z, K1, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
+            leader_signals(DG, LEADBUS, m, n1, n)
+            record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
+'''
+
+_TICK = '''
+                gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                if SAFETY:
+                    proximity(Z, PX, nl, n1, n, SAF)
+                control(t, Z, PL, NB, HELD, LEADF, LIVE, NZ, PX, SAF, RF, nv{pargs})
+'''
+
+_STEP_START = '''
+            if ph + 1 < PH_STEP.size and s == PH_STEP[ph + 1]:
+                ph += 1
+                neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
+                drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
+                fault_lanes(PH_ROT[ph], m, n1, n, RF)
+            if not t == t_plan:
+                plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                t_plan = t
+            if noisy:
+                if s == 0:
+                    noise_init(BIAS, nl, n, AG, SSEED, SR)
+                noise_step(s, NZ, BIAS, nl, n, AG, SSEED, SR)
+            if turb:
+                if s == 0:
+                    turbulence_init(GS, nl, n, AG, TSEED, TB)
+                turbulence_step(s, PL, GS, nl, n, AG, TSEED, TB, WIND0, PLAN_WIND)
+            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, recording)
+            if net:
+                if s == 0:
+                    network_init(Z, PL, NS, NBR, n_slots, nl, n, pcol_arr, pcol_row, NET)
+                network_step(s, Z, PL, NS, NBR, NW, WEFF, n_slots, nl, n, AG, SEED, pcol_arr, pcol_row, NET)
+'''
+
+_STEP_END = '''
             rk4_rows(Z, K1, K2, K3, K4, dt, nv)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
             prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
@@ -554,22 +658,9 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, True)
-            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
-            if SAFETY:
-                proximity(Z, PX, nl, n1, n, SAF)
-            derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, 1 if ctrl_every > 1 else 0, nv{pargs})
-            leader_signals(DG, LEADBUS, m, n1, n)
-            record_group(rec, n_total // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
-        unpack(Z, x, runs, m, n1, n, S)
-        unpack(HELD, held_all, runs, m, n1, n, N_HELD)
-        if net:
-            unpack(NS, ns_all, runs, m, n1, n, W_NS)
-        if turb:
-            unpack(GS, gust_all, runs, m, n1, n, 6)
-        if noisy:
-            unpack(BIAS, bias_all, runs, m, n1, n, 9)
+'''
 
-
+_HELPERS = '''
 
 @njit
 def max_degree(indptr, n1):
@@ -731,9 +822,18 @@ def run_status(FLAG, LIVE, CHECKED, runs, m, n1, t, status, status_time, status_
 '''
 
 
-def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
+def held_width(comp, sampled: bool) -> int:
+    """Held floats per lane: the commands of the zero-order hold (continuous), or what the sampled controller
+    holds between ticks (:mod:`quadswarm.sim.sampled`)."""
+    if not sampled:
+        return len(_HELD) + 3                     # thrust and the three torques
+    return sum(w for _, w in lane_signals(comp)) + len(memory(comp)[0])
+
+
+def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool = False) -> str:
     """The Python source of the generated kernel of ``comp`` (``widths``: parameter-row length of every stage;
-    ``row``: the row length in lanes, :func:`quadswarm.sim.lane_support.row_length`)."""
+    ``row``: the row length in lanes, :func:`quadswarm.sim.lane_support.row_length`; ``sampled``: the sampled
+    controller, else the continuous-time loop)."""
     tracked = comp.leader_mode != "prescribed"
     head = ['"""Generated by quadswarm.sim.generated for the composition ' +
             " ".join(f"{st}={comp.components[st].name}" for st in _ORDER) +
@@ -749,7 +849,8 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             "from quadswarm.signals import PLAN_WIND",
             "from quadswarm.vehicles.motors import N_ROTOR_FAULT",
             "from quadswarm.sim.status import DIVERGED_NONFINITE, RUNNING", "",
-            f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {4}", f"ROW = {row}", f"LANE_PAD = {LANE_PAD}",
+            f"N_BUS = {N_BUS}", f"N_WORK = {N_WORK}", f"N_HELD = {held_width(comp, sampled)}", f"ROW = {row}",
+            f"LANE_PAD = {LANE_PAD}",
             f"N_STATE = {comp.n_state}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",
             f"N_PAIR_IN = {len(_pair_columns(comp))}",
@@ -757,9 +858,18 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
             f"HAS_COORD_PRESCRIBE = {comp.components['coordinate'].prescribe is not None}",
             f"SAFETY = {bool(comp.safety)}", ""]
     pnames = [f"P_{st}" for st in _ORDER]
-    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, mode, n, " + ", ".join(pnames)
     body = []
-    copies = (True,) if ONE_COPY else (False, True)
+    if sampled:
+        sig_c = "t, XS, PL, NB, HELD, LEADF, LIVE, NZ, PX, SAF, RF, n, " + ", ".join(pnames)
+        sig_p = "t, XS, K, PL, HELD, DG, LEADF, LIVE, RF, n, " + ", ".join(pnames)
+        body += ["@njit", f"def control({sig_c}):",
+                 '    """A controller tick of every lane: the controller\'s laws, latched into HELD."""',
+                 "    for q in range(n):", _Body(comp, tracked, row).build(False, "control"), "",
+                 "@njit", f"def plant({sig_p}):",
+                 '    """An RK4 stage of every lane\'s plant under the held values; the recordable signals into DG."""',
+                 "    for q in range(n):", _Body(comp, tracked, row).build(True, "plant"), ""]
+    sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, mode, n, " + ", ".join(pnames)
+    copies = () if sampled else (True,) if ONE_COPY else (False, True)
     for rec in copies:
         b = _Body(comp, tracked, row)
         name = "derivs_rec" if rec else "derivs"
@@ -767,7 +877,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
                  '    """One RK4 stage of every lane: the laws in pipeline order'
                  + (", and the recordable signals into DG" if rec else "") + '."""',
                  "    for q in range(n):", b.build(rec), ""]
-    if ONE_COPY:
+    if ONE_COPY and not sampled:
         body += ["derivs = derivs_rec", ""]
     par_lines = []
     arrays = {"coordinate": "pc", "position": "pp", "attitude": "pa", "actuate": "pu", "vehicle": "pv"}
@@ -775,7 +885,11 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int) -> str:
         w = widths[st]
         par_lines.append(f"        P_{st} = (" + ", ".join(f"{arrays[st]}[r0, {k}]" for k in range(w)) + ",)")
     par_lines.append("        LIM = (" + ", ".join(f"lim[r0, {k}]" for k in range(n_limits)) + ",)")
-    driver = _DRIVER.replace("{params}", "\n".join(par_lines)).replace("{pargs}", ", " + ", ".join(pnames))
+    steps = (_STEPS_SAMPLED if sampled else _STEPS_CONTINUOUS).lstrip("\n")
+    steps = steps.replace("{start}", _STEP_START.lstrip("\n")).replace("{end}", _STEP_END.lstrip("\n"))
+    steps = steps.replace("{tick}", _TICK.lstrip("\n"))
+    driver = (_DRIVER.replace("{steps}", steps) + _HELPERS).replace("{params}", "\n".join(par_lines))
+    driver = driver.replace("{pargs}", ", " + ", ".join(pnames))
     return "\n".join(head + body) + "\n\n" + _gather_source(comp) + "\n\n" + _post_source(comp, row) + driver
 
 
@@ -800,15 +914,17 @@ def _globals(comp) -> dict:
     return g
 
 
-def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int):
-    """The compiled integrator of ``comp`` (cached per process, and on disk when every component is the package's)."""
+def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool = False):
+    """The compiled integrator of ``comp`` (cached per process, and on disk when every component is the package's);
+    ``sampled``: the sampled controller's kernel (:mod:`quadswarm.sim.sampled`), else the continuous loop's."""
     from .composed import _in_package
-    key = comp.key + "_" + "_".join(str(widths[st]) for st in _ORDER) + f"_{n_limits}_{row}"
+    key = (comp.key + "_" + "_".join(str(widths[st]) for st in _ORDER) + f"_{n_limits}_{row}"
+           + ("_sampled" if sampled else ""))
     if key in _KERNELS:
         return _KERNELS[key]
     g = _globals(comp)
     in_package = all(f is None or _in_package(f) for f in g.values())
-    src = source(comp, widths, n_limits, row)
+    src = source(comp, widths, n_limits, row, sampled)
     name = f"quadswarm_generated_{key}"
     if in_package:
         d = Path(cache_dir()) / "generated"

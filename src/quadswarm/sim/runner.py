@@ -89,12 +89,7 @@ def steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
 def kernel_of(rs) -> str:
     """``"sampled" | "generated" | "composed"`` for a run set (module docstring)."""
     from . import generated
-    from .paper000_kernels import eligible
     sim = rs.simulation
-    if sim.controller == "sampled":
-        if sim.backend != "auto" or eligible(rs.composition, rs.runs[0].scenario):
-            raise ConfigError("simulation.controller", "'sampled' needs the paper-000 composition and backend auto")
-        return "sampled"
     if sim.backend == "auto" and generated.eligible(rs.composition):
         return "generated"
     return "composed"
@@ -141,16 +136,17 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         raise ConfigError("simulation.control_rate_hz", f"the controller period {ctrl_every * dt:g} s exceeds the "
                           f"duration {sim.duration:g} s")
     auto = kernel_of(rs)
+    sampled = sim.controller == "sampled"
     if kernel is None:
         kernel = auto
     elif kernel not in KERNELS:
         raise ValueError(f"kernel must be one of {KERNELS}, got {kernel!r}")
     elif kernel == "generated":
         from .generated import eligible as generated_eligible
-        if not generated_eligible(rs.composition) or sim.controller == "sampled":
+        if not generated_eligible(rs.composition):
             raise ValueError("kernel 'generated' needs a composition whose components all have lane laws")
-    elif (kernel == "sampled") != (auto == "sampled"):
-        raise ValueError("the sampled controller runs on the 'sampled' kernel only, and only it runs the sampled one")
+    elif kernel == "sampled" and sim.controller != "sampled":
+        raise ValueError("the 'sampled' kernel runs the sampled controller only")
     layout, derived = _channels(rs, kernel)
     chan_idx = (np.concatenate([np.arange(c, c + w) for _, c, w, _, _ in layout]).astype(np.int64) if layout
                 else np.zeros(0, np.int64))
@@ -171,27 +167,20 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                    bar_format="{l_bar}{bar}| {n:.0f}/{total_fmt} [{elapsed}<{remaining}, {rate_fmt}]")
     netm = None
     from ..safety_filter import safety_row
-    if rs.composition.safety and kernel != "generated":
-        raise ConfigError("safety", "the safety filter runs on the generated backend only (simulation.backend: auto, "
-                          "controller: continuous)")
-    if rs.sensor_row[-1] > 0.5 and kernel != "generated":
-        raise ConfigError("sensors", "sensor noise runs on the generated backend only (simulation.backend: auto, "
-                          "controller: continuous)")
-    if rs.turbulence_row[-1] > 0.5 and kernel != "generated":
-        raise ConfigError("wind.turbulence", "turbulence runs on the generated backend only (simulation.backend: "
-                          "auto, controller: continuous)")
-    if kernel == "sampled" and np.any(rs.wind != 0.0):
-        raise ConfigError("wind.velocity", "the sampled paper-000 kernel has no wind; use controller: continuous")
     phases = rs.phases
-    if phases.n > 1 and kernel != "generated":
-        raise ConfigError("faults", "topology switches, drop-outs and rotor faults run on the generated backend only "
-                          "(simulation.backend: auto, controller: continuous)")
-    if phases.rotor_faults and kernel != "generated":
-        raise ConfigError("faults.rotors", "rotor faults run on the generated backend only "
-                          "(simulation.backend: auto, controller: continuous)")
-    if rs.network_row[0] > 0.5 and kernel != "generated":
-        raise ConfigError("network", "an imperfect network runs on the generated backend only (simulation.backend: "
-                          "auto, controller: continuous)")
+    generated_only = (
+        (rs.composition.safety, "safety", "the safety filter runs"),
+        (rs.sensor_row[-1] > 0.5, "sensors", "sensor noise runs"),
+        (rs.turbulence_row[-1] > 0.5, "wind.turbulence", "turbulence runs"),
+        (phases.n > 1, "faults", "topology switches, drop-outs and rotor faults run"),
+        (phases.rotor_faults, "faults.rotors", "rotor faults run"),
+        (rs.network_row[0] > 0.5, "network", "an imperfect network runs"))
+    for on, where, what in generated_only:
+        if on and kernel != "generated":
+            raise ConfigError(where, f"{what} on the generated backend only (simulation.backend: auto, a composition "
+                              "whose components all have lane laws)")
+    if kernel == "sampled" and np.any(rs.wind != 0.0):
+        raise ConfigError("wind.velocity", "the hand-written sampled kernel has no wind")
     with compile_notice(progress, bar):
         if kernel == "sampled":
             from . import paper000_kernels as K
@@ -201,8 +190,8 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         else:
             if kernel == "generated":
                 from ..signals import N_BUS
-                from .composed import N_HELD, work_size
-                from .generated import MAX_LANES, compiled_kernel
+                from .composed import work_size
+                from .generated import MAX_LANES, compiled_kernel, held_width
                 from .lane_support import groups, row_length
                 widths = {st: rs.params[st].shape[1] for st in ("coordinate", "position", "attitude", "actuate",
                                                                  "vehicle")}
@@ -210,7 +199,7 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                 net_on = rs.network_row[0] > 0.5
                 gptr, gruns = groups(rs.params, rs.limits, n_agents, MAX_LANES_NETWORK if net_on else MAX_LANES)
                 row = row_length(int(np.diff(gptr).max()) * n_agents)
-                integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row)
+                integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row, sampled)
                 ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
                 netm = _network_model(rs)
                 gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
@@ -220,13 +209,13 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
                          + (rs.turbulence_row, rs.turbulence_seeds, gust, phases.steps, phases.weights,
                             phases.dropped, rs.sensor_row, rs.sensor_seeds, np.zeros((n_runs, n_agents, 9)),
                             safety_row(rs.runs[0].scenario.safety), phases.rotor))
-                n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
+                n_diag, n_held, n_work = N_BUS, held_width(rs.composition, sampled), work_size(n_agents)
             else:
                 from ..signals import N_BUS
-                from .composed import N_HELD, compiled_model, work_size
-                integrate = compiled_model(rs.composition)
+                from .composed import compiled_model, held_width, work_size
+                integrate = compiled_model(rs.composition, sampled)
                 model = _composed_model(rs)
-                n_diag, n_held, n_work = N_BUS, N_HELD, work_size(n_agents)
+                n_diag, n_held, n_work = N_BUS, held_width(rs.composition, sampled), work_size(n_agents)
             held = np.zeros((n_runs, n_agents, max(n_held, 1)))  # zero-order hold, persists across chunks
             for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
                 args = (x, held, n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every, ctrl_every,
