@@ -14,8 +14,8 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
   batched over runs so that agents x runs = 5, 100, 1000, 10000, 100000, once with the
   continuous-time controller (``controller: continuous``, evaluated at every RK4 stage: the
   generated kernel, ``sim/generated.py``) and once with the sampled
-  digital controller at the step rate (``controller: sampled``, 500 Hz at dt = 2 ms: the
-  run x agent kernel of ``sim/hierarchical_sampled.py``);
+  digital controller at the step rate (``controller: sampled``, 500 Hz at dt = 2 ms, the same
+  generator's sampled kernel: ``sim/sampled.py``);
 * ``paper-000-ring``: one run, a ring of N followers (N + 1 agents) -- large formations, both
   controllers;
 * ``conditions``: paper 000's batch (1000 agent-runs) and paper 002's rigid body with rotors (1000 agents,
@@ -58,7 +58,7 @@ import numpy as np
 from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.batching import restrict
 from quadswarm.scenarios.loader import load_scenario, with_overrides
-from quadswarm.sim.paper000_kernels import view
+from quadswarm.sim.paper000_view import view
 from quadswarm.sim.runner import kernel_of, simulate
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -85,7 +85,7 @@ def _shift(x, d, out):
 
 def test_sincos_shift_is_the_angle_addition_within_its_bound():
     """sin/cos(x + d) from sin/cos x: rounding only for |d| <= SHIFT_MAX, the stated truncation
-    bound |d|^11/11! beyond (the Runge-Kutta stage angles of the sampled kernel use it)."""
+    bound |d|^11/11! beyond (Runge-Kutta stage angles from the step's; the deleted sampled kernel used it)."""
     x = RNG.uniform(-4, 4, 40000)
     for dmax, tol in ((vm.SHIFT_MAX, 8 * np.spacing(1.0)), (0.5, 0.5**11 / 39916800 + 8 * np.spacing(1.0))):
         d = RNG.uniform(-dmax, dmax, x.size)

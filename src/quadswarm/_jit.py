@@ -44,11 +44,11 @@ def simd_features(mode: str | None = None) -> str | None:
 
     LLVM's tuning for recent Intel cores prefers 256-bit vectors even where AVX-512 exists
     (``prefer-256-bit``, against the frequency drop of older parts).  The vectorised kernels are
-    bound by their floating-point work, and 512-bit vectors make them ~8-10 % faster on this
-    machine's Xeon (sampled kernel, 1000-10 000 agents x runs; the 5-agent case is ~9 % slower,
-    its 4 lanes fill half a vector).  ``mode`` (default ``$QUADSWARM_SIMD``): ``"auto"`` (the
-    default) -> 512-bit where the host has AVX-512F, ``"256"`` -> numba's default.  An explicit
-    ``$NUMBA_CPU_FEATURES`` always wins.
+    bound by their floating-point work, and 512-bit vectors made them ~8-10 % faster on this
+    machine's Xeon (measured on the since deleted hand-written sampled kernel, 1000-10 000 agents x
+    runs; its 5-agent case was ~9 % slower, 4 lanes filling half a vector).  ``mode`` (default
+    ``$QUADSWARM_SIMD``): ``"auto"`` (the default) -> 512-bit where the host has AVX-512F, ``"256"`` ->
+    numba's default.  An explicit ``$NUMBA_CPU_FEATURES`` always wins.
     """
     mode = (mode or os.environ.get("QUADSWARM_SIMD", "auto")).strip().lower()
     if mode not in ("auto", "256"):

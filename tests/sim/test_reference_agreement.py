@@ -9,7 +9,7 @@ import pytest
 from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.batching import restrict, with_draws
 from quadswarm.scenarios.loader import load_scenario, with_overrides
-from quadswarm.sim.paper000_kernels import view
+from quadswarm.sim.paper000_view import view
 from quadswarm.sim.runner import simulate
 
 sys.path.insert(0, str(Path(__file__).parents[2] / "benchmarks"))

@@ -8,8 +8,6 @@ from agreement import assert_agree
 from quadswarm.analysis.metrics import run_metrics
 from quadswarm.scenarios import build_run_set, load_scenario, with_overrides
 from quadswarm.scenarios.batching import restrict, with_draws
-from quadswarm.sim.hierarchical_sampled import protocol_coefficients
-from quadswarm.sim.paper000_kernels import view
 from quadswarm.sim.runner import simulate
 
 
@@ -68,14 +66,30 @@ def test_a_split_simulation_equals_one_call_and_batches_do_not_mix():
     split = simulate(rs, chunks=7)
     np.testing.assert_array_equal(one.position.values, split.position.values)
     np.testing.assert_array_equal(one.virtual_acceleration.values, split.virtual_acceleration.values)
-    # a run alone (its own group, run-major layout) equals the same run inside the mixed batch (block
-    # layout): the same operations in the same order; bit for bit with 256-bit vectors, to a few ulp
-    # with 512-bit ones (a lone run's 4 lanes go through the loops' 256-bit remainder code, whose
-    # instruction selection differs; observed max 2.2e-16 m)
+    # a run alone (its own group) equals the same run inside the batch, bit for bit: the same operations
+    # in the same order, whichever lanes of the vector loops it occupies (padded to 8 lanes)
     for r in (0, rs.n_runs // 2, rs.n_runs - 1):
         alone = rs.subset([r])
-        np.testing.assert_allclose(simulate(alone).position.values[:, 0], one.position.values[:, r],
-                                   rtol=0, atol=1e-13)
+        np.testing.assert_array_equal(simulate(alone).position.values[:, 0], one.position.values[:, r])
+
+
+def test_real_conditions_under_the_sampled_controller():
+    """A network with delay and loss, sensor noise and turbulence run under the sampled controller on the
+    generated kernel: a split simulation is the one-call result bit for bit (the held values, packets, gust
+    filters and sensor biases persist across calls), the conditions change the flight, and no run is flagged (the
+    run status checks divergence, the attitude limit and a runaway error)."""
+    s = with_overrides(_feasibility(), {"simulation.controller": "sampled", "simulation.control_rate_hz": 250.0,
+                                        "simulation.duration": 3.0})
+    noisy = with_overrides(s, {"network": {"delay_s": 0.02, "loss": 0.1},
+                               "sensors": {"position_noise_m": 0.01, "velocity_noise_m_s": 0.02},
+                               "wind": {"velocity": [2.0, 0.0, 0.0], "turbulence": {"w20_m_s": 5.0}}})
+    ideal = simulate(build_run_set(s))
+    rs = build_run_set(noisy)
+    one = simulate(rs, chunks=1)
+    split = simulate(rs, chunks=5)
+    assert one.kernel.values[0] == "generated" and (one.status.values == 0).all()
+    np.testing.assert_array_equal(one.position.values, split.position.values)
+    assert np.abs(one.position.values - ideal.position.values).max() > 1e-4
 
 
 def test_sampled_settling_times_match_the_continuous_loop():
@@ -122,33 +136,6 @@ def test_sampled_kernel_reports_divergence_per_run():
     after = out.time.values > t_stop + 1e-9
     assert np.isnan(out.position.values[after, k, 1:]).all()          # a diverged run is stopped (NaN)
     assert np.isfinite(out.position.values[:, ~bad]).all()             # the others are untouched
-
-
-@pytest.mark.parametrize("proto", [0, 1, 2, 3])
-def test_protocol_coefficients_reproduce_each_law(proto):
-    """The one branch-free formula of the kernel equals each protocol's own right-hand side."""
-    from quadswarm.coordination import protocols as P
-    rng = np.random.default_rng(proto)
-    cp = np.zeros(P.N_COORD)
-    cp[P.C_PROTOCOL] = proto
-    cp[[P.C_GV_MU, P.C_GV_NU, P.C_GP_MU, P.C_GP_NU, P.C_K1, P.C_K2]] = rng.uniform(0.5, 3.0, 6)
-    cp[P.C_MU], cp[P.C_GAMMA1] = 0.6, 0.5
-    cp[P.C_GAMMA2] = 2 * 0.5 / 1.5
-    c = protocol_coefficients(cp[None])[:, 0]
-    a1, a2, a3, b1, b2, ep, ev = c[:7]
-    # one follower, leader as the only neighbour (weight 1), zero offset
-    phat = np.array([[0.0, 0.0, 0.0], rng.uniform(-3, 3, 3)])
-    vhat = np.array([[0.0, 0.0, 0.0], rng.uniform(-3, 3, 3)])
-    out = np.zeros(6)
-    zeros = np.zeros(3)
-    P.coordinate_agent(1, phat, vhat, np.zeros((2, 3)), zeros, zeros, zeros, np.array([0, 0, 1]), np.array([0]),
-                       np.array([1.0]), cp, out)
-    dp, dv = phat[1], vhat[1]
-    sig = P.sig_np
-    vd = -(a1 * sig(dv, ev) + a2 * sig(dv, 2 - ev) + a3 * sig(dp, ep))
-    pd = vhat[1] - (b1 * sig(dp, ep) + b2 * sig(dp, 2 - ep))
-    np.testing.assert_allclose(out[3:], vd, rtol=1e-13, atol=1e-13)
-    np.testing.assert_allclose(out[:3], pd, rtol=1e-13, atol=1e-13)
 
 
 @pytest.mark.parametrize("name,over", [
@@ -204,104 +191,19 @@ def test_the_sampled_controllers_memory_advances_by_the_exact_hold():
     assert not np.array_equal(a[k], a[0])
 
 
-def test_the_old_hand_written_sampled_kernel_agrees():
-    """Temporary (deleted with the kernel): the hand-written paper-000 sampled kernel (hierarchical_sampled) and
-    the generated sampled controller to rounding (observed 1.9e-14 m).  The vehicles and the commands agree at every
-    sample; the controller's memory at the ticks (the old kernel advanced it by a whole tick at the tick, so between
-    ticks it recorded the next tick's value, the generated kernel integrates the hold through the tick)."""
-    s = with_overrides(_feasibility(), {"simulation.controller": "sampled", "simulation.duration": 2.0,
-                                        "simulation.control_rate_hz": 250.0, "simulation.record_rate_hz": 50.0})
-    rs = build_run_set(s)
-    a = simulate(rs)
-    b = simulate(rs, kernel="sampled")
-    assert a.kernel.values[0] == "generated"
-    np.testing.assert_allclose(a.position.values, b.position.values, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(a.thrust.values, b.thrust.values, rtol=1e-12, atol=1e-9)
-    np.testing.assert_allclose(a.virtual_position.values, b.virtual_position.values, rtol=0, atol=1e-12)
+def test_a_plant_that_reads_the_moving_plan_is_refused_under_the_sampled_controller():
+    """The generated kernel integrates a whole plant step at once, so the plant may read only the plan rows that
+    are constant within a step; one that reads the formation target is refused, naming the field."""
+    from dataclasses import replace
+    from types import SimpleNamespace
 
-
-def _graph_runs(directed: bool, protocol: str):
-    edges = [[1, 2, 1.0], [2, 3, 2.0], [3, 4, 0.5], [4, 5, 1.0], [5, 6, 1.5], [6, 1, 1.0], [1, 4, 0.7]]
-    if directed:
-        edges = [[1, 2, 1.0], [2, 1, 0.3], [2, 3, 2.0], [3, 4, 0.5], [4, 3, 0.5], [4, 5, 1.0], [5, 6, 1.5],
-                 [6, 1, 1.0], [2, 5, 0.8]]
-    rng = np.random.default_rng(7)
-    s = load_scenario("paper-000-feasibility")
-    s = with_overrides(s, {"topology.followers": 6, "topology.edges": edges, "topology.directed": directed,
-                           "topology.require_undirected": not directed,
-                           "topology.leader_links": [[1, 1.0], [4, 0.5]],
-                           "formation.offsets": rng.uniform(-2, 2, (6, 3)).tolist(), "formation.adjacent_pairs": [],
-                           "initial.positions": rng.uniform(-5, 5, (6, 3)).tolist(),
-                           "coordination.protocol": protocol, "simulation.controller": "sampled"})
-    return view(build_run_set(s).groups[0])
-
-
-_PER_RUN = ("x0", "offsets", "coord", "track", "vehicle", "limits")
-
-
-@pytest.mark.parametrize("runs", [1, 6])
-@pytest.mark.parametrize("protocol", ["fixed-time", "finite-time", "linear"])
-@pytest.mark.parametrize("directed", [False, True])
-def test_edge_coordination_equals_the_per_agent_protocol(directed, protocol, runs):
-    """The kernel's edge form (each edge's sig terms once, signed incidence sums) reproduces
-    coordinate_agent, the per-agent right-hand side of (7)/(8)/(34)/linear, for a weighted graph
-    with a chord, several leader links and (directed) one-way and unequal-weight links; one run
-    uses the run-major layout (indirect gathers), six runs with their own offsets the block layout.
-    Tolerance: 1e-12 relative, the summation order differs (rounding only)."""
-    from quadswarm.coordination.protocols import coordinate_agent
-    from quadswarm.sim import hierarchical_sampled as S
-    rs = _graph_runs(directed, protocol)
-    rng = np.random.default_rng(11)
-    for k in _PER_RUN:
-        setattr(rs, k, np.repeat(getattr(rs, k), runs, axis=0))
-    rs.offsets[:, 1:] += rng.uniform(-1, 1, rs.offsets[:, 1:].shape) * (np.arange(runs) > 0)[:, None, None]
-    lay = S.lane_layout(rs)
-    assert (lay["group_block"] > 0).all() == (runs >= S.W)
-    n, ne = lay["n"], lay["EA"].shape[1]
-    n1 = rs.x0.shape[1]
-    phat = rng.uniform(-3, 3, (runs, n1, 3))
-    vhat = rng.uniform(-2, 2, (runs, n1, 3))
-    lead = rng.uniform(-1, 1, (3, 3))
-    phat[:, 0], vhat[:, 0] = lead[0], lead[1]
-    Z = np.zeros((S.N_Z, n))
-    lanes = np.flatnonzero(lay["run_of"][0] >= 0)
-    agents, rr = lay["agent_of"][0, lanes], lay["run_of"][0, lanes]
-    assert sorted(zip(rr, agents, strict=True)) == [(r, i) for r in range(runs) for i in range(1, n1)]
-    Z[S.Z_XC:S.Z_XC + 3, lanes] = phat[rr, agents].T
-    Z[S.Z_XC + 3:S.Z_XC + 6, lanes] = vhat[rr, agents].T
-    Z = Z.ravel()
-    EW = np.zeros(S.N_EW * ne)
-    EW[:S.N_ECONST * ne] = lay["ECONST"][0]
-    args = (Z, EW, lay["EA"][0], lay["EB"][0], lay["INC"][0], lay["CF"][0], np.zeros(S.N_CW * n), lead,
-            lay["PAR"][0], n, ne)
-    if lay["group_block"][0]:
-        S.coordinate_blocks(*args, lay["n_inc"], lay["nf"], lay["n_er"], lay["group_block"][0])
-    else:
-        S.coordinate(*args, lay["INC"].shape[1] // n)
-    Z = Z.reshape(S.N_Z, n)
-    indptr, indices, weights = rs.topology.csr()
-    out = np.zeros(6)
-    for lane, r, i in zip(lanes, rr, agents, strict=True):
-        coordinate_agent(i, phat[r], vhat[r], rs.offsets[r], lead[0], lead[1], lead[2], indptr, indices, weights,
-                         rs.coord[r], out)
-        np.testing.assert_allclose(Z[S.Z_VD:S.Z_VD + 3, lane], out[3:], rtol=1e-12, atol=1e-12)
-        np.testing.assert_allclose(Z[S.Z_CORR:S.Z_CORR + 3, lane], out[:3] - vhat[r, i], rtol=1e-12, atol=1e-12)
-
-
-def test_identical_rows_partitions_like_numpy_unique():
-    """The hashed grouping of parameter rows gives numpy.unique's classes (rows differing in a single
-    entry, by one ulp, are different classes)."""
-    from quadswarm.sim.hierarchical_sampled import identical_rows
-    rng = np.random.default_rng(5)
-    base = rng.normal(size=(9, 40))
-    base[8] = base[7]
-    base[8, 13] = np.nextafter(base[7, 13], np.inf)
-    rows = base[rng.integers(0, 9, 3000)]
-    first, inverse = identical_rows(rows)
-    _, f_np, inv_np = np.unique(rows, axis=0, return_index=True, return_inverse=True)
-    assert len(first) == len(f_np) == len(np.unique(rows, axis=0))
-    np.testing.assert_array_equal(rows[first[inverse]], rows)          # every row is its class's first row
-    # the same partition: two rows share a class here iff they do in numpy's
-    pairs = rng.integers(0, rows.shape[0], (5000, 2))
-    np.testing.assert_array_equal(inverse[pairs[:, 0]] == inverse[pairs[:, 1]],
-                                  inv_np.ravel()[pairs[:, 0]] == inv_np.ravel()[pairs[:, 1]])
+    from quadswarm.components import lookup
+    from quadswarm.errors import ConfigError
+    from quadswarm.sim.sampled import check
+    veh = lookup("vehicle", "euler-drag")
+    act = lookup("actuate", "ideal")
+    check(SimpleNamespace(components={"actuate": act, "vehicle": veh}))        # the built-in plant passes
+    odd = replace(act, reads=act.reads + ("plan.position",))
+    with pytest.raises(ConfigError) as e:
+        check(SimpleNamespace(components={"actuate": odd, "vehicle": veh}))
+    assert e.value.field == "simulation.controller" and "plan.position" in str(e.value)

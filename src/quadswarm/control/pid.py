@@ -17,8 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import _vmath as vm
-from .._jit import njit, njit_inline
-from ..rotations import wrap_select
+from .._jit import njit_inline
 from ..vehicles.euler_drag import (
     V_ARM,
     V_CYAW,
@@ -109,19 +108,6 @@ def torques(u_phi, u_theta, u_psi, p, q, r, vp):
             iz / vp[V_CYAW] * (u_psi - (ix - iy) / iz * p * q + vp[V_K6] / iz * r))
 
 
-N_SCALAR = 15
-
-
-@njit
-def scalar_params(tp):
-    """Tracking row ``(N_TRACK,)`` -> the ``N_SCALAR`` values (a tuple) :func:`track_scalar` takes:
-    ``kp, ki, kd, ff, kp', ki', kd', clamp, attitude clamp, U_z floor, tilt on (1/0), tan(tilt_max),
-    cos(psi_d), sin(psi_d), psi_d``."""
-    return (tp[T_KP], tp[T_KI], tp[T_KD], tp[T_FF], tp[T_KP_ATT], tp[T_KI_ATT], tp[T_KD_ATT], tp[T_INT_CLAMP],
-            tp[T_ATT_INT_CLAMP], tp[T_UZ_MIN], 1.0 if tp[T_TILT_MAX] > 0.0 else 0.0, tp[T_TAN_TILT],
-            tp[T_COS_PSI_D], tp[T_SIN_PSI_D], tp[T_PSI_D])
-
-
 @njit_inline
 def pid_thrust_vector_t(ux, uy, uz, vx, vy, vz, k1d, k2d, k3d, g, uz_min, tilt_on, tan_tilt):
     """Eq. (10) with the safeguards, branch-free (selects): the thrust vector ``U_bar`` (m/s^2).
@@ -149,88 +135,6 @@ def thrust_angles_t(bx, by, bz, m, cps, sps):
     sr = bx * sps - by * cps                      # |U_bar| sin(phi_d)
     phi_d = vm.atan2(sr, math.sqrt(max(n2 - sr * sr, 0.0)))
     return m * math.sqrt(n2), phi_d, vm.atan2(bx * cps + by * sps, bz)
-
-
-@njit_inline
-def position_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy, vdz, ts, vs):
-    """Eqs. (9)-(12) on scalars: virtual input ``U``, thrust ``u`` and desired roll/pitch.
-
-    Branch-free and inlinable (:func:`pid_thrust_vector_t`, :func:`thrust_angles_t`); arguments as
-    :func:`track_scalar`.  Returns ``(U_x, U_y, U_z, u, phi_d, theta_d)``.
-    """
-    kp, ki, kd, ff, _, _, _, _, _, uz_min, tilt_on, tan_tilt, cps, sps, _ = ts
-    m, _, g, k1d, k2d, k3d = vs[:6]
-    ux = kp * ex + ki * ipx + kd * evx + ff * vdx     # eq. (9)
-    uy = kp * ey + ki * ipy + kd * evy + ff * vdy
-    uz = kp * ez + ki * ipz + kd * evz + ff * vdz
-    bx, by, bz = pid_thrust_vector_t(ux, uy, uz, vx, vy, vz, k1d, k2d, k3d, g, uz_min, tilt_on > 0.0, tan_tilt)
-    u, phi_d, theta_d = thrust_angles_t(bx, by, bz, m, cps, sps)
-    return ux, uy, uz, u, phi_d, theta_d
-
-
-@njit_inline
-def attitude_errors(phi_d, theta_d, phi, theta, psi, ts):
-    """Attitude errors of (13): ``eta_d - eta``, the yaw error wrapped to (-pi, pi]."""
-    return phi_d - phi, theta_d - theta, wrap_select(ts[14] - psi)
-
-
-@njit_inline
-def attitude_scalar(e0, e1, e2, dphi, dtheta, dpsi, ia0, ia1, ia2, ts, vs):
-    """Eqs. (13)-(14) on scalars: attitude PID (derivative on measurement) and the torque inversion.
-
-    Returns ``(tau_phi, tau_theta, tau_psi)``; ``vs`` holds the division-free coefficients.
-    """
-    kpa, kia, kda = ts[4], ts[5], ts[6]
-    c0, d0, c1, d1, c2, d2, s0, s1, s2 = vs[6], vs[7], vs[9], vs[10], vs[12], vs[13], vs[15], vs[16], vs[17]
-    u0 = kpa * e0 + kia * ia0 - kda * dphi
-    u1 = kpa * e1 + kia * ia1 - kda * dtheta
-    u2 = kpa * e2 + kia * ia2 - kda * dpsi
-    return (s0 * (u0 - c0 * dtheta * dpsi + d0 * dphi),
-            s1 * (u1 - c1 * dphi * dpsi + d1 * dtheta),
-            s2 * (u2 - c2 * dphi * dtheta + d2 * dpsi))
-
-
-@njit_inline
-def track_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz, vdx, vdy, vdz,
-                 phi, theta, psi, dphi, dtheta, dpsi, ia0, ia1, ia2, ts, vs):
-    """Tracking layer (9)-(14) of one follower on scalars: branch-free and inlinable.
-
-    The law of the components ``pid`` + ``euler-pid`` (:func:`quadswarm.control.position_laws.pid_t`,
-    :func:`quadswarm.control.attitude_laws.euler_pid_t`) in the sampled kernel's arguments:
-    :func:`position_scalar`, then :func:`attitude_scalar`, and the integrator rates.
-
-    Parameters
-    ----------
-    ex, ey, ez : float
-        Position error ``p_hat - p`` (m).
-    evx, evy, evz : float
-        Velocity error ``v_hat - v`` (m/s), the D-reference of (9).
-    ipx, ipy, ipz, ia0, ia1, ia2 : float
-        Position (m s) and attitude (rad s) integrators.
-    vx, vy, vz : float
-        Velocity (m/s), for the drag compensation of (11).
-    vdx, vdy, vdz : float
-        Virtual acceleration ``v_hat_dot`` (m/s^2), the feed-forward of (9).
-    phi, theta, psi, dphi, dtheta, dpsi : float
-        Euler angles (rad) and rates (rad/s).
-    ts, vs : tuples
-        Tracking values of :func:`scalar_params` and vehicle values of
-        :func:`quadswarm.vehicles.euler_drag.scalar_params`.
-
-    Returns
-    -------
-    ``(U_x, U_y, U_z, u, phi_d, theta_d, tau_phi, tau_theta, tau_psi, dip_x, dip_y, dip_z,
-    dia_0, dia_1, dia_2)``: virtual input (m/s^2), thrust (N), desired roll and pitch (rad),
-    torques of (14), integrator rates (conditional integration when clamped).
-    """
-    clamp, aclamp = ts[7], ts[8]
-    ux, uy, uz, u, phi_d, theta_d = position_scalar(ex, ey, ez, evx, evy, evz, ipx, ipy, ipz, vx, vy, vz,
-                                                    vdx, vdy, vdz, ts, vs)
-    e0, e1, e2 = attitude_errors(phi_d, theta_d, phi, theta, psi, ts)
-    t0, t1, t2 = attitude_scalar(e0, e1, e2, dphi, dtheta, dpsi, ia0, ia1, ia2, ts, vs)
-    return (ux, uy, uz, u, phi_d, theta_d, t0, t1, t2,
-            clamped_rate(ipx, ex, clamp), clamped_rate(ipy, ey, clamp), clamped_rate(ipz, ez, clamp),
-            clamped_rate(ia0, e0, aclamp), clamped_rate(ia1, e1, aclamp), clamped_rate(ia2, e2, aclamp))
 
 
 #: named tracking presets (docs/paper-000.md, "Tracking gains")

@@ -112,7 +112,9 @@ def check_composition(s) -> None:
 
     * every stage's ``requires`` must be among the vehicle's ``provides``;
     * every signal a stage reads must be written by the plan or an earlier stage (or read as 0 unwritten,
-      :data:`quadswarm.signals.ZERO_WHEN_UNWRITTEN`).
+      :data:`quadswarm.signals.ZERO_WHEN_UNWRITTEN`);
+    * under the sampled controller the plant reads no plan signal that changes within a step
+      (:func:`quadswarm.sim.sampled.check`).
     """
     comp = composition_of(s)
     veh = comp.components["vehicle"]
@@ -145,6 +147,9 @@ def check_composition(s) -> None:
                                   f"available: {', '.join(names)}")
         if not rec:
             raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
+    if s.simulation.controller == "sampled":
+        from ..sim.sampled import check
+        check(comp)
 
 
 def _cross_check(s) -> None:

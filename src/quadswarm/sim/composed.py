@@ -23,8 +23,9 @@ composition's code hash (:attr:`Composition.key`), so every composition has its 
 cache entry and a component's source change recompiles it.
 
 This is the reference backend: any composition, one run per thread, the stage functions as
-written (branches allowed).  The paper-000 composition also has run-vectorised kernels
-(:mod:`quadswarm.sim.paper000_kernels`); tests check that they agree.
+written (branches allowed), continuous or sampled controller (:mod:`quadswarm.sim.sampled`).  A
+composition whose components all have lane laws also runs on the generated kernel
+(:mod:`quadswarm.sim.generated`); tests check that they agree.
 """
 
 from __future__ import annotations

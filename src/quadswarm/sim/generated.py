@@ -90,6 +90,7 @@ class _Body:
         self.lines: list[str] = []
         self.plan_used: set[int] = set()
         self.uses_fault = False
+        self.tname = "t"                          # the variable of the evaluation's time
 
     # -- values of input names
     def _plan(self, name: str) -> list[str]:
@@ -113,7 +114,7 @@ class _Body:
         if name == "vpar":
             return "P_vehicle"
         if name == "t":
-            return "t"
+            return self.tname
         if name == "fault":
             from ..vehicles.motors import N_ROTOR_FAULT
             self.uses_fault = True
@@ -223,6 +224,11 @@ class _Body:
 
     def unlatch(self) -> None:
         """Sampled controller, between ticks: the held signals and memory derivatives (see :meth:`latch`)."""
+        self.unlatch_loads()
+        self.memory_rates()
+
+    def unlatch_loads(self) -> None:
+        """The held signals (bound as this body's signals) and the held memory derivatives ``hd<c>``."""
         L = self.lines
         h = 0
         for name, width in lane_signals(self.comp):
@@ -232,11 +238,46 @@ class _Body:
                 vs.append(f"hs{h}")
                 h += 1
             self.sig[name] = vs
-        cols, src = memory(self.comp)
-        for c, j in zip(cols, src, strict=True):
-            L.append(f"        d{c} = HELD[{h * self.NL} + q]" + ("" if j < 0 else f" + x{j}"))
-            self.dstate[c] = f"d{c}"
+        cols, _ = memory(self.comp)
+        for c in cols:
+            L.append(f"        hd{c} = HELD[{h * self.NL} + q]")
             h += 1
+
+    def memory_rates(self) -> None:
+        """The controller memory's derivatives at this evaluation's state from the held ones (:meth:`latch`)."""
+        for c, j in zip(*memory(self.comp), strict=True):
+            self.lines.append(f"        d{c} = hd{c}" + ("" if j < 0 else f" + x{j}"))
+            self.dstate[c] = f"d{c}"
+
+    def build_step(self) -> str:
+        """The loop body of one whole RK4 step of the plant under the held values (sampled controller, a plant that
+        reads no time-varying plan signal: :func:`_fusable`), the four stages in registers: the same expressions
+        as ``stage_rows`` and ``rk4_rows``, without their round trips through memory."""
+        pre = ["        lead = LEADF[q] > 0.5", "        live = LIVE[q] > 0.5"]
+        pre += [f"        z{k} = Z[{k * self.NL} + q]" for k in range(self.S)]
+        self.unlatch_loads()
+        L = self.lines
+        stage_x = (None, ("h2", 1), ("h2", 2), ("dt", 3))
+        stage_t = ("t", "t_h2", "t_h2", "t_dt")
+        L += ["        t_h2 = t + h2", "        t_dt = t + dt"]
+        for st in range(4):
+            for k in range(self.S):
+                L.append(f"        x{k} = z{k}" if stage_x[st] is None
+                         else f"        x{k} = z{k} + {stage_x[st][0]} * k{stage_x[st][1]}_{k}")
+            self.tname = stage_t[st]
+            self.memory_rates()
+            self.law("actuate")
+            self.law("vehicle")
+            for k in range(self.S):
+                d = self.dstate.get(k)
+                L.append(f"        k{st + 1}_{k} = {d if d else 0.0} if live else 0.0")
+        for k in range(self.S):
+            L.append(f"        Z[{k * self.NL} + q] = z{k} + dt / 6.0 * (k1_{k} + 2.0 * (k2_{k} + k3_{k}) + k4_{k})")
+        pre += [f"        pl{b} = PL[{b * self.NL} + q]" for b in sorted(self.plan_used)]
+        if self.uses_fault:
+            from ..vehicles.motors import N_ROTOR_FAULT
+            pre += [f"        rf{k} = RF[{k * self.NL} + q]" for k in range(N_ROTOR_FAULT)]
+        return "\n".join(pre + L)
 
     def build(self, record: bool, part: str = "all") -> str:
         """The loop body: ``part`` "all" (every law, the continuous loop), "control" (a sampled controller's
@@ -575,6 +616,7 @@ _STEPS_CONTINUOUS = '''
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
+            rk4_rows(Z, K1, K2, K3, K4, dt, nv)
 {end}            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
@@ -584,30 +626,17 @@ _STEPS_CONTINUOUS = '''
 '''
 
 _STEPS_SAMPLED = '''
-        # the sampled controller (quadswarm.sim.sampled): its laws at a tick on the state of the step's start,
-        # latched; the plant (actuate, vehicle) at every RK4 stage under the held values
+        # the sampled controller with a lane-local plant: the whole RK4 step of the plant in one loop (plant_step)
         for s in range(s0, s1):
             t = t0 + s * dt
             tick = s % ctrl_every == 0
             recording = s % rec_every == 0
 {start}            if tick:
-{tick}            plant(t, Z, K1, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
-            if recording:
+{tick}            if recording:                # the recorded signals of the step's start (plant_step stores none)
+                plant(t, Z, K1, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
                 leader_signals(DG, LEADBUS, m, n1, n)
                 record_group(rec, s // rec_every, Z, PL, DG, runs, m, n1, n, S, chan_idx, status)
-            # stages 2-4: the plant only (the prescribed leader's stage states are read by no law here)
-            stage_rows(XS, Z, K1, h2, nv)
-            if not (t + h2) == t_plan:
-                plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
-                t_plan = t + h2
-            plant(t + h2, XS, K2, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
-            stage_rows(XS, Z, K2, h2, nv)
-            plant(t + h2, XS, K3, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
-            stage_rows(XS, Z, K3, dt, nv)
-            if not (t + dt) == t_plan:
-                plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
-                t_plan = t + dt
-            plant(t + dt, XS, K4, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
+            plant_step(t, dt, Z, PL, HELD, LEADF, LIVE, RF, nv{pargs})
 {end}            if n_total % ctrl_every == 0:         # a tick at the end: what the controller computes there
 {tick}            plant(t, Z, K1, PL, HELD, DG, LEADF, LIVE, RF, nv{pargs})
             leader_signals(DG, LEADBUS, m, n1, n)
@@ -646,7 +675,6 @@ _STEP_START = '''
 '''
 
 _STEP_END = '''
-            rk4_rows(Z, K1, K2, K3, K4, dt, nv)
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
             prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
             if bad:
@@ -866,8 +894,12 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
                  '    """A controller tick of every lane: the controller\'s laws, latched into HELD."""',
                  "    for q in range(n):", _Body(comp, tracked, row).build(False, "control"), "",
                  "@njit", f"def plant({sig_p}):",
-                 '    """An RK4 stage of every lane\'s plant under the held values; the recordable signals into DG."""',
-                 "    for q in range(n):", _Body(comp, tracked, row).build(True, "plant"), ""]
+                 '    """The plant under the held values at the step\'s start: the recordable signals into DG."""',
+                 "    for q in range(n):", _Body(comp, tracked, row).build(True, "plant"), "",
+                 "@njit", "def plant_step(t, dt, Z, PL, HELD, LEADF, LIVE, RF, n, " + ", ".join(pnames) + "):",
+                 '    """One RK4 step of the plant under the held values, in place (the stages in registers)."""',
+                 "    h2 = 0.5 * dt",
+                 "    for q in range(n):", _Body(comp, tracked, row).build_step(), ""]
     sig = "t, XS, K, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, mode, n, " + ", ".join(pnames)
     copies = () if sampled else (True,) if ONE_COPY else (False, True)
     for rec in copies:

@@ -47,7 +47,7 @@ ROW_QUANTUM = 1024
 #: lanes added to the row length: one cache line, so that a row is an odd number of cache lines.  Rows of a
 #: multiple of 4 KiB put every row of an array in the same cache sets and make loads wait on stores to other
 #: rows ("4K aliasing"): with 1024-lane rows, copying 12 neighbour rows took 92 ns per lane, 6.5 with 1032
-#: (measured 2026-12-20; the same effect as in the sampled kernel, docs/architecture.md)
+#: (measured 2026-12-20; the same effect as in the deleted hand-written sampled kernel, docs/architecture.md)
 ROW_PAD = 8
 
 

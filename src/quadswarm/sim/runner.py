@@ -8,9 +8,9 @@ Python decides, the kernel computes: this module picks a kernel for every group 
 Kernel choice (:func:`kernel_of`, ``simulation.backend``):
 
 * ``auto`` -- a composition whose components all have lane laws runs on the generated kernel
-  (:mod:`quadswarm.sim.generated`); the paper-000 composition with ``simulation.controller:
-  sampled`` on its digital-controller kernel (:mod:`quadswarm.sim.paper000_kernels`); every other
-  composition on the composed reference engine (:mod:`quadswarm.sim.composed`);
+  (:mod:`quadswarm.sim.generated`), with the continuous or the sampled controller
+  (:mod:`quadswarm.sim.sampled`); every other composition on the composed reference engine
+  (:mod:`quadswarm.sim.composed`);
 * ``reference`` -- the composed engine for every composition (the oracle of agreement tests).
 """
 
@@ -18,7 +18,6 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass, field
 from typing import Any
 
 import numba
@@ -30,44 +29,12 @@ from ..errors import ConfigError
 from .compile_notice import compile_notice
 from .status import DIVERGED_POSITION, DIVERGED_RECORD_NONFINITE, RUNNING, STATUS_NAMES
 
-__all__ = ["simulate", "kernel_of", "run_groups", "ModelSpec", "channel_layout", "check_recording", "classify_runs",
-           "POSITION_BOUND_M"]
+__all__ = ["simulate", "kernel_of", "run_groups", "check_recording", "classify_runs", "POSITION_BOUND_M"]
 
 #: extra dimension names of a channel by its width
 _DIMS = {3: ("axis",), 4: ("rotor",), 9: ("row", "col")}
 #: per-run parameters stored in the result, by section
 _PARAM_SECTIONS = ("coordination", "position_law", "attitude_law", "actuation", "vehicle")
-
-
-@dataclass(frozen=True)
-class ModelSpec:
-    """What the runner needs to know about a compiled per-run model (:mod:`quadswarm.sim.engine`)."""
-
-    name: str
-    integrate: Any
-    n_state: int
-    n_diag: int
-    n_held: int
-    n_work: Any                            # scratch size from the number of agents
-    state_channels: dict[str, tuple[int, int]]
-    diag_channels: dict[str, tuple[int, int]]
-    units: dict[str, str] = field(default_factory=dict)
-    axis_labels: dict[str, list[str]] = field(default_factory=dict)
-
-
-def channel_layout(spec: ModelSpec, names: list[str] | str) -> list[tuple[str, int, int]]:
-    """``(name, first column, width)`` of every recorded channel of a :class:`ModelSpec`, in recording order."""
-    all_names = list(spec.state_channels) + list(spec.diag_channels)
-    chosen = all_names if names == "all" else [n for n in all_names if n in names]
-    out = []
-    for n in chosen:
-        if n in spec.state_channels:
-            c, w = spec.state_channels[n]
-        else:
-            c, w = spec.diag_channels[n]
-            c += spec.n_state
-        out.append((n, c, w))
-    return out
 
 
 def record_every(dt: float, rate_hz: float) -> int:
@@ -87,7 +54,7 @@ def steps(duration: float, dt: float, rate_hz: float) -> tuple[int, int]:
 
 
 def kernel_of(rs) -> str:
-    """``"sampled" | "generated" | "composed"`` for a run set (module docstring)."""
+    """``"generated" | "composed"`` for a run set (module docstring)."""
     from . import generated
     sim = rs.simulation
     if sim.backend == "auto" and generated.eligible(rs.composition):
@@ -95,8 +62,8 @@ def kernel_of(rs) -> str:
     return "composed"
 
 
-def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], set[str]]:
-    """Recorded channels ``(name, column in [state | diagnostics], width, unit, labels)`` and derived ones."""
+def _channels(rs) -> list[tuple[str, int, int, str, tuple]]:
+    """Recorded channels ``(name, column in [state | diagnostics], width, unit, labels)``."""
     comp_ch = rs.composition.channels()
     want = rs.simulation.record
     names = [c[0] for c in comp_ch]
@@ -107,24 +74,12 @@ def _channels(rs, kernel: str) -> tuple[list[tuple[str, int, int, str, tuple]], 
                               f"composition; available: {', '.join(names)}")
         if not want:
             raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
-    chosen = [c for c in comp_ch if want == "all" or c[0] in want]
-    derived: set[str] = set()
-    if kernel in ("composed", "generated"):
-        n_state = rs.composition.n_state
-        return [(n, (c if kind == "state" else n_state + c), w, u, lab) for n, kind, c, w, u, lab in chosen], derived
-    from .paper000_kernels import SPEC
-    out = []
-    for n, _kind, _c, w, u, lab in chosen:
-        if n in SPEC.state_channels:
-            out.append((n, SPEC.state_channels[n][0], w, u, lab))
-        elif n in SPEC.diag_channels:
-            out.append((n, SPEC.n_state + SPEC.diag_channels[n][0], w, u, lab))
-        else:
-            derived.add(n)
-    return out, derived
+    n_state = rs.composition.n_state
+    return [(n, (c if kind == "state" else n_state + c), w, u, lab) for n, kind, c, w, u, lab in comp_ch
+            if want == "all" or n in want]
 
 
-KERNELS = ("sampled", "generated", "composed")
+KERNELS = ("generated", "composed")
 
 
 def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = None) -> xr.Dataset:
@@ -145,9 +100,7 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         from .generated import eligible as generated_eligible
         if not generated_eligible(rs.composition):
             raise ValueError("kernel 'generated' needs a composition whose components all have lane laws")
-    elif kernel == "sampled" and sim.controller != "sampled":
-        raise ValueError("the 'sampled' kernel runs the sampled controller only")
-    layout, derived = _channels(rs, kernel)
+    layout = _channels(rs)
     chan_idx = (np.concatenate([np.arange(c, c + w) for _, c, w, _, _ in layout]).astype(np.int64) if layout
                 else np.zeros(0, np.int64))
     dtype = np.float32 if sim.record_dtype == "float32" else np.float64
@@ -179,53 +132,45 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         if on and kernel != "generated":
             raise ConfigError(where, f"{what} on the generated backend only (simulation.backend: auto, a composition "
                               "whose components all have lane laws)")
-    if kernel == "sampled" and np.any(rs.wind != 0.0):
-        raise ConfigError("wind.velocity", "the hand-written sampled kernel has no wind")
     with compile_notice(progress, bar):
-        if kernel == "sampled":
-            from . import paper000_kernels as K
-            from .hierarchical_sampled import run_sampled
-            run_sampled(K.view(rs), x, rec, chan_idx, dt, n_total, rec_every, ctrl_every, bounds, status, status_time,
-                        status_agent, bar)
+        if kernel == "generated":
+            from ..signals import N_BUS
+            from .composed import work_size
+            from .generated import MAX_LANES, compiled_kernel, held_width
+            from .lane_support import groups, row_length
+            widths = {st: rs.params[st].shape[1] for st in ("coordinate", "position", "attitude", "actuate",
+                                                             "vehicle")}
+            from ..network import MAX_LANES_NETWORK
+            net_on = rs.network_row[0] > 0.5
+            gptr, gruns = groups(rs.params, rs.limits, n_agents, MAX_LANES_NETWORK if net_on else MAX_LANES)
+            row = row_length(int(np.diff(gptr).max()) * n_agents)
+            integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row, sampled)
+            ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
+            netm = _network_model(rs)
+            gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
+            base = _composed_model(rs, phases)
+            gptr_at = len(base)            # the model's group pointers (run_groups splits them)
+            model = (base + (gptr, gruns, ht) + netm
+                     + (rs.turbulence_row, rs.turbulence_seeds, gust, phases.steps, phases.weights,
+                        phases.dropped, rs.sensor_row, rs.sensor_seeds, np.zeros((n_runs, n_agents, 9)),
+                        safety_row(rs.runs[0].scenario.safety), phases.rotor))
+            n_diag, n_held, n_work = N_BUS, held_width(rs.composition, sampled), work_size(n_agents)
         else:
+            from ..signals import N_BUS
+            from .composed import compiled_model, held_width, work_size
+            integrate = compiled_model(rs.composition, sampled)
+            model = _composed_model(rs)
+            n_diag, n_held, n_work = N_BUS, held_width(rs.composition, sampled), work_size(n_agents)
+        held = np.zeros((n_runs, n_agents, max(n_held, 1)))  # zero-order hold, persists across chunks
+        for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
+            args = (x, held, n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every, ctrl_every,
+                    chan_idx, rec, status, status_time, status_agent)
             if kernel == "generated":
-                from ..signals import N_BUS
-                from .composed import work_size
-                from .generated import MAX_LANES, compiled_kernel, held_width
-                from .lane_support import groups, row_length
-                widths = {st: rs.params[st].shape[1] for st in ("coordinate", "position", "attitude", "actuate",
-                                                                 "vehicle")}
-                from ..network import MAX_LANES_NETWORK
-                net_on = rs.network_row[0] > 0.5
-                gptr, gruns = groups(rs.params, rs.limits, n_agents, MAX_LANES_NETWORK if net_on else MAX_LANES)
-                row = row_length(int(np.diff(gptr).max()) * n_agents)
-                integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row, sampled)
-                ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
-                netm = _network_model(rs)
-                gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
-                base = _composed_model(rs, phases)
-                gptr_at = len(base)            # the model's group pointers (run_groups splits them)
-                model = (base + (gptr, gruns, ht) + netm
-                         + (rs.turbulence_row, rs.turbulence_seeds, gust, phases.steps, phases.weights,
-                            phases.dropped, rs.sensor_row, rs.sensor_seeds, np.zeros((n_runs, n_agents, 9)),
-                            safety_row(rs.runs[0].scenario.safety), phases.rotor))
-                n_diag, n_held, n_work = N_BUS, held_width(rs.composition, sampled), work_size(n_agents)
+                run_groups(integrate, model, gptr_at, args, numba.get_num_threads())
             else:
-                from ..signals import N_BUS
-                from .composed import compiled_model, held_width, work_size
-                integrate = compiled_model(rs.composition, sampled)
-                model = _composed_model(rs)
-                n_diag, n_held, n_work = N_BUS, held_width(rs.composition, sampled), work_size(n_agents)
-            held = np.zeros((n_runs, n_agents, max(n_held, 1)))  # zero-order hold, persists across chunks
-            for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
-                args = (x, held, n_diag, n_work, 0.0, dt, int(s0), int(s1), n_total, rec_every, ctrl_every,
-                        chan_idx, rec, status, status_time, status_agent)
-                if kernel == "generated":
-                    run_groups(integrate, model, gptr_at, args, numba.get_num_threads())
-                else:
-                    integrate(model, *args)
-                if bar is not None:
-                    bar.update(int(s1 - s0))
+                integrate(model, *args)
+            if bar is not None:
+                bar.update(int(s1 - s0))
     if bar is not None:
         bar.close()
     check_recording(rec, layout, rec_every * dt, status, status_time, status_agent)
@@ -240,7 +185,7 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         # packets sent to each agent on its links, and the ones its law used (not: lost or overtaken; quadswarm.network)
         ds["packets_sent"] = (("run", "agent"), netm[2][:, :, -2].copy())
         ds["packets_used"] = (("run", "agent"), netm[2][:, :, -1].copy())
-    return _add_derived(ds, rs, derived)
+    return ds
 
 
 def run_groups(integrate, model: tuple, gptr_at: int, args: tuple, threads: int) -> None:
@@ -298,25 +243,6 @@ def _network_model(rs) -> tuple:
     N.check_memory(row, rs.n_runs, rs.n_agents, n_slots, max(arr.size, 1))
     width = N.state_width(row, n_slots, max(arr.size, 1))
     return row, rs.network_seeds, np.zeros((rs.n_runs, rs.n_agents, width)), arr, rows
-
-
-def _add_derived(ds: xr.Dataset, rs, derived: set[str]) -> xr.Dataset:
-    """Channels the paper-000 kernels do not record but the composition defines (constant formation)."""
-    if "formation_reference" in derived:
-        h = np.broadcast_to(rs.h_coeffs[:, 0, :, 0], (ds.sizes["time"], rs.n_runs, rs.n_agents, 3))
-        ds["formation_reference"] = (("time", "run", "agent", "axis"), h.astype(float).copy())
-        ds["formation_reference"].attrs["units"] = "m"
-    if "wind" in derived:                                              # the sampled kernel: no wind (refused)
-        w = np.broadcast_to(rs.wind[None, :, None, :], (ds.sizes["time"], rs.n_runs, rs.n_agents, 3))
-        ds["wind"] = (("time", "run", "agent", "axis"), w.astype(float).copy())
-        ds["wind"].attrs["units"] = "m/s"
-    if "reference_velocity" in derived:
-        t = ds.time.values
-        v = rs.leader(t, order=1)[1]                                   # (T, 3): constant offsets add nothing
-        ds["reference_velocity"] = (("time", "run", "agent", "axis"),
-                                    np.broadcast_to(v[:, None, None, :], (t.size, rs.n_runs, rs.n_agents, 3)).copy())
-        ds["reference_velocity"].attrs["units"] = "m/s"
-    return ds
 
 
 def _param_vars(rs) -> dict:

@@ -22,6 +22,21 @@ from __future__ import annotations
 
 #: the controller's stages (evaluated at a tick); the plant's (actuate, vehicle) run at every RK4 stage
 CONTROL_STAGES = ("coordinate", "position", "attitude")
+#: the plan signals that do not change within a step (static rows; the wind's gust is drawn per step): all the
+#: plant may read under the sampled controller, whose generated kernel integrates a whole plant step in one loop
+STEP_CONSTANT_PLAN = ("plan.wind", "plan.yaw", "plan.yaw_trig")
+
+
+def check(comp) -> None:
+    """Refuse (ConfigError on ``simulation.controller``) a plant that reads a plan signal changing within a step."""
+    from ..errors import ConfigError
+    for st in ("actuate", "vehicle"):
+        c = comp.components[st]
+        bad = [r for r in c.reads if r.startswith("plan.") and r not in STEP_CONSTANT_PLAN]
+        if bad:
+            raise ConfigError("simulation.controller", f"'sampled' integrates the plant's whole RK4 step at once: the "
+                              f"{st} component {c.name!r} reads {', '.join(bad)}, which change within a step (the "
+                              f"plant may read {', '.join(STEP_CONSTANT_PLAN)}); use controller: continuous")
 
 
 def memory(comp) -> tuple[list[int], list[int]]:

@@ -112,54 +112,6 @@ def derivative(x, u, tau_phi, tau_theta, tau_psi, vp, out):
         out[k] = d[k]
 
 
-N_SCALAR = 18
-
-
-@njit
-def scalar_params(vp):
-    """Vehicle row ``(N_VEHICLE,)`` -> the ``N_SCALAR`` division-free coefficients (a tuple) that
-    :func:`derivative_scalar` and :func:`quadswarm.control.pid.track_scalar` take.
-
-    ``m, 1/m, g, K1/m, K2/m, K3/m``, then per axis (roll, pitch, yaw) the coefficients of (4)
-    ``c = (I_y - I_z)/I_x, d = K4 l/I_x, b = l/I_x`` (roll; pitch and yaw alike, yaw with
-    ``K6/I_z`` and ``c/I_z``), then the torque scales of (14) ``I_x/l, I_y/l, I_z/c``.
-    """
-    m, ix, iy, iz, la, cy = vp[V_MASS], vp[V_IX], vp[V_IY], vp[V_IZ], vp[V_ARM], vp[V_CYAW]
-    return (m, 1.0 / m, vp[V_G], vp[V_K1] / m, vp[V_K2] / m, vp[V_K3] / m,
-            (iy - iz) / ix, vp[V_K4] * la / ix, la / ix,
-            (iz - ix) / iy, vp[V_K5] * la / iy, la / iy,
-            (ix - iy) / iz, vp[V_K6] / iz, cy / iz,
-            ix / la, iy / la, iz / cy)
-
-
-@njit_inline
-def derivative_scalar(vx, vy, vz, phi, theta, psi, dphi, dtheta, dpsi, u, tau_phi, tau_theta, tau_psi, vs):
-    """Eqs. (3)-(4) on scalars, branch- and division-free, inlinable (for the vectorised kernels).
-
-    The same equations as :func:`derivative`; ``vs`` is the tuple of :func:`scalar_params`.
-    Position and Euler-angle derivatives are the velocity and the rates themselves, so only
-    the accelerations are returned: ``(a_x, a_y, a_z, phi_ddot, theta_ddot, psi_ddot)``.
-    """
-    sph, cph = vm.sincos(phi)
-    sth, cth = vm.sincos(theta)
-    sps, cps = vm.sincos(psi)
-    return derivative_sc(vx, vy, vz, sph, cph, sth, cth, sps, cps, dphi, dtheta, dpsi, u, tau_phi, tau_theta, tau_psi,
-                         vs)
-
-
-@njit_inline
-def derivative_sc(vx, vy, vz, sph, cph, sth, cth, sps, cps, dphi, dtheta, dpsi, u, tau_phi, tau_theta, tau_psi, vs):
-    """:func:`derivative_scalar` from the sines and cosines of the Euler angles (Z-Y-X, eq. 3)."""
-    _, inv_m, g, k1d, k2d, k3d, c0, d0, b0, c1, d1, b1, c2, d2, b2, _, _, _ = vs
-    um = u * inv_m
-    return (um * (cph * sth * cps + sph * sps) - k1d * vx,
-            um * (cph * sth * sps - sph * cps) - k2d * vy,
-            um * cph * cth - g - k3d * vz,
-            c0 * dtheta * dpsi - d0 * dphi + b0 * tau_phi,
-            c1 * dphi * dpsi - d1 * dtheta + b1 * tau_theta,
-            c2 * dphi * dtheta - d2 * dpsi + b2 * tau_psi)
-
-
 @njit
 def hover_thrust(vp) -> float:
     """Thrust (N) that holds the vehicle at rest: ``m g`` (equilibrium of eq. 3)."""
