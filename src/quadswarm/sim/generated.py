@@ -28,8 +28,10 @@ the Python source of one kernel and compiles it with numba:
   the plan at every stage (per run, as the reference does).
 
 The kernel has the signature of :func:`quadswarm.sim.engine.make_integrator`'s integrators, so the
-runner calls it the same way.  Modes: continuous (controller at every RK4 stage) and the
-zero-order hold of the commands between controller ticks (``control_rate_hz``), as the reference.
+runner calls it the same way.  Modes: continuous (controller at every RK4 stage), with the
+zero-order hold of the commands between controller ticks (``control_rate_hz``), as the reference; and
+the sampled controller (:mod:`quadswarm.sim.sampled`: ``control`` at a tick, ``plant_step`` -- a whole
+RK4 step of the lane-local plant in one loop -- at every step, ``plant`` for the recorded signals).
 Its source is written to the cache directory under a name derived from the composition's code hash
 and the parameter widths, so numba caches the compiled kernel on disk.
 
@@ -250,9 +252,10 @@ class _Body:
             self.dstate[c] = f"d{c}"
 
     def build_step(self) -> str:
-        """The loop body of one whole RK4 step of the plant under the held values (sampled controller, a plant that
-        reads no time-varying plan signal: :func:`_fusable`), the four stages in registers: the same expressions
-        as ``stage_rows`` and ``rk4_rows``, without their round trips through memory."""
+        """The loop body of one whole RK4 step of the plant under the held values (the sampled controller; the plant
+        reads no plan signal that changes within a step, :func:`quadswarm.sim.sampled.check`), the four stages in
+        registers: the same expressions as ``stage_rows`` and ``rk4_rows``, without their round trips through
+        memory."""
         pre = ["        lead = LEADF[q] > 0.5", "        live = LIVE[q] > 0.5"]
         pre += [f"        z{k} = Z[{k * self.NL} + q]" for k in range(self.S)]
         self.unlatch_loads()
