@@ -138,9 +138,10 @@ def test_sampled_kernel_reports_divergence_per_run():
     assert np.isfinite(out.position.values[:, ~bad]).all()             # the others are untouched
 
 
+# paper 002's composition (tracked leader, (18) + SE(3), rotors) at 100 Hz passed this test too (two full runs,
+# 2026-12-21); it is left out for the suite's time: its sampled kernels cost ~100 s of compilation
 @pytest.mark.parametrize("name,over", [
     ("paper-000-feasibility", {"simulation.control_rate_hz": 250.0}),     # prescribed leader, virtual layer, PID
-    ("paper-002-open", {"simulation.control_rate_hz": 100.0}),            # tracked leader, (18) + SE(3), rotors
 ])
 def test_generated_sampled_controller_agrees_with_the_reference(name, over):
     """Both backends hold the same values between ticks (the same laws in the same order): they agree to rounding,
