@@ -68,9 +68,10 @@ def sensor_row(cfg: SensorConfig | None) -> np.ndarray:
 @njit
 def noise_init(BIAS, nl, row, AG, SEED, SR):
     """Each lane's constant biases ``BIAS (9 * row)`` (drawn once, step key -1)."""
+    key = np.int64(-1 + (1 << 40))      # an int64, not a literal: the rare path of normal is compiled once
     for q in range(nl):
         for c in range(N_NOISE):
-            BIAS[c * row + q] = SR[S_BIAS + c // 3] * normal(SEED[q], AG[q], -1 + (1 << 40), 64 + c)
+            BIAS[c * row + q] = SR[S_BIAS + c // 3] * normal(SEED[q], AG[q], key, 64 + c)
 
 
 @njit

@@ -564,6 +564,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         nv = pad_lanes(Z, PL, HELD, LIVE, CHECKED, nl)
         t_plan = np.nan
         h2 = 0.5 * dt
+        no_rec = s1 < s0        # False, typed bool: a literal False / True would compile prescribe twice more
 {steps}        unpack(Z, x, runs, m, n1, n, S)
         unpack(HELD, held_all, runs, m, n1, n, N_HELD)
         if net:
@@ -596,14 +597,14 @@ _STEPS_CONTINUOUS = '''
             if not (t + h2) == t_plan:
                 plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + h2
-            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
+            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
                 gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
             stage_rows(XS, Z, K2, h2, nv)
-            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
+            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
                 gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
@@ -613,7 +614,7 @@ _STEPS_CONTINUOUS = '''
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
-            prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
+            prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
                 gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
@@ -679,7 +680,7 @@ _STEP_START = '''
 
 _STEP_END = '''
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
-            prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, False)
+            prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if bad:
                 alive = run_status(FLAG, LIVE, CHECKED, runs, m, n1, t + dt, status, status_time, status_agent)
                 if alive == 0:
@@ -688,7 +689,7 @@ _STEP_END = '''
             t = t0 + n_total * dt
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
-            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, True)
+            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, not no_rec)
 '''
 
 _HELPERS = '''
