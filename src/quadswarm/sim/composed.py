@@ -172,20 +172,18 @@ def _rhs(t, x, dx, sg, held, mode, work, r, model):
             dx[0, c] = 0.0
         first = 1
     for i in range(first, n):
-        if mode == 4:
-            pass
-        elif i == 0:   # a tracked leader: its reference is its plan, its law the single-agent one
-            for c in range(x.shape[1]):
-                dx[0, c] = 0.0
-            plan_reference_lane(0, t, x, dx, sg, cpar, sc, indptr, indices, weights, vpar, wk)
-            COORD_PRESCRIBE(0, t, x, sg, cpar, sc, vpar, wk)
-            POSITION_LEADER(0, t, x, dx, sg, ppar, sp, indptr, indices, weights, vpar, wk)
-        else:
-            COORDINATE(i, t, x, dx, sg, cpar, sc, indptr, indices, weights, vpar, wk)
-            POSITION(i, t, x, dx, sg, ppar, sp, indptr, indices, weights, vpar, wk)
         if mode == 4:       # the sampled controller between ticks: its held outputs and memory derivatives
             _unlatch(i, x, dx, sg, held, HS_COLS, MEM_COLS, MEM_SRC)
         else:
+            if i == 0:   # a tracked leader: its reference is its plan, its law the single-agent one
+                for c in range(x.shape[1]):
+                    dx[0, c] = 0.0
+                plan_reference_lane(0, t, x, dx, sg, cpar, sc, indptr, indices, weights, vpar, wk)
+                COORD_PRESCRIBE(0, t, x, sg, cpar, sc, vpar, wk)
+                POSITION_LEADER(0, t, x, dx, sg, ppar, sp, indptr, indices, weights, vpar, wk)
+            else:
+                COORDINATE(i, t, x, dx, sg, cpar, sc, indptr, indices, weights, vpar, wk)
+                POSITION(i, t, x, dx, sg, ppar, sp, indptr, indices, weights, vpar, wk)
             ATTITUDE(i, t, x, dx, sg, apar, sa, indptr, indices, weights, vpar, wk)
         if mode == 3:
             _latch(i, x, dx, sg, held, HS_COLS, MEM_COLS, MEM_SRC)

@@ -20,6 +20,9 @@ continuous-time loop is ``O(h)`` (measured there).
 
 from __future__ import annotations
 
+from ..errors import ConfigError
+from ..signals import SIGNALS
+
 #: the controller's stages (evaluated at a tick); the plant's (actuate, vehicle) run at every RK4 stage
 CONTROL_STAGES = ("coordinate", "position", "attitude")
 #: the plan signals that do not change within a step (static rows; the wind's gust is drawn per step): all the
@@ -29,7 +32,6 @@ STEP_CONSTANT_PLAN = ("plan.wind", "plan.yaw", "plan.yaw_trig")
 
 def check(comp) -> None:
     """Refuse (ConfigError on ``simulation.controller``) a plant that reads a plan signal changing within a step."""
-    from ..errors import ConfigError
     for st in ("actuate", "vehicle"):
         c = comp.components[st]
         bad = [r for r in c.reads if r.startswith("plan.") and r not in STEP_CONSTANT_PLAN]
@@ -54,11 +56,9 @@ def memory(comp) -> tuple[list[int], list[int]]:
     return cols, src
 
 
-
 def lane_signals(comp) -> list[tuple[str, int]]:
     """The signals the controller's lane laws output (``(name, width)``, in pipeline order): what the
     generated kernel holds (the safety filter, where on, rewrites two of them in place)."""
-    from ..signals import SIGNALS
     out: list[tuple[str, int]] = []
     for st in CONTROL_STAGES:
         for name in comp.components[st].lane.outputs:
@@ -70,7 +70,6 @@ def lane_signals(comp) -> list[tuple[str, int]]:
 def bus_columns(comp) -> list[int]:
     """The bus columns of every signal the controller's stages write (``Component.writes``): what the
     reference holds."""
-    from ..signals import SIGNALS
     cols: list[int] = []
     for st in CONTROL_STAGES:
         for name in comp.components[st].writes:
