@@ -56,6 +56,15 @@ def test_unreachable_follower_refused_naming_the_field():
     assert e.value.field == "topology.edges" and "[3]" in str(e.value)
 
 
+def test_reachability_follows_the_direction_of_reception():
+    """a_ij > 0 is "i receives from j": information flows j -> i, so 2 receiving nothing is cut off even though
+    1 receives from it; reversing the edge reaches it (and a follower behind it)."""
+    cut = Topology.from_edges(3, [(1, 2), (3, 2)], [(1,)], directed=True)
+    assert cut.unreachable_followers() == [2, 3]
+    fed = Topology.from_edges(3, [(2, 1), (3, 2)], [(1,)], directed=True)
+    assert fed.unreachable_followers() == []
+
+
 def test_directed_follower_graph_refused_when_theorems_need_undirected():
     t = Topology.from_edges(3, [(2, 1), (3, 2)], [(1,)], directed=True)  # directed chain 0->1->2->3
     t.validate(require_undirected=False)
@@ -81,6 +90,10 @@ def test_csr_lists_exactly_the_in_neighbours():
     got = {i: sorted(idx[indptr[i]:indptr[i + 1]].tolist()) for i in range(5)}
     assert got == {0: [], 1: [0, 2, 4], 2: [1, 3], 3: [2, 4], 4: [1, 3]}
     assert np.all(w == 1.0)
+    weighted = Topology.from_edges(3, [(1, 3, 2.5), (2, 3, 4.0)], [(1, 0.5)])
+    indptr, idx, w = weighted.csr()        # each agent's neighbours ascending, with their weights
+    assert indptr.tolist() == [0, 0, 2, 3, 5] and idx.tolist() == [0, 3, 3, 1, 2]
+    assert w.tolist() == [0.5, 2.5, 4.0, 2.5, 4.0]
 
 
 def test_chain_topology_spectrum_paper002_check1():

@@ -30,7 +30,7 @@ from pydantic import Field
 
 from .config import FiniteFloat, NonNegFloat, Strict
 from .errors import ConfigError
-from .graph import Topology
+from .graph import Topology, unreachable_followers
 from .vehicles.motors import DRIVEN, FREE, HOLD, NO_FAULT
 
 __all__ = ["TopologySwitch", "Dropout", "RotorFault", "FaultsConfig", "Phases", "phases_of"]
@@ -114,8 +114,9 @@ def _rewired(a: np.ndarray, d: int) -> np.ndarray:
     return a
 
 
-def phases_of(s, dt: float, duration: float) -> Phases:
-    """The phases of scenario ``s`` (its topology, ``topology.switches`` and ``faults``), on steps of ``dt``."""
+def phases_of(s, dt: float, duration: float, topology: Topology | None = None) -> Phases:
+    """The phases of scenario ``s`` (its topology, ``topology.switches`` and ``faults``), on steps of ``dt``;
+    ``topology`` the scenario's topology when already built (``topology.edges`` and ``leader_links``)."""
     t = s.topology
     n1 = t.followers + 1
     faults = s.faults
@@ -132,7 +133,8 @@ def phases_of(s, dt: float, duration: float) -> Phases:
     for k, rf in enumerate(rotor_faults):
         events.setdefault(int(round(rf.at_s / dt)), []).append(("rotor", k))
     n_steps = int(round(duration / dt))
-    base = Topology.from_edges(t.followers, t.edges, t.leader_links, directed=t.directed).adjacency
+    base = (topology if topology is not None
+            else Topology.from_edges(t.followers, t.edges, t.leader_links, directed=t.directed)).adjacency
     graphs = []
     for k, sw in enumerate(t.switches):
         try:
@@ -157,7 +159,7 @@ def phases_of(s, dt: float, duration: float) -> Phases:
                 rotor[rf.agent, rf.rotor] = rf.efficiency
                 rotor[rf.agent, 4 + rf.rotor] = (HOLD if rf.stuck_rpm is None else DRIVEN) if rf.stuck else FREE
                 rotor[rf.agent, 8 + rf.rotor] = (rf.stuck_rpm or 0.0) if rf.stuck else 0.0
-        a = current.copy()
+        a = current.copy() if dropped.any() else current
         for d in np.flatnonzero(dropped):
             if faults.rewire == "auto":
                 a = _rewired(a, int(d))
@@ -166,7 +168,7 @@ def phases_of(s, dt: float, duration: float) -> Phases:
         mats.append(a)
         drops.append(dropped.copy())
         rotors.append(rotor.copy())
-        reach = Topology(a).unreachable_followers()
+        reach = unreachable_followers(a)
         end = starts[p + 1] if p + 1 < len(starts) else n_steps
         info.append({"start_s": k0 * dt, "end_s": end * dt,
                      "dropped": [int(d) for d in np.flatnonzero(dropped)],
@@ -177,13 +179,11 @@ def phases_of(s, dt: float, duration: float) -> Phases:
     union = np.zeros((n1, n1), bool)
     for a in mats:
         union |= a > 0
-    indptr = [0]
-    indices = []
-    for i in range(n1):
-        js = [j for j in range(n1) if union[i, j]]
-        indices += js
-        indptr.append(len(indices))
-    w = np.array([[a[i, j] for i in range(n1) for j in range(n1) if union[i, j]] for a in mats], float)
+    # row-major order: each agent's neighbours ascending (the CSR order the kernels sum in)
+    rows, cols = np.nonzero(union)
+    indptr = np.concatenate([[0], np.cumsum(union.sum(axis=1))])
+    indices = cols
+    w = np.array([a[rows, cols] for a in mats], float)
     if w.ndim == 1:
         w = w.reshape(len(mats), 0)
     return Phases(steps=np.asarray(starts, np.int64), indptr=np.asarray(indptr, np.int64),

@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import math
 import numbers
-from collections import deque
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -192,16 +191,7 @@ class Topology:
 
     def unreachable_followers(self) -> list[int]:
         """Followers that no directed path from the leader reaches (edges j -> i with a_ij > 0)."""
-        a = self.adjacency
-        seen = {0}
-        queue = deque([0])
-        while queue:
-            j = queue.popleft()
-            for i in np.flatnonzero(a[:, j] > 0):
-                if int(i) not in seen:
-                    seen.add(int(i))
-                    queue.append(int(i))
-        return [i for i in range(1, self.n_agents) if i not in seen]
+        return unreachable_followers(self.adjacency)
 
     def validate(self, *, require_undirected: bool, field: str = "topology") -> None:
         """Refuse a topology the theorems do not cover.
@@ -266,13 +256,19 @@ class Topology:
             ``a_ij``.
         """
         a = self.adjacency
-        indptr = [0]
-        idx: list[int] = []
-        w: list[float] = []
-        for i in range(self.n_agents):
-            js = np.flatnonzero(a[i] > 0)
-            idx.extend(int(j) for j in js)
-            w.extend(float(a[i, j]) for j in js)
-            indptr.append(len(idx))
-        return (np.asarray(indptr, dtype=np.int64), np.asarray(idx, dtype=np.int64),
-                np.asarray(w, dtype=np.float64))
+        rows, cols = np.nonzero(a > 0)               # row-major: each agent's neighbours ascending
+        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=self.n_agents))])
+        return (indptr.astype(np.int64), cols.astype(np.int64), np.ascontiguousarray(a[rows, cols], dtype=np.float64))
+
+
+def unreachable_followers(adjacency: np.ndarray) -> list[int]:
+    """Followers (nodes 1..N) that no directed path from the leader (node 0) reaches in the ``(N+1, N+1)``
+    weighted adjacency, along the edges ``j -> i`` with ``a_ij > 0``: a breadth-first search on its sparse
+    transpose (scipy.sparse.csgraph), O(N^2) for the dense scan and O(edges) for the search."""
+    from scipy.sparse import csr_matrix
+    from scipy.sparse.csgraph import breadth_first_order
+
+    a = np.asarray(adjacency)
+    reached = np.zeros(a.shape[0], bool)
+    reached[breadth_first_order(csr_matrix((a > 0).T), 0, directed=True, return_predecessors=False)] = True
+    return [int(i) for i in np.flatnonzero(~reached[1:]) + 1]

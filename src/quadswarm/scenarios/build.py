@@ -315,7 +315,7 @@ class RunSet:
         """The piecewise-constant graph of the group (:func:`quadswarm.faults.phases_of`)."""
         from ..faults import phases_of
         r0 = self.runs[0].scenario
-        return phases_of(r0, self.simulation.dt, self.simulation.duration)
+        return phases_of(r0, self.simulation.dt, self.simulation.duration, self.topology)
 
     @property
     def turbulence_row(self) -> np.ndarray:

@@ -146,7 +146,7 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
             row = row_length(int(np.diff(gptr).max()) * n_agents)
             integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row, sampled)
             ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
-            netm = _network_model(rs)
+            netm = _network_model(rs, phases)
             gust = np.zeros((n_runs, n_agents, 6))     # the Dryden filters' states, kept across chunks
             base = _composed_model(rs, phases)
             gptr_at = len(base)            # the model's group pointers (run_groups splits them)
@@ -226,14 +226,14 @@ def _composed_model(rs, phases=None) -> tuple:
             c(rs.limits))
 
 
-def _network_model(rs) -> tuple:
-    """The generated kernel's network inputs: ``(row, per-run seeds, per-lane state (R, N+1, W), pair columns)``."""
+def _network_model(rs, ph) -> tuple:
+    """The generated kernel's network inputs: ``(row, per-run seeds, per-lane state (R, N+1, W), pair columns)``;
+    ``ph`` the group's phases (``rs.phases``)."""
     from .. import network as N
     from .generated import _pair_columns
     cols = _pair_columns(rs.composition)
     arr = np.array([0 if a == "XS" else 1 for a, _ in cols], dtype=np.int64)
     rows = np.array([r for _, r in cols], dtype=np.int64)
-    ph = rs.phases
     indptr = ph.indptr if ph.n > 1 else rs.topology.csr()[0]
     n_slots = int(np.diff(indptr).max()) if indptr.size > 1 else 0
     row = rs.network_row
