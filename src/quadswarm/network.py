@@ -191,10 +191,10 @@ def network_init(XS, PL, NS, NBR, n_slots, nl, row, cols_arr, cols_row, NET):
 @njit
 def network_lanes(runs, seeds, m, n1, AG, SEED):
     """Per lane: its agent index ``AG`` and its run's network seed ``SEED`` (no divisions in the step)."""
-    for k in range(m):
-        for i in range(n1):
-            AG[k * n1 + i] = i
-            SEED[k * n1 + i] = seeds[runs[k]]
+    for i in range(n1):
+        for k in range(m):
+            AG[i * m + k] = i
+            SEED[i * m + k] = seeds[runs[k]]
 
 
 @njit

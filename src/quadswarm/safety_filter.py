@@ -69,9 +69,10 @@ def proximity(XS, PX, nl, n1, row, SAF):
     constraint: 1.0 (a follower, which takes the other half), 2.0 (the leader, which does not avoid), 0.0
     (no agent in the slot)."""
     r2 = SAF[F_RANGE] * SAF[F_RANGE]
+    m = nl // n1                      # runs of the group: lane i m + k is agent i of its k-th run
     for q in range(nl):
-        i = q % n1
-        base = q - i
+        i = q // m
+        base = q - i * m
         last_d = -1.0
         last_j = -1
         for k in range(SLOTS):
@@ -80,7 +81,7 @@ def proximity(XS, PX, nl, n1, row, SAF):
             for j in range(n1):
                 if j == i:
                     continue
-                qj = base + j
+                qj = base + j * m
                 d = 0.0
                 for a in range(3):
                     e = XS[a * row + q] - XS[a * row + qj]
@@ -91,7 +92,7 @@ def proximity(XS, PX, nl, n1, row, SAF):
                     bd = d
             o = k * 7
             if best >= 0:
-                qj = base + best
+                qj = base + best * m
                 for a in range(3):
                     PX[(o + a) * row + q] = XS[a * row + q] - XS[a * row + qj]
                     PX[(o + 3 + a) * row + q] = XS[(3 + a) * row + q] - XS[(3 + a) * row + qj]

@@ -550,14 +550,14 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 for q in range(nl):
                     WIND0[a * n + q] = PL[(PLAN_WIND + a) * n + q]
         pack(HELD, held_all, runs, m, n1, n, N_HELD)
-        for k in range(m):
-            LEADF[k * n1] = 1.0
+        for k in range(m):                # lane i m + k: agent i of the group's k-th run (agent-major)
+            LEADF[k] = 1.0
             if PRESCRIBED:
-                LIVE[k * n1] = 0.0
-                CHECKED[k * n1] = 0.0
+                LIVE[k] = 0.0
+                CHECKED[k] = 0.0
             if status[runs[k]] != RUNNING:
                 for i in range(n1):
-                    LIVE[k * n1 + i] = 0.0
+                    LIVE[i * m + k] = 0.0
         drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
         RF = np.zeros(N_ROTOR_FAULT * n)   # the rotor faults of the phase (quadswarm.faults), per lane
         fault_lanes(PH_ROT[ph], m, n1, n, RF)
@@ -755,7 +755,7 @@ def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADB
         r = runs[k]
         if status[r] != RUNNING:
             continue
-        q = k * n1
+        q = k                         # the leader's lanes are the first m (agent-major)
         for c in range(S):
             x1[0, c] = XS[c * ROW + q]
         for b in range(N_PLAN):
@@ -775,13 +775,13 @@ def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADB
 @njit
 def neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW):
     """Slot ``k`` of lane ``q``: its ``k``-th CSR neighbour's lane and weight, or itself with weight 0."""
-    for k in range(m):
-        for i in range(n1):
-            q = k * n1 + i
+    for i in range(n1):
+        for k in range(m):
+            q = i * m + k
             deg = indptr[i + 1] - indptr[i]
             for sl in range(NBR.size // n):
                 if sl < deg:
-                    NBR[sl * n + q] = k * n1 + indices[indptr[i] + sl]
+                    NBR[sl * n + q] = indices[indptr[i] + sl] * m + k
                     NW[sl * n + q] = weights[indptr[i] + sl]
                 else:
                     NBR[sl * n + q] = q
@@ -791,20 +791,20 @@ def neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW):
 @njit
 def drop_lanes(dropped, m, n1, LIVE, CHECKED):
     """The lanes of agents that have dropped out (``dropped (N+1,)`` 1.0) stop: not integrated, not checked."""
-    for k in range(m):
-        for i in range(n1):
+    for i in range(n1):
+        for k in range(m):
             if dropped[i] > 0.5:
-                LIVE[k * n1 + i] = 0.0
-                CHECKED[k * n1 + i] = 0.0
+                LIVE[i * m + k] = 0.0
+                CHECKED[i * m + k] = 0.0
 
 
 @njit
 def fault_lanes(faults, m, n1, n, RF):
     """Each lane's rotor-fault values from the phase's ``faults (N+1, N_ROTOR_FAULT)`` into the rows ``RF``."""
-    for k in range(m):
-        for i in range(n1):
+    for i in range(n1):
+        for k in range(m):
             for c in range(N_ROTOR_FAULT):
-                RF[c * ROW + k * n1 + i] = faults[i, c]
+                RF[c * ROW + i * m + k] = faults[i, c]
 
 
 @njit
@@ -813,7 +813,7 @@ def leader_signals(DG, LEADBUS, m, n1, n):
     if not PRESCRIBED:
         return
     for k in range(m):
-        q = k * n1
+        q = k
         for b in range(N_BUS):
             DG[b * ROW + q] = LEADBUS[k * N_BUS + b]
 
@@ -832,7 +832,7 @@ def run_status(FLAG, LIVE, CHECKED, runs, m, n1, t, status, status_time, status_
         agent = -1
         nonfinite = -1
         for i in range(n1):
-            q = k * n1 + i
+            q = i * m + k
             f = FLAG[q]
             if f == -1.0 and nonfinite < 0:
                 nonfinite = i
@@ -847,7 +847,7 @@ def run_status(FLAG, LIVE, CHECKED, runs, m, n1, t, status, status_time, status_
             status_time[r] = t
             status_agent[r] = agent
             for i in range(n1):
-                LIVE[k * n1 + i] = 0.0
+                LIVE[i * m + k] = 0.0
         else:
             alive += 1
     return alive

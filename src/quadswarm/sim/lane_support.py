@@ -1,7 +1,8 @@
 """The generic passes of a generated kernel (:mod:`quadswarm.sim.generated`), compiled once for every composition.
 
-A group of ``m`` runs with identical parameters is ``m (N+1)`` lanes, lane ``q = k (N+1) + i`` being
-agent ``i`` of the group's ``k``-th run.  Every per-lane quantity is a *row* of a flat array, row ``c`` of
+A group of ``m`` runs with identical parameters is ``m (N+1)`` lanes, lane ``q = i m + k`` being
+agent ``i`` of the group's ``k``-th run (agent-major: the lanes of one agent in all the group's runs are
+contiguous, so a neighbour's columns for all runs are a contiguous block, :mod:`quadswarm.sim.generated`).  Every per-lane quantity is a *row* of a flat array, row ``c`` of
 lane ``q`` at ``[c * L + q]`` (``Z`` the state, ``K`` a stage derivative, ``PL`` the plan signals, ...),
 with a row length ``L`` that is a compile-time constant of the generated kernel (a multiple of 1024 lanes
 plus one cache line, at least the group's lanes): every row of an array is then at a constant offset from
@@ -61,10 +62,10 @@ def row_length(lanes: int) -> int:
 def plan_static(yaw, runs, m, n1, n, PL):
     """The plan rows that do not change in time (the yaw reference, its cosine and sine, the constant wind),
     once per group (:func:`quadswarm.sim.composed.yaw_rows`)."""
-    for k in range(m):
-        r = runs[k]
-        for i in range(n1):
-            q = k * n1 + i
+    for i in range(n1):
+        for k in range(m):
+            r = runs[k]
+            q = i * m + k
             for a in range(3):
                 PL[(PLAN_YAW + a) * n + q] = yaw[r, i, a]
             PL[PLAN_YAW_TRIG * n + q] = yaw[r, i, 3]
@@ -113,12 +114,12 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H):
     l00, l01, l02, l10, l11, l12 = lead[0, 0], lead[0, 1], lead[0, 2], lead[1, 0], lead[1, 1], lead[1, 2]
     l20, l21, l22, l30, l31, l32 = lead[2, 0], lead[2, 1], lead[2, 2], lead[3, 0], lead[3, 1], lead[3, 2]
     l40, l41, l42 = lead[4, 0], lead[4, 1], lead[4, 2]
-    for k in range(m):
-        q0 = k * n1
-        for i in range(n1):
-            q = q0 + i
-            h00, h01, h02, h10, h11, h12 = H[0, i], H[1, i], H[2, i], H[3, i], H[4, i], H[5, i]
-            h20, h21, h22 = H[6, i], H[7, i], H[8, i]
+    for i in range(n1):
+        h00, h01, h02, h10, h11, h12 = H[0, i], H[1, i], H[2, i], H[3, i], H[4, i], H[5, i]
+        h20, h21, h22 = H[6, i], H[7, i], H[8, i]
+        h30, h31, h32, h40, h41, h42 = H[9, i], H[10, i], H[11, i], H[12, i], H[13, i], H[14, i]
+        for k in range(m):
+            q = i * m + k
             PL[PLAN_POS * n + q] = l00 + h00
             PL[(PLAN_POS + 1) * n + q] = l01 + h01
             PL[(PLAN_POS + 2) * n + q] = l02 + h02
@@ -128,12 +129,12 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H):
             PL[(PLAN_POS + 6) * n + q] = l20 + h20
             PL[(PLAN_POS + 7) * n + q] = l21 + h21
             PL[(PLAN_POS + 8) * n + q] = l22 + h22
-            PL[(PLAN_POS + 9) * n + q] = l30 + H[9, i]
-            PL[(PLAN_POS + 10) * n + q] = l31 + H[10, i]
-            PL[(PLAN_POS + 11) * n + q] = l32 + H[11, i]
-            PL[(PLAN_POS + 12) * n + q] = l40 + H[12, i]
-            PL[(PLAN_POS + 13) * n + q] = l41 + H[13, i]
-            PL[(PLAN_POS + 14) * n + q] = l42 + H[14, i]
+            PL[(PLAN_POS + 9) * n + q] = l30 + h30
+            PL[(PLAN_POS + 10) * n + q] = l31 + h31
+            PL[(PLAN_POS + 11) * n + q] = l32 + h32
+            PL[(PLAN_POS + 12) * n + q] = l40 + h40
+            PL[(PLAN_POS + 13) * n + q] = l41 + h41
+            PL[(PLAN_POS + 14) * n + q] = l42 + h42
             PL[PLAN_OFF * n + q] = h00
             PL[(PLAN_OFF + 1) * n + q] = h01
             PL[(PLAN_OFF + 2) * n + q] = h02
@@ -154,10 +155,10 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H):
 @njit
 def pack(A, x, runs, m, n1, n, width):
     """Rows of ``A (width * n)`` from ``x (R, N+1, width)`` of the group's runs."""
-    for k in range(m):
-        r = runs[k]
-        for i in range(n1):
-            q = k * n1 + i
+    for i in range(n1):
+        for k in range(m):
+            r = runs[k]
+            q = i * m + k
             for c in range(width):
                 A[c * n + q] = x[r, i, c]
 
@@ -165,10 +166,10 @@ def pack(A, x, runs, m, n1, n, width):
 @njit
 def unpack(A, x, runs, m, n1, n, width):
     """The inverse of :func:`pack`."""
-    for k in range(m):
-        r = runs[k]
-        for i in range(n1):
-            q = k * n1 + i
+    for i in range(n1):
+        for k in range(m):
+            r = runs[k]
+            q = i * m + k
             for c in range(width):
                 x[r, i, c] = A[c * n + q]
 
@@ -182,7 +183,7 @@ def record_group(rec, kk, Z, PL, DG, runs, m, n1, n, n_state, chan_idx, status):
         if status[r] != RUNNING:
             continue
         for i in range(n1):
-            q = k * n1 + i
+            q = i * m + k
             for c in range(chan_idx.size):
                 ci = chan_idx[c]
                 if ci < n_state:
