@@ -728,17 +728,18 @@ def pad_lanes(Z, PL, HELD, LIVE, CHECKED, nl):
 def stage_rows(XS, Z, K, a, nl):
     """``XS = Z + a K`` (an RK4 stage state) on the first ``nl`` lanes (the reference engine's expression).
 
-    Lane-outer with the row length a constant: the loop vectorises with one alias check per pair of arrays."""
-    for q in range(nl):
-        for c in range(N_STATE):
+    Row by row, the lanes innermost: the lane loop vectorises (lane-outer with the rows inside, LLVM unrolled
+    the row loop partially and kept it scalar: paper 000's ``rk4_rows`` was 11 % of the continuous step)."""
+    for c in range(N_STATE):
+        for q in range(nl):
             XS[c * ROW + q] = Z[c * ROW + q] + a * K[c * ROW + q]
 
 
 @njit
 def rk4_rows(Z, K1, K2, K3, K4, dt, nl):
     """``Z += dt/6 (K1 + 2 (K2 + K3) + K4)`` (the classical RK4 update, the reference engine's expression)."""
-    for q in range(nl):
-        for c in range(N_STATE):
+    for c in range(N_STATE):          # row by row, the lanes innermost (see stage_rows)
+        for q in range(nl):
             o = c * ROW + q
             Z[o] += dt / 6.0 * (K1[o] + 2.0 * (K2[o] + K3[o]) + K4[o])
 
