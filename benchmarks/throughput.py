@@ -34,7 +34,9 @@ with 2-100 agents), fewer steps, best of 2 calls; its lines have the same keys.
 Agents are counted including the virtual leader.  Numbers are for one thread unless
 ``--threads`` says otherwise.  A timed call is a whole ``simulate`` (set-up, kernel, result
 assembly) of at least 200 steps, so that the set-up -- reported separately as ``setup_s``, the
-time of a 2-step call, about 50 ms at 20 000 runs -- stays near a tenth of it or less.  Never
+time of a 2-step call, about 50 ms at 20 000 runs -- stays near a tenth of it or less.  The large
+rings are the exception (the 10 001-agent ring's set-up is ~2.4 s of dense graph scans): their rows add
+``setup_s`` and ``steps_only_agent_steps_per_s`` (the steps beyond a 2-step call, per second).  Never
 used as a test: absolute times depend on the machine.
 """
 
@@ -262,14 +264,20 @@ def main() -> None:
         s, rs = _ring_runs(n)
         steps = int(max(min_steps, min(10000, budget / rs.n_agents)))
         sec, first = _time_kernel(rs, steps, repeat=repeat)
+        # a large formation's set-up (its dense (N+1)^2 graph scans, docs/architecture.md) is seconds at 10 001
+        # agents: reported apart (a 2-step call), and the rate of the steps alone beside the whole call's
+        setup = _time_kernel(rs, 2, repeat=min(repeat, 3))[0]
         row = {"scenario": "paper-000-ring", "controller": "continuous", "agents": rs.n_agents, "runs": 1,
                "steps": steps, "agent_steps_per_s": rs.n_agents * steps / sec, "seconds": sec, "first_call_s": first,
+               "setup_s": setup, "steps_only_agent_steps_per_s": rs.n_agents * (steps - 2) / max(sec - setup, 1e-9),
                "threads": args.threads, **_tags(rs)}
         _emit(row, args.json)
         sec_s, first_s = _time_kernel(_sampled(rs), steps, repeat=repeat)
+        setup_s = _time_kernel(_sampled(rs), 2, repeat=min(repeat, 3))[0]
         _emit({**row, "controller": "sampled", "agent_steps_per_s": rs.n_agents * steps / sec_s,
-               "seconds": sec_s, "first_call_s": first_s, "speedup_vs_continuous": sec / sec_s,
-               **_tags(_sampled(rs))}, args.json)
+               "seconds": sec_s, "first_call_s": first_s, "setup_s": setup_s,
+               "steps_only_agent_steps_per_s": rs.n_agents * (steps - 2) / max(sec_s - setup_s, 1e-9),
+               "speedup_vs_continuous": sec / sec_s, **_tags(_sampled(rs))}, args.json)
     for total in (NETWORK_SIZES[:2] if args.quick else NETWORK_SIZES) if "paper-000-network" in args.cases else ():
         # the same composition and runs with and without the network stage, timed in this process
         s, rs = _runs_for(total)
