@@ -370,7 +370,7 @@ def _gather_source(comp) -> str:
     ``0 + a_i1 d_1 + a_i2 d_2 + ...`` in the same order.
     """
     coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
-    head = ("def gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0, "
+    head = ("def gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0, "
             + ", ".join(f"P_{s}" for s in _ORDER) + "):")
     if not coupled:
         return "@njit\n" + head + "\n    return\n"
@@ -415,6 +415,19 @@ def _gather_source(comp) -> str:
     src += [ind + f"GB[{g} * ROW + q] = NS[(rx0 + k * {npi} + {g}) * ROW + q]" for g in range(npi)]
     src += ["            if same:", "                for q in range(nl):"]
     src += [ind + "    " + f"GA[{g} * ROW + q] = NS[(rxo0 + k * {npi} + {g}) * ROW + q]" for g in range(npi)]
+    # a slot whose lanes' neighbours are mostly at a common offset d (a chain, a ring: slot_offsets): the
+    # columns of lanes lo..hi-1 copied from lanes lo+d..hi+d-1 as contiguous blocks (slices from 0: no index
+    # fix-ups), then the exceptions one by one; otherwise one indirect load per lane and column
+    src += ["        elif n_slots > 0 and SNEX[k] >= 0:",
+            "            d = SOFF[k]", "            lo = max(0, -d)", "            hi = min(nl, nl - d)",
+            "            if hi > lo:"]
+    for g, (arr, c) in enumerate(ncols):
+        src += [ind + f"dst = GB[{g} * ROW + lo:{g} * ROW + hi]",
+                ind + f"src = {arr}[{c} * ROW + lo + d:{c} * ROW + hi + d]",
+                ind + "for u in range(hi - lo):", ind + "    dst[u] = src[u]"]
+    src += ["            for e in range(SNEX[k]):", "                q = SEXC[k * ROW + e]",
+            "                j = NBR[k * ROW + q]"]
+    src += ["                " + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
     src += ["        else:", "            for q in range(nl):",
             ind + "j = NBR[k * ROW + q] if n_slots > 0 else q"]
     src += [ind + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
@@ -514,11 +527,15 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         n_slots = max_degree(indptr, n1)    # an int64 at every call site (a literal 0 would compile gather twice)
         NBR = np.zeros(max(n_slots, 1) * n, dtype=np.int64)
         NW = np.zeros(max(n_slots, 1) * n)
+        SOFF = np.zeros(max(n_slots, 1), dtype=np.int64)      # each slot's common neighbour offset (one run)
+        SNEX = np.zeros(max(n_slots, 1), dtype=np.int64)      # its exceptions' count, -1: no common offset
+        SEXC = np.zeros(max(n_slots, 1) * n, dtype=np.int64)  # the lanes that are exceptions
         ph = 0                        # the graph's phase at s0 (quadswarm.faults), its weights in the slots
         for p in range(PH_STEP.size):
             if PH_STEP[p] <= s0:
                 ph = p
         neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
+        slot_offsets(NBR, n_slots, nl, SOFF, SNEX, SEXC)
         NS = np.zeros(W_NS * n)
         WEFF = np.zeros(max(n_slots, 1) * n)
         GA = np.empty(max(N_PAIR_IN, 1) * n)
@@ -583,7 +600,7 @@ _STEPS_CONTINUOUS = '''
             m1, m2 = control_modes(s, ctrl_every)
             recording = s % rec_every == 0
 {start}            # stage 1
-            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
             if recording:
@@ -599,14 +616,14 @@ _STEPS_CONTINUOUS = '''
                 t_plan = t + h2
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
-                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
             stage_rows(XS, Z, K2, h2, nv)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
-                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
@@ -616,12 +633,12 @@ _STEPS_CONTINUOUS = '''
                 t_plan = t + dt
             prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
-                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
             rk4_rows(Z, K1, K2, K3, K4, dt, nv)
-{end}            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+{end}            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
             derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, 1 if ctrl_every > 1 else 0, nv{pargs})
@@ -648,7 +665,7 @@ _STEPS_SAMPLED = '''
 '''
 
 _TICK = '''
-                gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
                 if SAFETY:
                     proximity(Z, PX, nl, n1, n, SAF)
                 control(t, Z, PL, NB, HELD, LEADF, LIVE, NZ, PX, SAF, RF, nv{pargs})
@@ -658,6 +675,7 @@ _STEP_START = '''
             if ph + 1 < PH_STEP.size and s == PH_STEP[ph + 1]:
                 ph += 1
                 neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
+                slot_offsets(NBR, n_slots, nl, SOFF, SNEX, SEXC)
                 drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
                 fault_lanes(PH_ROT[ph], m, n1, n, RF)
             if not t == t_plan:
@@ -787,6 +805,24 @@ def neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW):
                 else:
                     NBR[sl * n + q] = q
                     NW[sl * n + q] = 0.0
+
+
+@njit
+def slot_offsets(NBR, n_slots, nl, SOFF, SNEX, SEXC):
+    """For each neighbour slot, the offset ``d`` of the middle lane's neighbour (``NBR = q + d``) and the lanes
+    whose neighbour is not at ``q + d`` (``SEXC``, ``SNEX`` of them; ``SNEX = -1`` when more than a quarter
+    are): in a chain or a ring of one run most lanes' neighbour in a slot is at a common offset, so the gather
+    copies their columns as contiguous blocks and patches the few exceptions (the same values as the
+    indirect loads per lane, which LLVM turns into vector gathers with index fix-ups)."""
+    for k in range(n_slots):
+        d = NBR[k * ROW + nl // 2] - nl // 2
+        cnt = 0
+        for q in range(nl):
+            if NBR[k * ROW + q] != q + d:
+                SEXC[k * ROW + cnt] = q
+                cnt += 1
+        SOFF[k] = d
+        SNEX[k] = cnt if 4 * cnt <= nl else -1
 
 
 @njit
