@@ -31,8 +31,16 @@ def write_perf_map(path: str | None = None) -> int:
     compiled in this process; returns the number of functions named."""
     from numba.core.codegen import CPUCodeLibrary
 
+    def libraries():
+        for obj in gc.get_objects():
+            try:                      # a dead weak proxy among the objects raises on isinstance
+                if isinstance(obj, CPUCodeLibrary):
+                    yield obj
+            except ReferenceError:
+                continue
+
     addrs: dict[int, str] = {}
-    for lib in (o for o in gc.get_objects() if isinstance(o, CPUCodeLibrary)):
+    for lib in libraries():
         module = getattr(lib, "_final_module", None)
         if module is None:
             continue
