@@ -364,7 +364,8 @@ def _gather_source(comp) -> str:
     Slot by slot (the CSR order of each lane's neighbours; ``NBR``/``NW`` rows: neighbour lane and weight,
     a lane with fewer neighbours has weight-0 slots pointing at itself, which add ``0 * d``), in two loops
     over lanes: the neighbour's columns the pair term reads are copied into the rows of ``GB`` (indirect
-    loads: scalar), then the pair terms are evaluated on contiguous rows (own rows and ``GB``), which LLVM
+    loads, or contiguous blocks for the lanes of a slot whose neighbours are at a common offset:
+    :func:`slot_offsets`, e.g. a chain or a ring of one run), then the pair terms are evaluated on contiguous rows (own rows and ``GB``), which LLVM
     vectorises (one loop with the indirect loads inside stays scalar, powers and all: measured 430-540
     against ~60 ns per lane for the consensus terms).  The sums are the reference's,
     ``0 + a_i1 d_1 + a_i2 d_2 + ...`` in the same order.
