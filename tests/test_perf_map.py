@@ -6,7 +6,8 @@ from pathlib import Path
 import numba
 import numpy as np
 
-_SPEC = importlib.util.spec_from_file_location("perf_map", Path(__file__).resolve().parents[1] / "tools" / "perf_map.py")
+_TOOL = Path(__file__).resolve().parents[1] / "tools" / "perf_map.py"
+_SPEC = importlib.util.spec_from_file_location("perf_map", _TOOL)
 perf_map = importlib.util.module_from_spec(_SPEC)
 _SPEC.loader.exec_module(perf_map)
 
@@ -26,4 +27,4 @@ def test_the_map_names_a_function_at_its_entry_point(tmp_path):
     entries = {sym: (int(start, 16), int(size, 16)) for start, size, sym in rows}
     assert entries[name][0] == address
     spans = sorted(entries.values())
-    assert all(a + s <= b for (a, s), (b, _) in zip(spans, spans[1:]))
+    assert all(a + s <= b for (a, s), (b, _) in zip(spans, spans[1:], strict=False))

@@ -69,8 +69,8 @@ def main() -> None:
     from dataclasses import replace
 
     import numba
-    import throughput as T
 
+    import throughput as T
     from quadswarm.sim.runner import simulate
 
     numba.set_num_threads(1)

@@ -365,9 +365,9 @@ def _gather_source(comp) -> str:
     a lane with fewer neighbours has weight-0 slots pointing at itself, which add ``0 * d``), in two loops
     over lanes: the neighbour's columns the pair term reads are copied into the rows of ``GB`` (indirect
     loads, or contiguous blocks for the lanes of a slot whose neighbours are at a common offset:
-    :func:`slot_offsets`, e.g. a chain or a ring of one run), then the pair terms are evaluated on contiguous rows (own rows and ``GB``), which LLVM
-    vectorises (one loop with the indirect loads inside stays scalar, powers and all: measured 430-540
-    against ~60 ns per lane for the consensus terms).  The sums are the reference's,
+    :func:`slot_offsets`, e.g. a chain or a ring of one run), then the pair terms are evaluated on contiguous
+    rows (own rows and ``GB``), which LLVM vectorises (one loop with the indirect loads inside stays scalar,
+    powers and all: measured 430-540 against ~60 ns per lane for the consensus terms).  The sums are the reference's,
     ``0 + a_i1 d_1 + a_i2 d_2 + ...`` in the same order.
     """
     coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
@@ -595,13 +595,16 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
 
 '''
 
+#: the neighbour pass's arguments after the state and plan rows (``gather(Z, PL{gargs})`` in the templates)
+_GATHER_ARGS = "NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs}"
+
 _STEPS_CONTINUOUS = '''
         for s in range(s0, s1):
             t = t0 + s * dt
             m1, m2 = control_modes(s, ctrl_every)
             recording = s % rec_every == 0
 {start}            # stage 1
-            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+            gather(Z, PL{gargs})
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
             if recording:
@@ -617,14 +620,14 @@ _STEPS_CONTINUOUS = '''
                 t_plan = t + h2
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
-                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                gather(XS, PL{gargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
             stage_rows(XS, Z, K2, h2, nv)
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
-                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                gather(XS, PL{gargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
@@ -634,12 +637,12 @@ _STEPS_CONTINUOUS = '''
                 t_plan = t + dt
             prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
             if not fixed_pairs:
-                gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                gather(XS, PL{gargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + dt, XS, K4, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
             rk4_rows(Z, K1, K2, K3, K4, dt, nv)
-{end}            gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+{end}            gather(Z, PL{gargs})
             if SAFETY:
                 proximity(Z, PX, nl, n1, n, SAF)
             derivs_rec(t, Z, K1, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, 1 if ctrl_every > 1 else 0, nv{pargs})
@@ -666,7 +669,7 @@ _STEPS_SAMPLED = '''
 '''
 
 _TICK = '''
-                gather(Z, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs})
+                gather(Z, PL{gargs})
                 if SAFETY:
                     proximity(Z, PX, nl, n1, n, SAF)
                 control(t, Z, PL, NB, HELD, LEADF, LIVE, NZ, PX, SAF, RF, nv{pargs})
@@ -963,7 +966,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
     steps = steps.replace("{start}", _STEP_START.lstrip("\n")).replace("{end}", _STEP_END.lstrip("\n"))
     steps = steps.replace("{tick}", _TICK.lstrip("\n"))
     driver = (_DRIVER.replace("{steps}", steps) + _HELPERS).replace("{params}", "\n".join(par_lines))
-    driver = driver.replace("{pargs}", ", " + ", ".join(pnames))
+    driver = driver.replace("{gargs}", ", " + _GATHER_ARGS).replace("{pargs}", ", " + ", ".join(pnames))
     return "\n".join(head + body) + "\n\n" + _gather_source(comp) + "\n\n" + _post_source(comp, row) + driver
 
 

@@ -1,14 +1,15 @@
 """The generic passes of a generated kernel (:mod:`quadswarm.sim.generated`), compiled once for every composition.
 
-A group of ``m`` runs with identical parameters is ``m (N+1)`` lanes, lane ``q = i m + k`` being
-agent ``i`` of the group's ``k``-th run (agent-major: the lanes of one agent in all the group's runs are
-contiguous, so a neighbour's columns for all runs are a contiguous block, :mod:`quadswarm.sim.generated`).  Every per-lane quantity is a *row* of a flat array, row ``c`` of
-lane ``q`` at ``[c * L + q]`` (``Z`` the state, ``K`` a stage derivative, ``PL`` the plan signals, ...),
-with a row length ``L`` that is a compile-time constant of the generated kernel (a multiple of 1024 lanes
-plus one cache line, at least the group's lanes): every row of an array is then at a constant offset from
-the array's start, so LLVM checks aliasing once per pair of arrays, not per pair of rows, and vectorises the fused stage
-loop (a runtime row length needs ~2000 checks for the paper-002 loop, beyond LLVM's limits; raising the
-limits made its compilation take minutes).  The functions here take the row length as ``n``.
+A group of ``m`` runs with identical parameters is ``m (N+1)`` lanes, lane ``q = i m + k`` being agent ``i``
+of the group's ``k``-th run (agent-major: the lanes of one agent in all the group's runs are contiguous, so a
+neighbour's columns for all runs are a contiguous block, :mod:`quadswarm.sim.generated`). Every per-lane
+quantity is a *row* of a flat array, row ``c`` of lane ``q`` at ``[c * L + q]`` (``Z`` the state, ``K`` a
+stage derivative, ``PL`` the plan signals, ...), with a row length ``L`` that is a compile-time constant of
+the generated kernel (a multiple of 1024 lanes plus one cache line, at least the group's lanes): every row of
+an array is then at a constant offset from the array's start, so LLVM checks aliasing once per pair of arrays,
+not per pair of rows, and vectorises the fused stage loop (a runtime row length needs ~2000 checks for the
+paper-002 loop, beyond LLVM's limits; raising the limits made its compilation take minutes). The functions
+here take the row length as ``n``.
 
 The arithmetic is the reference engine's (:mod:`quadswarm.sim.engine`, :mod:`quadswarm.sim.composed`) in
 the same order: the plan rows (``p0*(t) + h_i*(t)``) give the same bits (the RK4 stage states and

@@ -159,7 +159,7 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
             from ..signals import N_BUS
             from .composed import compiled_model, held_width, work_size
             integrate = compiled_model(rs.composition, sampled)
-            model = _composed_model(rs)
+            model = _composed_model(rs, phases)
             n_diag, n_held, n_work = N_BUS, held_width(rs.composition, sampled), work_size(n_agents)
         held = np.zeros((n_runs, n_agents, max(n_held, 1)))  # zero-order hold, persists across chunks
         for s0, s1 in zip(bounds[:-1], bounds[1:], strict=True):
@@ -212,9 +212,12 @@ def run_groups(integrate, model: tuple, gptr_at: int, args: tuple, threads: int)
 
 
 def _composed_model(rs, phases=None) -> tuple:
-    indptr, indices, weights = rs.topology.csr()
-    if phases is not None and phases.n > 1:          # the union of the phases' links (quadswarm.faults)
+    # the union of the phases' links (quadswarm.faults) with phase 0's weights: for one phase the topology's CSR,
+    # which is not built a second time (a dense (N+1)^2 scan: ~0.15 s at 10 000 agents)
+    if phases is not None:
         indptr, indices, weights = phases.indptr, phases.indices, np.ascontiguousarray(phases.weights[0])
+    else:
+        indptr, indices, weights = rs.topology.csr()
     off = rs.composition.offsets
     lay = np.array([off["coordinate"], off["position"], off["attitude"], off["actuate"]], dtype=np.int64)
     p = rs.params
@@ -234,7 +237,7 @@ def _network_model(rs, ph) -> tuple:
     cols = _pair_columns(rs.composition)
     arr = np.array([0 if a == "XS" else 1 for a, _ in cols], dtype=np.int64)
     rows = np.array([r for _, r in cols], dtype=np.int64)
-    indptr = ph.indptr if ph.n > 1 else rs.topology.csr()[0]
+    indptr = ph.indptr               # the union of the phases' links (one phase: the topology's CSR)
     n_slots = int(np.diff(indptr).max()) if indptr.size > 1 else 0
     row = rs.network_row
     if row[0] > 0.5 and not cols:
