@@ -84,3 +84,48 @@ def test_first_call_locked_compiles_once_under_the_lock(monkeypatch):
     assert f(np.ones(2), 2.0).tolist() == [3.0, 3.0]
     assert held == [True, False] and len(add.signatures) == 1     # compiled once, for these types
     assert f(np.ones(3), 1.0).tolist() == [2.0] * 3 and held == [True, False] and len(add.signatures) == 1
+
+
+def _cached_add(tmp_path, monkeypatch, tag: str):
+    """A fresh dispatcher of ``add`` (defined in a file, so numba can cache it) compiled into ``tmp_path``'s cache."""
+    import importlib.util
+    monkeypatch.setattr(_jit, "_CACHE_DIR", str(tmp_path / "cache"))
+    src = tmp_path / "cached_add.py"
+    if not src.exists():
+        src.write_text("from quadswarm._jit import njit\n\n\n@njit\ndef add(a, b):\n    return a + b\n")
+    spec = importlib.util.spec_from_file_location(f"cached_add_{tag}", src)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod.add
+
+
+def test_a_kernel_compiled_elsewhere_is_loaded_from_the_cache_here(tmp_path, monkeypatch):
+    """With ``compile_elsewhere`` the first call's compilation happens in that callable (here a second
+    dispatcher of the same function, standing in for the subprocess), and the code that runs is loaded from
+    the disk cache it wrote -- never compiled in this process; a later process finds it cached and compiles
+    nothing anywhere."""
+    import numpy as np
+    calls = []
+
+    def elsewhere(sig):
+        calls.append(sig)
+        _cached_add(tmp_path, monkeypatch, f"child{len(calls)}").compile(sig)
+
+    first = _jit.FirstCallLocked(_cached_add(tmp_path, monkeypatch, "a"), "test-elsewhere", elsewhere)
+    assert first(np.ones(2), 2.0).tolist() == [3.0, 3.0]
+    assert len(calls) == 1 and first.loaded and not first.fn._cache_misses     # loaded, not compiled here
+    later = _jit.FirstCallLocked(_cached_add(tmp_path, monkeypatch, "b"), "test-elsewhere", elsewhere)
+    assert _jit.in_cache(later.fn, calls[0]) is True
+    assert later(np.ones(2), 1.0).tolist() == [2.0, 2.0] and len(calls) == 1 and later.loaded
+
+
+def test_a_failed_compilation_elsewhere_warns_and_compiles_here(tmp_path, monkeypatch):
+    import numpy as np
+
+    def broken(sig):
+        raise RuntimeError("no subprocess here")
+
+    f = _jit.FirstCallLocked(_cached_add(tmp_path, monkeypatch, "c"), "test-broken", broken)
+    with pytest.warns(RuntimeWarning, match="no subprocess here"):
+        assert f(np.ones(2), 2.0).tolist() == [3.0, 3.0]
+    assert not f.loaded and sum(f.fn._cache_misses.values()) == 1

@@ -117,15 +117,37 @@ def compile_lock(name: str):
             fcntl.flock(f, fcntl.LOCK_UN)
 
 
+def in_cache(dispatcher, sig: tuple) -> bool | None:
+    """Whether numba's disk cache holds ``dispatcher`` compiled for the argument types ``sig`` (``None``: cannot
+    tell, e.g. a numba whose cache internals differ).  Reads the cache's index only; loads nothing."""
+    try:
+        cache = dispatcher._cache
+        key = cache._index_key(sig, dispatcher.targetctx.codegen())
+        return key in cache._cache_file._load_index()
+    except Exception:                    # noqa: BLE001 - numba internals: any failure means "unknown"
+        return None
+
+
 class FirstCallLocked:
     """A compiled function (a numba dispatcher) compiled for the types of its first call's arguments while
     holding :func:`compile_lock` ``name``; the call itself, and every later one, runs without the lock
     (a long first chunk of a simulation does not make the other processes wait).  A later call with other
-    argument types (another record dtype) compiles without the lock.  ``fn`` is :attr:`fn`."""
+    argument types (another record dtype) compiles without the lock.  ``fn`` is :attr:`fn`.
 
-    def __init__(self, fn, name: str) -> None:
+    ``compile_elsewhere(sig)``, if given, compiles ``fn`` for ``sig`` in another process, which writes the disk
+    cache; this process then only loads it.  A process that compiles a kernel and runs it can run other code
+    than every later process that loads the same kernel: numba links a kernel with its own copies of the
+    functions it calls, but in the compiling process the calls may go to the separately compiled callees
+    already in its JIT.  The fixed-time kernel with the safety filter gave results 8.9e-15 m apart on the
+    two paths (docs/architecture.md, "Compiled code").  With the compilation elsewhere, every process runs
+    the cached code.  If that fails (no subprocess, a read-only cache), ``fn`` compiles here, with a warning.
+    """
+
+    def __init__(self, fn, name: str, compile_elsewhere=None) -> None:
         self.fn = fn
         self.name = name
+        self.compile_elsewhere = compile_elsewhere
+        self.loaded = False          # whether the code that runs was loaded from the disk cache
         self._compiled = False
 
     def compile_for(self, *args) -> None:
@@ -133,8 +155,23 @@ class FirstCallLocked:
         if not self._compiled:
             with compile_lock(self.name):
                 if hasattr(self.fn, "compile"):
-                    self.fn.compile(tuple(numba.typeof(a) for a in args))
+                    sig = tuple(numba.typeof(a) for a in args)
+                    if self.compile_elsewhere is not None and in_cache(self.fn, sig) is False:
+                        self._compile_elsewhere(sig)
+                    self.fn.compile(sig)
+                    self.loaded = self.fn._cache_hits.get(sig, 0) > 0
             self._compiled = True
+
+    def _compile_elsewhere(self, sig: tuple) -> None:
+        from numba.core import event
+        # numba's compile event, as if the compilation ran here: the progress bar's notice and its clock
+        with event.trigger_event("numba:compile", data={"dispatcher": self.fn, "args": sig, "return_type": None}):
+            try:
+                self.compile_elsewhere(sig)
+            except Exception as err:     # noqa: BLE001 - any failure: compile here instead
+                warnings.warn(f"quadswarm: compiling {self.name} in a subprocess failed ({err}); compiling it in "
+                              "this process, whose results may differ in the last bits from the runs that load "
+                              "it from the cache", RuntimeWarning, stacklevel=3)
 
     def __call__(self, *args):
         self.compile_for(*args)

@@ -83,3 +83,30 @@ def test_the_reference_backend_refuses_the_filter():
     with pytest.raises(ConfigError) as e:
         simulate(build_run_set(swap(safety={"distance_m": 1.0}, **{"simulation.backend": "reference"})))
     assert e.value.field == "safety"
+
+
+def test_the_filtered_kernel_gives_the_same_bits_in_a_fresh_process(tmp_path):
+    """The process that compiled the safety-filter kernel used to run other code than the processes that load it
+    from the cache (8.9e-15 m apart after one second: quadswarm._jit.FirstCallLocked).  Kernels are now compiled
+    in a subprocess and every process runs the cached code: this process (which may have compiled it, with an
+    empty cache) and a fresh one give the same bits."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    from quadswarm._jit import FirstCallLocked
+    from quadswarm.sim import generated
+    over = {"safety": {"distance_m": 1.0, "sensing_range_m": 4.0}, "simulation.duration": 2.0}
+    here = simulate(build_run_set(swap(**over))).position.values
+    ran = [k for k in generated._KERNELS.values() if isinstance(k, FirstCallLocked) and k._compiled]
+    assert ran and all(k.loaded for k in ran)
+    child = ("import sys, numpy as np; sys.path.insert(0, sys.argv[1]); from test_safety_filter import swap\n"
+             "from quadswarm.scenarios import build_run_set; from quadswarm.sim.runner import simulate\n"
+             "over = {'safety': {'distance_m': 1.0, 'sensing_range_m': 4.0}, 'simulation.duration': 2.0}\n"
+             "np.save(sys.argv[2], simulate(build_run_set(swap(**over))).position.values)\n")
+    out = tmp_path / "fresh.npy"
+    done = subprocess.run([sys.executable, "-c", child, str(Path(__file__).parent), str(out)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    fresh = np.load(out)
+    assert np.array_equal(here, fresh, equal_nan=True), float(np.nanmax(np.abs(here - fresh)))

@@ -49,6 +49,7 @@ from pathlib import Path
 from .._jit import FirstCallLocked, cache_dir
 from ..components import N_WORK, STAGES
 from ..signals import N_BUS, SIGNALS
+from .compile_child import compile_in_subprocess
 from .sampled import CONTROL_STAGES, lane_signals, memory
 
 __all__ = ["eligible", "compiled_kernel", "source", "held_width"]
@@ -1011,11 +1012,7 @@ def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int, sampl
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(src)
             tmp.replace(path)             # atomic: a concurrent process sees the old file or the new one
-        spec = importlib.util.spec_from_file_location(name, path)
-        mod = importlib.util.module_from_spec(spec)
-        mod.__dict__.update(g)
-        sys.modules[name] = mod
-        spec.loader.exec_module(mod)
+        mod = _module_from_file(name, path, g)
     else:                                  # components from elsewhere: compiled in this process only
         import types
         mod = types.ModuleType(name)
@@ -1024,6 +1021,19 @@ def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int, sampl
         from .._jit import njit_nogil
         mod.__dict__["njit_nogil_nocache"] = lambda f: njit_nogil(f, cache=False)
         exec(compile(src, f"<{name}>", "exec"), mod.__dict__)
-    # the first call compiles (or loads another process's compilation) under a lock: one compile per machine
-    _KERNELS[key] = FirstCallLocked(mod.integrate, name) if in_package else mod.integrate
+    # the first call compiles (or loads another process's compilation) under a lock: one compile per machine;
+    # the compilation runs in a subprocess, which writes the disk cache; this process loads it (FirstCallLocked)
+    _KERNELS[key] = (FirstCallLocked(mod.integrate, name, lambda sig: compile_in_subprocess(name, path, g, sig))
+                     if in_package else mod.integrate)
     return _KERNELS[key]
+
+
+def _module_from_file(name: str, path: Path, g: dict):
+    """Execute the generated source file ``path`` as module ``name`` with the laws ``g`` bound (a fresh module:
+    fresh dispatchers, which load their code from the disk cache when it holds it)."""
+    spec = importlib.util.spec_from_file_location(name, path)
+    mod = importlib.util.module_from_spec(spec)
+    mod.__dict__.update(g)
+    sys.modules[name] = mod
+    spec.loader.exec_module(mod)
+    return mod
