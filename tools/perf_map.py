@@ -3,7 +3,9 @@
 ``perf`` attributes samples in JIT-compiled code to ``[JIT] tid N`` with bare addresses unless a map
 ``/tmp/perf-<pid>.map`` names them.  :func:`write_perf_map` writes one for every numba function compiled
 *in this process* (a kernel loaded from numba's on-disk cache has no LLVM module to read its names from:
-profile with an empty cache, e.g. ``QUADSWARM_CACHE_DIR=/tmp/empty``).  A function's extent is taken up to
+profile with an empty cache, e.g. ``QUADSWARM_CACHE_DIR=/tmp/empty``, and with the generated kernels compiled in
+the profiled process, ``QUADSWARM_COMPILE_IN_PROCESS=1``, which the script sets: they otherwise compile in a child
+process, :mod:`quadswarm.sim.compile_child`).  A function's extent is taken up to
 the next function's address, so the map is approximate at the edges.
 
 Usage (the machine has no hardware counters: use the ``cpu-clock`` software event)::
@@ -65,6 +67,7 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=4000)
     ap.add_argument("--controller", choices=["continuous", "sampled"], default="sampled")
     args = ap.parse_args()
+    os.environ["QUADSWARM_COMPILE_IN_PROCESS"] = "1"     # name the generated kernel: compile it here
     sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
     from dataclasses import replace
 

@@ -1023,7 +1023,10 @@ def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int, sampl
         exec(compile(src, f"<{name}>", "exec"), mod.__dict__)
     # the first call compiles (or loads another process's compilation) under a lock: one compile per machine;
     # the compilation runs in a subprocess, which writes the disk cache; this process loads it (FirstCallLocked)
-    _KERNELS[key] = (FirstCallLocked(mod.integrate, name, lambda sig: compile_in_subprocess(name, path, g, sig))
+    # ($QUADSWARM_COMPILE_IN_PROCESS=1: compiled here, for profilers that name the code this process compiled)
+    here = os.environ.get("QUADSWARM_COMPILE_IN_PROCESS") == "1"
+    _KERNELS[key] = (FirstCallLocked(mod.integrate, name,
+                                     None if here else lambda sig: compile_in_subprocess(name, path, g, sig))
                      if in_package else mod.integrate)
     return _KERNELS[key]
 
