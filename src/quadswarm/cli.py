@@ -129,7 +129,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 def _cmd_reproduce(args: argparse.Namespace) -> int:
     from .reproduce import reproduce
     path = reproduce(Path(args.out), args.sections or None, draws=args.draws, progress=not args.quiet,
-                     quiet=args.quiet)
+                     quiet=args.quiet, workers=args.workers)
     print(f"wrote {path}")
     return EXIT_OK
 
@@ -285,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
                     help="paper-000, paper-002, methods, robustness (default: all)")
     sp.add_argument("--out", default="out", help="output directory (default: out)")
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
+    sp.add_argument("--workers", type=int, default=None,
+                    help="processes running sections side by side (default: one per CPU, at most one per section)")
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_reproduce)
     sp = sub.add_parser("sweep", help="resumable Monte-Carlo / parameter sweep in chunks (local, processes, Dask)")

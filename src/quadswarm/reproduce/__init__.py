@@ -8,35 +8,59 @@ on :mod:`quadswarm.pipeline`; nothing in the pipeline, the CLI's ``run`` or the 
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 from .report import write_report
 
-__all__ = ["SECTIONS", "reproduce"]
+__all__ = ["SECTIONS", "reproduce", "run_side_by_side"]
 
 SECTIONS = ("paper-000", "paper-002", "methods", "robustness")
 
 
+def _section(name: str, out: Path, draws: int | None, progress: bool, quiet: bool) -> str:
+    """Run one section into ``out`` and return its part of the report (Markdown); picklable, for workers."""
+    if name == "paper-000":
+        from .paper000 import reproduce_paper000
+        return reproduce_paper000(out, draws=draws, progress=progress, quiet=quiet)
+    if name == "paper-002":
+        from .paper002 import reproduce_paper002
+        return reproduce_paper002(out, progress=progress, quiet=quiet)
+    if name == "methods":
+        from .methods import reproduce_methods
+        return reproduce_methods(out, progress=progress, quiet=quiet)
+    from .robustness import reproduce_robustness
+    return reproduce_robustness(out, progress=progress, quiet=quiet)
+
+
 def reproduce(out: Path, sections: list[str] | None = None, *, draws: int | None = None, progress: bool = True,
-              quiet: bool = False) -> Path:
-    """Run the chosen sections (default all) into ``out`` and write ``out/report.md``; returns its path."""
+              quiet: bool = False, workers: int | None = None) -> Path:
+    """Run the chosen sections (default all) into ``out`` and write ``out/report.md``; returns its path.
+
+    ``workers`` (default: one per CPU, at most one per section) processes run the sections side by side; each
+    section writes its own files and seeds its own draws, so the results are the same bits with any number
+    of workers.  With more than one worker the progress bars are off (the log lines stay): two processes'
+    bars would overwrite each other."""
     from ..errors import ConfigError
     chosen = sections or list(SECTIONS)
     for p in chosen:
         if p not in SECTIONS:
             raise ConfigError("SECTION", f"unknown section {p!r}; choose from {list(SECTIONS)}")
-    parts = []
-    for p in chosen:
-        if p == "paper-000":
-            from .paper000 import reproduce_paper000
-            parts.append(reproduce_paper000(out, draws=draws, progress=progress, quiet=quiet))
-        elif p == "paper-002":
-            from .paper002 import reproduce_paper002
-            parts.append(reproduce_paper002(out, progress=progress, quiet=quiet))
-        elif p == "methods":
-            from .methods import reproduce_methods
-            parts.append(reproduce_methods(out, progress=progress, quiet=quiet))
-        else:
-            from .robustness import reproduce_robustness
-            parts.append(reproduce_robustness(out, progress=progress, quiet=quiet))
-    return write_report(out, parts)
+    if workers is not None and workers < 1:
+        raise ConfigError("--workers", f"must be at least 1; got {workers}")
+    n = min(len(chosen), workers if workers is not None else (os.cpu_count() or 1))
+    args = [(p, out, draws, progress if n <= 1 else False, quiet) for p in chosen]
+    return write_report(out, run_side_by_side(_section, args, n))
+
+
+def run_side_by_side(fn, args: list[tuple], workers: int) -> list:
+    """``[fn(*a) for a in args]``, in that order, by ``workers`` processes (``fn`` and the arguments picklable;
+    ``workers <= 1``: in this process).  Spawned, not forked: forking a process that holds numba's threads is
+    unsafe.  The first exception raised by a call is raised here."""
+    if workers <= 1 or len(args) <= 1:
+        return [fn(*a) for a in args]
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+        futures = [pool.submit(fn, *a) for a in args]
+        return [f.result() for f in futures]

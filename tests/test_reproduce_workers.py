@@ -1,0 +1,53 @@
+"""`quadswarm reproduce` runs its sections side by side in worker processes (quadswarm.reproduce.run_side_by_side):
+the parts come back in the sections' order whatever order the workers finish in, each from its own process, and a
+section's error reaches the caller."""
+import os
+import time
+from pathlib import Path
+
+import pytest
+
+from quadswarm.errors import ConfigError
+from quadswarm.reproduce import reproduce, run_side_by_side
+
+
+def _part(name: str, meet: str | None = None) -> str:
+    """A stand-in section; with ``meet`` (a directory) it waits until its partner has started too: the two
+    can only finish if they run at the same time, in two processes."""
+    if name == "bad":
+        raise ValueError("section bad failed")
+    if meet is not None:
+        d = Path(meet)
+        (d / name).touch()
+        partner = d / ("b" if name == "a" else "a")
+        deadline = time.monotonic() + 120
+        while not partner.exists():
+            if time.monotonic() > deadline:
+                raise TimeoutError(f"{name}: its partner never started")
+            time.sleep(0.01)
+        if name == "a":
+            time.sleep(0.5)             # a finishes after b
+    return f"{name}:{os.getpid()}"
+
+
+def test_parts_come_back_in_order_from_two_processes(tmp_path):
+    parts = run_side_by_side(_part, [("a", str(tmp_path)), ("b", str(tmp_path)), ("c", None)], 2)
+    names = [p.split(":")[0] for p in parts]
+    pids = {int(p.split(":")[1]) for p in parts}
+    assert names == ["a", "b", "c"] and len(pids) == 2 and os.getpid() not in pids
+
+
+def test_one_worker_runs_here():
+    assert run_side_by_side(_part, [("a",), ("b",)], 1) == [f"a:{os.getpid()}", f"b:{os.getpid()}"]
+
+
+def test_a_failing_section_raises_in_the_caller():
+    with pytest.raises(ValueError, match="section bad failed"):
+        run_side_by_side(_part, [("c",), ("bad",)], 2)
+
+
+def test_bad_workers_and_sections_are_config_errors(tmp_path):
+    with pytest.raises(ConfigError, match="--workers"):
+        reproduce(tmp_path, ["methods"], workers=0)
+    with pytest.raises(ConfigError, match="SECTION"):
+        reproduce(tmp_path, ["paper-001"], workers=2)
