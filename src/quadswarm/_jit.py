@@ -215,9 +215,8 @@ def njit_inline(fn):
     called inside a loop that LLVM should vectorise).
 
     Not LLVM's inliner (numba's ``forceinline``, the ``alwaysinline`` attribute), although that compiles
-    ~30 % faster (measured 2026-12-21: the first call of paper 002's and paper 000's compositions 54 and 51 s
-    against 37 s each, numba deep-copies a callee's IR at every call site): with it, a kernel compiled in
-    this process and the same kernel loaded from the cache gave different results (paper 000's fixed-time
-    batch, 2.6e-4 m after 4 s: FMA contraction decided differently on the two paths, amplified by
-    ``sig^0.2`` at consensus).  Results must not depend on the cache."""
+    faster (first calls of paper 000's and paper 002's compositions 48 / 53 s against 36 / 31 s; numba
+    deep-copies a callee's IR at every call site): LLVM inlines after numba's per-function vectoriser has
+    run, and the continuous loop ``derivs_rec`` then has no vector instruction (docs/architecture.md).
+    """
     return _compile(fn, inline="always")
