@@ -433,7 +433,11 @@ def _gather_source(comp) -> str:
     src += ["        else:", "            for q in range(nl):",
             ind + "j = NBR[k * ROW + q] if n_slots > 0 else q"]
     src += [ind + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
-    src += ["        for q in range(nl):", "            w = WS[k * ROW + q] if n_slots > 0 else 0.0"]
+    # the pair loop runs over the padded lane count (pad_lanes), in its vector body: for one run of a few
+    # agents its scalar remainder (powers and all) was half of the step.  The padding lanes read zeros or an
+    # earlier group's finite columns, and their sums are read only by their own (not live) derivatives.
+    src += ["        nv = min(-(-nl // LANE_PAD) * LANE_PAD, ROW)",
+            "        for q in range(nv):", "            w = WS[k * ROW + q] if n_slots > 0 else 0.0"]
     src += ["            " + x for x in own_l + nbr_l]
     src += ["            " + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
     src += ["            " + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]"
@@ -513,7 +517,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         K4 = np.empty(S * n)
         PL = np.zeros(N_PLAN * n)
         NB = np.zeros(max(N_PAIR, 1) * n)
-        GB = np.empty(max(N_PAIR_IN, 1) * n)
+        GB = np.zeros(max(N_PAIR_IN, 1) * n)   # zeros: the padding lanes' pair terms are finite
         HELD = np.empty(N_HELD * n)
         DG = np.zeros(N_BUS * n)
         LEADF = np.zeros(n)
@@ -540,7 +544,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         slot_offsets(NBR, n_slots, nl, SOFF, SNEX, SEXC)
         NS = np.zeros(W_NS * n)
         WEFF = np.zeros(max(n_slots, 1) * n)
-        GA = np.empty(max(N_PAIR_IN, 1) * n)
+        GA = np.zeros(max(N_PAIR_IN, 1) * n)   # zeros: the padding lanes' pair terms are finite
         rx0 = 0
         rxo0 = 0
         AG = np.zeros(n, dtype=np.int64)
@@ -733,7 +737,8 @@ def pad_lanes(Z, PL, HELD, LIVE, CHECKED, nl):
     The derivative and RK4 loops run over ``nv`` lanes, so that a small group (a few agents) runs in the
     loops' vector bodies instead of their scalar remainders; the padding lanes hold copies of lane 0's state,
     plan and held rows (finite values: no slow or exceptional arithmetic) and are not live (their derivative
-    is 0) nor checked, recorded, gathered or sent.  The real lanes' values are the same bits either way."""
+    is 0) nor checked, recorded or sent; the gather's pair loop runs over them too, but no real lane reads
+    them.  The real lanes' values are the same bits either way."""
     nv = min(-(-nl // LANE_PAD) * LANE_PAD, ROW)
     for q in range(nl, nv):
         for c in range(N_STATE):
