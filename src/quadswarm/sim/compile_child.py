@@ -1,10 +1,10 @@
 """Compile a generated kernel in a separate process, into the disk cache (``python -m quadswarm.sim.compile_child``).
 
 :func:`compile_in_subprocess` runs this module with a pickled request on its standard input: the generated
-source file, its module name, the laws bound into it (numba dispatchers pickle by reference to their
-functions), the argument types and numba's target CPU.  The child executes the file as a module, compiles
-``integrate`` for the types (which writes the cache) and exits; the caller then loads the cached code
-(:class:`quadswarm._jit.FirstCallLocked` says why the compilation runs elsewhere).
+source file, its module name, the laws bound into it (numba dispatchers, pickled), the argument types and
+numba's target CPU.  The child executes the file as a module, compiles ``integrate`` for the types (which
+writes the cache) and exits; the caller then loads the cached code (:class:`quadswarm._jit.FirstCallLocked`
+says why the compilation runs elsewhere).
 """
 
 from __future__ import annotations
