@@ -39,12 +39,17 @@ def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:
 
 
 def write_result(ds: xr.Dataset, path: str | Path, *, compress: bool = True) -> Path:
-    """Write a result dataset to ``path`` (NetCDF-4 via h5netcdf), atomically."""
+    """Write a result dataset to ``path`` (NetCDF-4 via h5netcdf), atomically.
+
+    ``compress``: the time series (floating variables of 3 or more dimensions) with HDF5's byte shuffle and
+    zlib level 1, both standard netCDF-4 filters.  The shuffle groups the floats' bytes by significance
+    before deflating: paper 000's Table-2 batch (211 MB with zlib alone) wrote in 6.8 s instead of 10.2 s
+    and took 175 MB (2026-12-21)."""
     enc: dict[str, dict[str, Any]] = {}
     if compress:
         for name, var in ds.data_vars.items():
             if var.ndim >= 3 and np.issubdtype(var.dtype, np.floating):
-                enc[name] = {"zlib": True, "complevel": 1}
+                enc[name] = {"zlib": True, "complevel": 1, "shuffle": True}
 
     def _w(tmp: Path) -> None:
         ds.to_netcdf(tmp, engine="h5netcdf", encoding=enc)
