@@ -372,8 +372,8 @@ def _gather_source(comp) -> str:
     ``0 + a_i1 d_1 + a_i2 d_2 + ...`` in the same order.
     """
     coupled = [st for st in _ORDER if comp.components[st].lane.pair is not None]
-    head = ("def gather(XS, PL, NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0, "
-            + ", ".join(f"P_{s}" for s in _ORDER) + "):")
+    head = ("def gather(XS, PL, " + _GATHER_ARGS.replace("{pargs}", ", " + ", ".join(f"P_{s}" for s in _ORDER))
+            + "):")
     if not coupled:
         return "@njit\n" + head + "\n    return\n"
     if len(coupled) > 1:
@@ -433,11 +433,10 @@ def _gather_source(comp) -> str:
     src += ["        else:", "            for q in range(nl):",
             ind + "j = NBR[k * ROW + q] if n_slots > 0 else q"]
     src += [ind + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
-    # the pair loop runs over the padded lane count (pad_lanes), in its vector body, not its scalar remainder
+    # the pair loop runs over the padded lane count nv (pad_lanes), in its vector body, not its scalar remainder
     # (one run of 5 agents, 6 lanes: the gather 47.7 -> 36.1 % of the kernel's profile).  The padding lanes
     # read zeros or an earlier group's columns, and only their own (not live) derivatives read their sums.
-    src += ["        nv = min(-(-nl // LANE_PAD) * LANE_PAD, ROW)",
-            "        for q in range(nv):", "            w = WS[k * ROW + q] if n_slots > 0 else 0.0"]
+    src += ["        for q in range(nv):", "            w = WS[k * ROW + q] if n_slots > 0 else 0.0"]
     src += ["            " + x for x in own_l + nbr_l]
     src += ["            " + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
     src += ["            " + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]"
@@ -601,7 +600,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
 '''
 
 #: the neighbour pass's arguments after the state and plan rows (``gather(Z, PL{gargs})`` in the templates)
-_GATHER_ARGS = "NB, GB, NBR, NW, n_slots, nl, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs}"
+_GATHER_ARGS = "NB, GB, NBR, NW, n_slots, nl, nv, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs}"
 
 _STEPS_CONTINUOUS = '''
         for s in range(s0, s1):
