@@ -169,6 +169,61 @@ def _cmd_sweep(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _cmd_tune(args: argparse.Namespace) -> int:
+    from .tuning.results import write_outputs
+    from .tuning.space import load_space, parse_objective
+    from .tuning.study import run_tuning
+    changes: dict = {}
+    if args.objective:
+        changes["objectives"] = [parse_objective(t) for t in args.objective]
+    if args.trials is not None:
+        changes["trials"] = args.trials
+    if args.sampler is not None or args.seed is not None:
+        changes["sampler"] = {k: v for k, v in (("name", args.sampler), ("seed", args.seed)) if v is not None}
+    if args.verify_draws is not None:
+        changes["verify_draws"] = args.verify_draws
+    if args.draws is not None:
+        changes["draws"] = args.draws      # the space's own draws would replace the command line's
+    space = load_space(args.space, changes)
+    s = _load(args)
+
+    def show(k: int, n: int, rec: dict) -> None:
+        if args.quiet:
+            return
+        if "error" in rec:
+            print(f"trial {k + 1}/{n}: rejected ({rec['error']})")
+            return
+        vals = ", ".join(f"{o.label} {_fmt(v)}" for o, v in zip(space.objectives, rec["values"], strict=True))
+        print(f"trial {k + 1}/{n}: {vals}; {'feasible' if rec['feasible'] else 'infeasible'} "
+              f"({rec['runs']} runs, {rec['seconds']:.2f} s, {rec['runs_per_s']:.1f} runs/s)", flush=True)
+    res = run_tuning(s, space, Path(args.out), on_trial=show)
+    if res.resumed or res.interrupted:
+        print(f"resumed: {res.resumed} stored trial(s) kept, {res.interrupted} interrupted trial(s) evaluated again")
+    summary = write_outputs(space, res, Path(args.out), scenario_name=args.scenario,
+                            verify_draws=space.verify_draws)
+    best = summary["best"]
+    print(f"tune {s.name}: {summary['trials']} trials ({res.computed} computed now, {summary['feasible_trials']} "
+          f"feasible); median {_fmt(summary['median_runs_per_s'])} runs/s")
+    if best is None:
+        print("no feasible trial: every setting tried breaks a constraint (see trials.csv)", file=sys.stderr)
+    else:
+        vals = ", ".join(f"{lab} {_fmt(v)}" for lab, v in zip(summary["objectives"], best["values"], strict=True))
+        print(f"best (trial {best['trial']}): {vals}")
+        for k, v in best["params"].items():
+            print(f"  {k} = {v}")
+        ver = summary.get("verify")
+        if ver:
+            for lab in [k for k in ver if k != "draws"]:
+                r = ver[lab]
+                vals = ", ".join(f"{_fmt(v)}" for v in r["values"])
+                print(f"  re-simulated {lab}: {vals} ({r['runs']} runs, {r['diverged']} diverged, "
+                      f"{'feasible' if r['feasible'] else 'infeasible'})")
+        print(f"use it: quadswarm run {args.scenario} --set '{best['set_argument']}'")
+    for f in summary["files"]:
+        print(f"wrote {f}")
+    return EXIT_OK if best is not None else EXIT_FAIL
+
+
 def _cmd_bounds(args: argparse.Namespace) -> int:
     from .coordination.bounds import fixed_time_bounds, format_bounds
     from .scenarios.loader import topology_of
@@ -302,6 +357,25 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_sweep)
+    sp = sub.add_parser("tune", help="optimise gains / protocol parameters over Monte-Carlo batches (Optuna)")
+    sp.add_argument("scenario")
+    sp.add_argument("--space", required=True, help="search space YAML (or a built-in: paper-000-headline, "
+                    "paper-002-gains)")
+    sp.add_argument("--out", required=True, help="output directory (study journal: a rerun resumes)")
+    sp.add_argument("--objective", action="append", metavar="SPEC",
+                    help="replaces the space's objectives: [maximize:]STAT:METRIC[:over=LABEL][:LABEL=VALUE], "
+                    "e.g. q90:convergence_time_s@0.05 (repeat for several: Pareto front)")
+    sp.add_argument("--trials", type=int, default=None, help="finished trials wanted (default: the space's)")
+    sp.add_argument("--sampler", default=None, choices=["tpe", "cmaes", "nsga2", "random"])
+    sp.add_argument("--seed", type=int, default=None, help="sampler seed (default: the space's, 0)")
+    sp.add_argument("--verify-draws", type=int, default=None,
+                    help="re-simulate the best setting with this many Monte-Carlo draws per block")
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE")
+    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
+    sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]", help="keep only these values of an axis")
+    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
+    sp.add_argument("--quiet", action="store_true")
+    sp.set_defaults(fn=_cmd_tune)
     sp = sub.add_parser("bounds", help="settling-time bounds of Theorems 1-2 for a scenario")
     sp.add_argument("scenario")
     sp.add_argument("--set", action="append", metavar="KEY=VALUE")

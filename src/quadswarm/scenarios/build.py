@@ -3,7 +3,8 @@
 1. **Expand the batch** (:func:`expand_batch`): every block of ``batch`` is the product of its axes
    (first axis outermost), each combination overlaid on the base scenario and validated once;
    Monte-Carlo ``draws`` repeat a combination with seeds ``seed + d`` (innermost).  Without a
-   ``batch`` the scenario is one run.
+   ``batch`` the scenario is one run.  Then the scenario's ``patches`` overlay the runs whose labels
+   match their ``where`` (a tuned setting: :mod:`quadswarm.tuning`).
 2. **Group** (:func:`build_run_set`): runs that share a compiled kernel (the components' code),
    the graph, the plans and the integration settings form one :class:`RunSet`; a batch may hold
    several groups (e.g. four coordination methods on one vehicle), simulated one after the other
@@ -138,12 +139,59 @@ def default_labels(r) -> dict[str, str]:
 MAX_RUNS = 10_000_000
 
 
+def _matches(where: dict[str, Any], labels: dict[str, str]) -> bool:
+    for k, want in where.items():
+        allowed = [str(w) for w in want] if isinstance(want, list) else [str(want)]
+        if labels.get(k) not in allowed:
+            return False
+    return True
+
+
+def _patched(s, runs: list[RunSpec], parse) -> list[RunSpec]:
+    """``runs`` with the scenario's ``patches`` applied to the runs whose labels match (in order)."""
+    if not s.patches:
+        return runs
+    hits = [0] * len(s.patches)
+    cache: dict[str, Any] = {}
+    out = []
+    for spec in runs:
+        chosen = [k for k, pa in enumerate(s.patches) if _matches(pa.where, spec.labels)]
+        if not chosen:
+            out.append(spec)
+            continue
+        for k in chosen:
+            hits[k] += 1
+        key = f"{id(spec.scenario)}:{chosen}"
+        if key not in cache:
+            data = spec.scenario.model_dump(mode="json")
+            for k in chosen:
+                data = apply_overlay(data, dict(s.patches[k].set), where=f"patches[{k}]")
+            try:
+                cache[key] = parse(data, f"patches{chosen}")
+            except ConfigError as e:
+                raise ConfigError(f"patches{chosen}: {e.field}", e.message) from None
+        out.append(RunSpec(cache[key], spec.labels, spec.draw, spec.seed))
+    for k, n in enumerate(hits):
+        if n == 0:
+            seen: dict[str, set[str]] = {}
+            for spec in runs:
+                for lab, v in spec.labels.items():
+                    seen.setdefault(lab, set()).add(v)
+            have = "; ".join(f"{lab}: {sorted(v)}" for lab, v in sorted(seen.items()) if v != {""})
+            raise ConfigError(f"patches[{k}].where", f"matches no run (the runs' labels: {have})")
+    return out
+
+
 def expand_batch(s, parse) -> list[RunSpec]:
-    """The runs of scenario ``s`` (module docstring); ``parse(data, source)`` validates a mapping."""
+    """The runs of scenario ``s`` (module docstring); ``parse(data, source)`` validates a mapping.
+
+    The scenario's ``patches`` are applied last, to the runs whose labels match."""
     base = s.model_dump(mode="json")
     base["batch"] = None
+    base["patches"] = None
     if not s.batch:
-        return [RunSpec(s if s.batch is None else parse(base, "scenario"), default_labels(s))]
+        plain = s if s.batch is None and s.patches is None else parse(base, "scenario")
+        return _patched(s, [RunSpec(plain, default_labels(s))], parse)
     cache: dict[str, Any] = {}
     runs: list[RunSpec] = []
     for b, block in enumerate(s.batch):
@@ -183,7 +231,7 @@ def expand_batch(s, parse) -> list[RunSpec]:
                 idx[a] = 0
     if not runs:
         raise ConfigError("batch", "the batch has no runs (every block has 0 draws or no values)")
-    return runs
+    return _patched(s, runs, parse)
 
 
 # ----------------------------------------------------------------------------- compositions

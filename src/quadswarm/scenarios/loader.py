@@ -247,8 +247,8 @@ def parse_scenario(data: Any, *, source: str = "scenario", allow_large: bool = F
         raise ConfigError("scenario", f"{source} is nested too deeply") from None
     limits.check(s, allow_large=allow_large, runs_in_memory=runs_in_memory)
     _cross_check(s)
-    if s.batch:
-        # every run of the batch is valid (each run's own size checked as well)
+    if s.batch or s.patches:
+        # every run of the batch is valid (each run's own size checked as well), patched
         expand_batch(s, lambda d, src: parse_scenario(d, source=src, allow_large=allow_large))
     return s
 

@@ -214,6 +214,27 @@ class BatchBlock(Strict):
         return v
 
 
+class Patch(Strict):
+    """A dotted-path overlay applied to the runs whose labels match ``where``, after their batch values.
+
+    ``where`` maps a run label (a batch axis name, or ``protocol``, ``preset``, ``range``) to a label or
+    a list of labels; an empty ``where`` matches every run.  ``quadswarm tune`` writes its best setting
+    as patches: ``{where: {protocol: fixed-time}, set: {coordination.alpha1: 2.0}}`` changes the
+    fixed-time runs of a comparison even though the batch's protocol axis sets the whole section.
+    """
+
+    where: dict[str, str | list[str]] = {}
+    set: Annotated[dict[str, Any], Field(min_length=1)]
+
+    @field_validator("set")
+    @classmethod
+    def _fields(cls, v: dict[str, Any]) -> dict[str, Any]:
+        for k in v:
+            if str(k).split(".")[0] in ("name", "batch", "patches"):
+                raise ValueError(f"{k!r}: a patch changes a run's fields, not name, batch or patches")
+        return v
+
+
 class MetricsConfig(Strict):
     epsilons: Annotated[list[PositiveFloat], Field(min_length=1)] = [0.05, 0.02]  # m; the first is primary
     velocity_epsilon: PositiveFloat = 0.05              # m/s
@@ -250,13 +271,14 @@ _COMMON: dict[str, Any] = {
     "safety": (SafetyConfig | None, None),
     "simulation": (SimulationConfig, SimulationConfig()),
     "batch": (list[BatchBlock] | None, None),
+    "patches": (list[Patch] | None, None),
     "metrics": (MetricsConfig, MetricsConfig()),
     "certificates": (CertificateConfig, CertificateConfig()),
 }
 #: the order of the sections in a scenario file
 SECTION_ORDER = ("name", "description", "category", "reproduces", "vehicle", "actuation", "topology", "leader",
                  "formation", "obstacles", "initial", "coordination", "position_law", "attitude_law", "network",
-                 "wind", "faults", "sensors", "safety", "simulation", "batch", "metrics", "certificates")
+                 "wind", "faults", "sensors", "safety", "simulation", "batch", "patches", "metrics", "certificates")
 
 
 _CACHE: dict[str, Any] = {"version": -1, "model": None}

@@ -1,0 +1,147 @@
+"""Objectives and constraints of a tuning trial from the per-run metrics of its batch.
+
+A trial simulates one batch; :func:`quadswarm.analysis.metrics.run_metrics` gives one dict per run
+(its labels, ``status`` and metrics).  A measure (:class:`~quadswarm.tuning.space.Objective`,
+:class:`~quadswarm.tuning.space.Constraint`) selects the runs whose labels match its ``where`` and
+reduces one metric over them with its ``stat``.  Constraint values follow Optuna's convention:
+``<= 0`` is feasible.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from ..errors import ConfigError
+from .space import Constraint, Objective, _Measure, finite_or
+
+__all__ = ["select", "metric_values", "reduce", "measure", "objective_values", "constraint_values",
+           "default_censor"]
+
+
+def select(rows: Sequence[dict], where: dict[str, Any]) -> list[dict]:
+    """The rows whose labels match ``where`` (label -> value or list of values)."""
+    out = []
+    for m in rows:
+        ok = True
+        for k, want in where.items():
+            allowed = [str(w) for w in want] if isinstance(want, list) else [str(want)]
+            if str(m.get(k)) not in allowed:
+                ok = False
+                break
+        if ok:
+            out.append(m)
+    return out
+
+
+def default_censor(metric: str, duration_s: float) -> float | None:
+    """The value a time that never settled counts as: twice the horizon for a metric in seconds."""
+    return 2.0 * duration_s if ("_s@" in metric or metric.endswith("_s")) else None
+
+
+def metric_values(rows: Sequence[dict], metric: str, censor: float | None) -> np.ndarray:
+    """One float per row; ``diverged`` is 1.0 for a run whose status is not ok (0)."""
+    if metric == "diverged":
+        return np.array([0.0 if int(m.get("status", 0)) == 0 else 1.0 for m in rows])
+    if rows and not any(metric in m for m in rows):
+        have = sorted({k for m in rows for k, v in m.items() if isinstance(v, int | float) and not isinstance(v, bool)}
+                      | {k for m in rows for k, v in m.items() if isinstance(v, bool)} | {"diverged"})
+        raise ConfigError("space: metric", f"{metric!r} is not a metric of these runs; they have: {', '.join(have)}")
+    nan = float("nan")
+    vals = []
+    for m in rows:
+        v = m.get(metric)
+        if isinstance(v, bool):
+            v = float(v)
+        if int(m.get("status", 0)) != 0:
+            v = nan                      # a diverged run's metrics are not its behaviour
+        vals.append(finite_or(v, censor) if censor is not None else (float(v) if v is not None else nan))
+    return np.asarray(vals, float)
+
+
+def reduce(values: np.ndarray, stat: str) -> float:
+    """``stat`` of ``values`` (:data:`quadswarm.tuning.space.STATS` or ``qNN``); NaN when empty."""
+    v = np.asarray(values, float)
+    if v.size == 0:
+        return float("nan")
+    if stat == "count":
+        return float(np.count_nonzero(v))
+    if stat == "fraction":
+        return float(np.count_nonzero(v)) / v.size
+    if stat == "mean":
+        return float(np.mean(v))
+    if stat == "median":
+        return float(np.median(v))
+    if stat == "max":
+        return float(np.max(v))
+    if stat == "min":
+        return float(np.min(v))
+    if stat.startswith("q"):
+        return float(np.quantile(v, float(stat[1:]) / 100.0))
+    raise ValueError(f"unknown statistic {stat!r}")
+
+
+def _groups(rows: Sequence[dict], over: str) -> dict[str, list[dict]]:
+    g: dict[str, list[dict]] = {}
+    for m in rows:
+        if over not in m:
+            raise ConfigError("space: over", f"{over!r} is not a label of these runs; they have: "
+                              f"{', '.join(sorted(k for k, v in m.items() if isinstance(v, str)))}")
+        g.setdefault(str(m[over]), []).append(m)
+    return g
+
+
+def _per_group(rows: Sequence[dict], meas: _Measure, where: dict, censor: float | None) -> dict[str, float]:
+    sel = select(rows, where)
+    return {k: reduce(metric_values(v, meas.metric, censor), meas.group_stat)
+            for k, v in _groups(sel, str(meas.over)).items()}
+
+
+def _censor(meas: _Measure, duration_s: float) -> float | None:
+    return meas.censor if meas.censor is not None else default_censor(meas.metric, duration_s)
+
+
+def measure(rows: Sequence[dict], meas: _Measure, duration_s: float) -> float:
+    """The value of an objective's or a constraint's statistic (before its bound) over ``rows``."""
+    censor = _censor(meas, duration_s)
+    sel = select(rows, meas.where)
+    if not sel:
+        raise ConfigError("space: where", f"{meas.label}: no run matches {meas.where}")
+    if meas.stat == "spread":
+        g = np.array(list(_per_group(rows, meas, meas.where, censor).values()))
+        return float(np.max(g) / np.min(g) - 1.0) if np.all(g > 0) else float("inf")
+    if meas.over is not None:
+        # the statistic of every group, then the worst group (a group's median settling time, worst range)
+        return float(np.max(list(_per_group(rows, meas, meas.where, censor).values())))
+    return reduce(metric_values(sel, meas.metric, censor), meas.stat)
+
+
+def objective_values(rows: Sequence[dict], objectives: Sequence[Objective], duration_s: float) -> list[float]:
+    """One value per objective (to minimise or maximise as each says)."""
+    return [measure(rows, o, duration_s) for o in objectives]
+
+
+def constraint_values(rows: Sequence[dict], constraints: Sequence[Constraint], duration_s: float) -> list[float]:
+    """One value per constraint, ``<= 0`` where it holds (Optuna's convention)."""
+    out = []
+    for c in constraints:
+        if c.less_than is not None:
+            censor = _censor(c, duration_s)
+            if c.over is None:
+                a = reduce(metric_values(select(rows, c.where), c.metric, censor), c.stat)
+                b = reduce(metric_values(select(rows, c.less_than), c.metric, censor), c.stat)
+                out.append(float(a - b + c.margin))
+                continue
+            oc = c.model_copy(update={"group_stat": c.stat})
+            ga = _per_group(rows, oc, c.where, censor)
+            gb = _per_group(rows, oc, c.less_than, censor)
+            common = sorted(set(ga) & set(gb))
+            if not common:
+                raise ConfigError("space: constraints", f"{c.label}: the two sets of runs share no {c.over} group")
+            out.append(float(max(ga[k] - gb[k] + c.margin for k in common)))
+            continue
+        v = measure(rows, c, duration_s)
+        out.append(float(v - c.max) if c.max is not None else float(c.min - v))
+    return out

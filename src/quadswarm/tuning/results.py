@@ -1,0 +1,257 @@
+"""The outputs of a tuning run: trials table, best setting (scenario and ``--set`` overlay), Pareto plot,
+re-simulation of the best setting and the baselines, and a short report section.
+
+Files written in ``OUT`` (each atomically: whole or not at all):
+
+* ``trials.csv``: one row per finished trial (parameters, objectives, constraints, feasibility, runs,
+  seconds, runs per second, error);
+* ``best.yaml``: the evaluated scenario with the best setting as ``patches`` (``quadswarm run best.yaml``);
+* ``best-set.txt``: the same setting as one ``--set patches=...`` argument for the original scenario;
+* ``pareto.png`` (two or more objectives: the first two, the feasible front marked) or ``history.png``;
+* ``verify.json``: the best setting and the baselines simulated again from ``best.yaml`` read back,
+  with ``verify_draws`` Monte-Carlo draws (more than the search used);
+* ``tune.json`` (summary) and ``report.md``.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from pathlib import Path
+from typing import Any
+
+import yaml
+
+from ..io.results import atomic_write, write_json
+from .space import Space
+from .study import TuneResult, evaluate, patches_of, tuned
+
+__all__ = ["feasible", "pareto_front", "best_trial", "trials_csv", "write_outputs", "verify"]
+
+
+def feasible(t) -> bool:
+    """A complete trial whose constraints all hold."""
+    c = t.user_attrs.get("constraints") or []
+    return t.values is not None and all(v <= 0 for v in c)
+
+
+def _signed(t, directions: list[str]) -> list[float]:
+    return [v if d == "minimize" else -v for v, d in zip(t.values, directions, strict=True)]
+
+
+def pareto_front(trials: list, directions: list[str]) -> list:
+    """The feasible trials no other feasible trial dominates (all objectives at least as good, one better)."""
+    cand = [t for t in trials if feasible(t)]
+    sv = [_signed(t, directions) for t in cand]
+    front = []
+    for i, t in enumerate(cand):
+        dominated = any(all(b <= a for a, b in zip(sv[i], sv[j], strict=True)) and sv[j] != sv[i]
+                        for j in range(len(cand)) if j != i)
+        if not dominated:
+            front.append(t)
+    return front
+
+
+def best_trial(trials: list, directions: list[str]):
+    """The feasible trial best in the first objective among the Pareto front (the only one, for one
+    objective); ties go to the earlier trial.  ``None`` when no trial is feasible."""
+    front = pareto_front(trials, directions)
+    if not front:
+        return None
+    return min(front, key=lambda t: (_signed(t, directions), t.number))
+
+
+def _params(space: Space, t) -> dict[str, Any]:
+    return {p.label: t.params[p.label] for p in space.parameters}
+
+
+def trials_csv(space: Space, res: TuneResult) -> str:
+    """The trials table (CSV text), one row per finished trial in the order they finished."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    pcols = [p.label for p in space.parameters]
+    ocols = [o.label for o in space.objectives]
+    ccols = [c.label for c in space.constraints]
+    w.writerow(["trial", *pcols, *ocols, *ccols, "feasible", "runs", "diverged", "seconds", "runs_per_s",
+                "error"])
+    for k, t in enumerate(res.trials):
+        vals = t.values if t.values is not None else t.user_attrs.get("values") or [None] * len(ocols)
+        cons = t.user_attrs.get("constraints") or [None] * len(ccols)
+        w.writerow([k, *[t.params.get(c) for c in pcols], *[_num(v) for v in vals], *[_num(v) for v in cons],
+                    feasible(t), t.user_attrs.get("runs"), t.user_attrs.get("diverged"),
+                    _num(t.user_attrs.get("seconds")), _num(t.user_attrs.get("runs_per_s")),
+                    t.user_attrs.get("error", "")])
+    return buf.getvalue()
+
+
+def _num(v) -> str:
+    if v is None:
+        return ""
+    v = float(v)
+    return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf" if v < 0 else "nan")
+
+
+def _set_argument(patches: list[dict]) -> str:
+    text = yaml.safe_dump(patches, default_flow_style=True, sort_keys=False, width=10**6).strip()
+    return f"patches={text}"
+
+
+def _baseline_patches(v) -> list[dict]:
+    if isinstance(v, list):
+        return v
+    return [{"set": dict(v)}] if v else []
+
+
+def verify(space: Space, best_yaml: Path, base, draws: int | None) -> dict[str, Any]:
+    """Simulate the best setting again from ``best_yaml`` (read back from disk) and the baselines."""
+    from ..scenarios.batching import with_draws
+    from ..scenarios.loader import load_scenario
+
+    def more(sc):
+        return with_draws(sc, draws) if draws is not None and any(b.draws for b in sc.batch or []) else sc
+    out: dict[str, Any] = {"draws": draws}
+    rows = {"best": more(load_scenario(best_yaml, allow_large=True))}
+    for lab, v in space.baselines.items():
+        rows[lab] = more(tuned(base, _baseline_patches(v)) if v else base)
+    for lab, sc in rows.items():
+        out[lab] = evaluate(sc, space)
+    return out
+
+
+def _plot(space: Space, res: TuneResult, best, path: Path) -> Path:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    comp = [t for t in res.trials if t.values is not None]
+    fig, ax = plt.subplots(figsize=(6.0, 4.5), layout="constrained")
+    if len(space.objectives) >= 2:
+        front = {t.number for t in pareto_front(res.trials, res.directions)}
+        for fe, mk, lab in ((False, "x", "infeasible"), (True, "o", "feasible")):
+            pts = [t for t in comp if feasible(t) == fe and t.number not in front]
+            ax.scatter([t.values[0] for t in pts], [t.values[1] for t in pts], marker=mk, s=18, alpha=0.6,
+                       label=lab)
+        fr = sorted((t for t in comp if t.number in front), key=lambda t: t.values[0])
+        ax.plot([t.values[0] for t in fr], [t.values[1] for t in fr], "o-", color="C3", label="Pareto front")
+        if best is not None:
+            ax.scatter([best.values[0]], [best.values[1]], marker="*", s=200, color="k", zorder=5, label="best")
+        ax.set_xlabel(space.objectives[0].label)
+        ax.set_ylabel(space.objectives[1].label)
+    else:
+        ks = list(range(len(res.trials)))
+        vals = [t.values[0] if t.values is not None else math.nan for t in res.trials]
+        ok = [feasible(t) for t in res.trials]
+        ax.scatter([k for k, f in zip(ks, ok, strict=True) if f], [v for v, f in zip(vals, ok, strict=True) if f],
+                   s=18, label="feasible")
+        ax.scatter([k for k, f in zip(ks, ok, strict=True) if not f],
+                   [v for v, f in zip(vals, ok, strict=True) if not f], marker="x", s=18, label="infeasible")
+        sign = 1.0 if res.directions[0] == "minimize" else -1.0
+        run, best_so_far = math.inf, []
+        for v, f in zip(vals, ok, strict=True):
+            if f and math.isfinite(v):
+                run = min(run, sign * v)
+            best_so_far.append(sign * run if math.isfinite(run) else math.nan)
+        ax.step(ks, best_so_far, where="post", color="C3", label="best feasible so far")
+        ax.set_xlabel("trial")
+        ax.set_ylabel(space.objectives[0].label)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    atomic_write(path, lambda p: fig.savefig(p, format="png", dpi=120))
+    plt.close(fig)
+    return path
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "-"
+    v = float(v)
+    if not math.isfinite(v):
+        return "inf" if v > 0 else "nan"
+    return f"{v:.4g}"
+
+
+def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_name: str,
+                  verify_draws: int | None = None) -> dict[str, Any]:
+    """Write the files of a tuning run (module docstring) and return the summary (``tune.json``)."""
+    from ..scenarios.loader import scenario_to_yaml
+    out = Path(out)
+    atomic_write(out / "trials.csv", lambda p: p.write_text(trials_csv(space, res)))
+    best = best_trial(res.trials, res.directions)
+    thr = [t.user_attrs["runs_per_s"] for t in res.trials if t.user_attrs.get("runs_per_s")]
+    summary: dict[str, Any] = {
+        "scenario": scenario_name, "fingerprint": res.fingerprint, "trials": len(res.trials),
+        "computed_now": res.computed, "resumed": res.resumed, "interrupted": res.interrupted,
+        "feasible_trials": sum(feasible(t) for t in res.trials),
+        "objectives": [o.label for o in space.objectives], "directions": res.directions,
+        "constraints": [c.label for c in space.constraints], "sampler": space.sampler.model_dump(),
+        "runs_per_trial": res.trials[0].user_attrs.get("runs") if res.trials else None,
+        "median_runs_per_s": sorted(thr)[len(thr) // 2] if thr else None,
+        "pareto_front": [{"trial": res.trials.index(t), "values": list(t.values)}
+                         for t in pareto_front(res.trials, res.directions)],
+        "best": None}
+    files = [out / "trials.csv"]
+    if best is not None:
+        params = _params(space, best)
+        patches = patches_of(space, params)
+        best_s = tuned(res.scenario, patches)
+        header = (f"# quadswarm tune: the best setting found for {scenario_name} (trial {res.trials.index(best)} of "
+                  f"{len(res.trials)}), as patches of the scenario searched.\n")
+        atomic_write(out / "best.yaml", lambda p: p.write_text(header + scenario_to_yaml(best_s)))
+        arg = _set_argument(patches)
+        atomic_write(out / "best-set.txt", lambda p: p.write_text(arg + "\n"))
+        summary["best"] = {"trial": res.trials.index(best), "params": params, "values": list(best.values),
+                           "constraints": best.user_attrs.get("constraints"), "patches": patches,
+                           "set_argument": arg}
+        files += [out / "best.yaml", out / "best-set.txt"]
+        if verify_draws is not None or space.baselines:
+            summary["verify"] = verify(space, out / "best.yaml", res.scenario, verify_draws)
+            write_json(summary["verify"], out / "verify.json")
+            files.append(out / "verify.json")
+    name = "pareto.png" if len(space.objectives) >= 2 else "history.png"
+    if res.trials and any(t.values is not None for t in res.trials):
+        files.append(_plot(space, res, best, out / name))
+    write_json(summary, out / "tune.json")
+    text = report_section(space, summary, name)
+    atomic_write(out / "report.md", lambda p: p.write_text(text))
+    files += [out / "tune.json", out / "report.md"]
+    summary["files"] = [str(f) for f in files]
+    return summary
+
+
+def report_section(space: Space, summary: dict[str, Any], figure: str, level: int = 2) -> str:
+    """A markdown section: the search, the best setting, and the re-simulation against the baselines."""
+    h = "#" * level
+    lines = [f"{h} Tuning {summary['scenario']}", ""]
+    if space.description:
+        lines += [" ".join(space.description.split()), ""]
+    objs = "; ".join(f"{d} {o}" for o, d in zip(summary["objectives"], summary["directions"], strict=True))
+    lines += [f"- {summary['trials']} trials ({summary['feasible_trials']} feasible), sampler "
+              f"{summary['sampler']['name']} (seed {summary['sampler']['seed']}); {summary['runs_per_trial']} runs per "
+              f"trial, median {_fmt(summary['median_runs_per_s'])} runs/s.",
+              f"- Objectives: {objs}.",
+              f"- Constraints: {'; '.join(summary['constraints']) or 'none'}.", ""]
+    best = summary.get("best")
+    if best is None:
+        lines += ["**No feasible trial**: no setting found satisfies every constraint.", ""]
+    else:
+        lines += [f"Best setting (trial {best['trial']}):", "", "| parameter | value |", "|---|---|"]
+        lines += [f"| `{k}` | {v} |" for k, v in best["params"].items()]
+        lines += ["", f"Use it: `quadswarm run {summary['scenario']} --set '{best['set_argument']}'` "
+                  "(or `quadswarm run best.yaml`).", ""]
+        ver = summary.get("verify")
+        if ver:
+            cols = [*summary["objectives"], *summary["constraints"]]
+            lines += [f"Re-simulated from `best.yaml` (draws per block: {ver['draws'] or 'as searched'}):", "",
+                      "| setting | runs | diverged | " + " | ".join(cols) + " | feasible |",
+                      "|---|---|---|" + "---|" * len(cols) + "---|"]
+            lines.append(f"| search (trial {best['trial']}) | {summary['runs_per_trial']} | - | "
+                         + " | ".join(_fmt(v) for v in [*best["values"], *(best["constraints"] or [])]) + " | yes |")
+            for lab in ["best", *[k for k in ver if k not in ("draws", "best")]]:
+                r = ver[lab]
+                lines.append(f"| {lab} | {r['runs']} | {r['diverged']} | "
+                             + " | ".join(_fmt(v) for v in [*r["values"], *r["constraints"]])
+                             + f" | {'yes' if r['feasible'] else 'no'} |")
+            lines += ["", "Constraint columns: the value minus its bound (<= 0 holds).", ""]
+    lines += [f"![{figure}]({figure})", ""]
+    return "\n".join(lines)
+
