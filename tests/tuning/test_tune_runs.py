@@ -1,0 +1,194 @@
+"""`quadswarm tune` end to end: same seed same trials, resume after an interruption (SIGKILL too),
+outputs read back (the best setting re-simulated from its file gives the search's numbers)."""
+
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+import yaml
+
+from quadswarm.cli import main
+from quadswarm.errors import ConfigError
+from quadswarm.scenarios.loader import load_scenario, parse_override, with_overrides
+from quadswarm.tuning.space import parse_space
+from quadswarm.tuning.study import JOURNAL, prepare, run_tuning
+
+T = "convergence_time_s@0.05"
+SPACE = {
+    "only": {"preset": ["repro"], "protocol": ["fixed-time", "finite-time"], "range": ["(0,2)", "(5,10)"]},
+    "draws": 0,
+    "set": {"simulation.duration": 4.0, "simulation.record": ["position"]},
+    "parameters": [
+        {"field": "coordination.alpha1", "low": 0.5, "high": 5.0, "where": {"protocol": "fixed-time"}},
+        {"fields": ["coordination.p", "coordination.q"], "choices": [[2, 3], [4, 5], [4, 7]],
+         "where": {"protocol": "fixed-time"}},
+        {"field": "position_law.kp", "low": 25.0, "high": 64.0},
+    ],
+    "objectives": [{"metric": T, "stat": "spread", "over": "range", "where": {"protocol": "fixed-time"}},
+                   {"metric": T, "stat": "max", "where": {"protocol": "fixed-time"}}],
+    "constraints": [{"metric": "diverged", "stat": "count", "max": 0},
+                    {"metric": T, "stat": "median", "over": "range", "where": {"protocol": "fixed-time"},
+                     "less_than": {"protocol": "finite-time"}}],
+    "sampler": {"name": "tpe", "seed": 3, "startup_trials": 2},
+    "trials": 5,
+}
+
+
+def space(**over):
+    return parse_space({**SPACE, **over})
+
+
+def scenario():
+    return load_scenario("paper-000-comparison")
+
+
+def table(res):
+    """What identifies a trial: its parameters and its objective and constraint values."""
+    return [(t.params, t.values, t.user_attrs.get("constraints")) for t in res.trials]
+
+
+def test_the_same_seed_gives_the_same_trials_and_another_seed_others(tmp_path):
+    a = run_tuning(scenario(), space(), tmp_path / "a")
+    b = run_tuning(scenario(), space(), tmp_path / "b")
+    assert len(a.trials) == 5 and a.computed == 5
+    assert table(a) == table(b)   # bit-identical simulations, the sampler seeded per trial
+    c = run_tuning(scenario(), space(sampler={"name": "tpe", "seed": 4, "startup_trials": 2}), tmp_path / "c")
+    assert [t.params for t in c.trials] != [t.params for t in a.trials]
+    # the trials after the random start-up ones came from TPE's model of the earlier ones: not all equal
+    assert len({json.dumps(t.params, sort_keys=True) for t in a.trials}) == 5
+
+
+def test_an_interrupted_run_continues_from_its_stored_trials(tmp_path):
+    ref = run_tuning(scenario(), space(), tmp_path / "ref")
+    seen = []
+
+    def stop_after_three(k, n, rec):
+        seen.append(k)
+        if len(seen) == 3:
+            raise KeyboardInterrupt
+
+    with pytest.raises(KeyboardInterrupt):
+        run_tuning(scenario(), space(), tmp_path / "s", on_trial=stop_after_three)
+    again = run_tuning(scenario(), space(), tmp_path / "s")
+    assert again.resumed == 3 and again.computed == 2 and again.interrupted == 0
+    assert table(again) == table(ref)
+    # asking for more trials later extends the same study
+    more = run_tuning(scenario(), space(), tmp_path / "s", trials=6)
+    assert more.resumed == 5 and more.computed == 1 and table(more)[:5] == table(ref)
+
+
+def test_a_directory_of_another_search_is_refused(tmp_path):
+    run_tuning(scenario(), space(trials=1), tmp_path)
+    with pytest.raises(ConfigError, match="another scenario or space"):
+        run_tuning(scenario(), space(trials=1, sampler={"name": "random", "seed": 0}), tmp_path)
+
+
+def _finished_and_running(journal):
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+    optuna.logging.set_verbosity(optuna.logging.ERROR)
+    try:
+        st = optuna.load_study(study_name="quadswarm-tune",
+                               storage=JournalStorage(JournalFileBackend(str(journal))))
+    except (KeyError, ValueError):
+        return 0, 0
+    states = [t.state.name for t in st.get_trials(deepcopy=False)]
+    return states.count("COMPLETE"), states.count("RUNNING")
+
+
+@pytest.mark.slow
+def test_a_run_killed_by_sigkill_resumes_without_losing_or_rerunning_a_trial(tmp_path):
+    sp = tmp_path / "space.yaml"
+    sp.write_text(yaml.safe_dump({**SPACE, "trials": 6}))
+    ref = tmp_path / "ref"
+    assert main(["tune", "paper-000-comparison", "--space", str(sp), "--out", str(ref), "--quiet"]) == 0
+    out = tmp_path / "killed"
+    cmd = [sys.executable, "-m", "quadswarm.cli", "tune", "paper-000-comparison", "--space", str(sp),
+           "--out", str(out), "--quiet"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    t0 = time.monotonic()
+    try:
+        while True:   # kill it while a trial is being simulated, after two trials are stored
+            done, running = _finished_and_running(out / JOURNAL) if (out / JOURNAL).exists() else (0, 0)
+            if done >= 2 and running == 1:
+                break
+            assert proc.poll() is None, "the run finished before it could be killed"
+            assert time.monotonic() - t0 < 300
+            time.sleep(0.01)
+        proc.send_signal(signal.SIGKILL)
+        proc.wait()
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == -signal.SIGKILL
+    stored, _ = _finished_and_running(out / JOURNAL)
+    r = subprocess.run(cmd[:-1], capture_output=True, text=True, env={**os.environ})
+    assert r.returncode == 0, r.stderr
+    assert f"resumed: {stored} stored trial(s) kept, 1 interrupted trial(s) evaluated again" in r.stdout
+    assert f"({6 - stored} computed now" in r.stdout
+    got = list(csv.DictReader((out / "trials.csv").open()))
+    want = list(csv.DictReader((ref / "trials.csv").open()))
+    timing = ("seconds", "runs_per_s")
+    assert [{k: v for k, v in row.items() if k not in timing} for row in got] == \
+        [{k: v for k, v in row.items() if k not in timing} for row in want]
+
+
+def test_the_command_writes_a_best_setting_that_reproduces_the_search(tmp_path, capsys):
+    sp = tmp_path / "space.yaml"
+    sp.write_text(yaml.safe_dump({**SPACE, "trials": 4, "baselines": {"paper": {}}}))
+    out = tmp_path / "o"
+    assert main(["tune", "paper-000-comparison", "--space", str(sp), "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "trial 4/4:" in printed and "use it: quadswarm run paper-000-comparison --set 'patches=" in printed
+    summary = json.loads((out / "tune.json").read_text())
+    rows = list(csv.DictReader((out / "trials.csv").open()))
+    assert len(rows) == summary["trials"] == 4
+    best = summary["best"]
+    assert best is not None
+    row = rows[best["trial"]]
+    assert float(row["coordination.alpha1"]) == best["params"]["coordination.alpha1"]
+    # the best setting re-simulated from best.yaml (read back from disk): the search's numbers, bit for bit
+    ver = json.loads((out / "verify.json").read_text())
+    assert ver["best"]["values"] == best["values"] and ver["best"]["constraints"] == best["constraints"]
+    assert ver["paper"]["runs"] == ver["best"]["runs"] == 4
+    # best-set.txt is the --set argument that turns the searched scenario into best.yaml
+    key, value = parse_override((out / "best-set.txt").read_text().strip())
+    searched = prepare(scenario(), space())
+    from_set = with_overrides(searched, {key: value})
+    from_file = load_scenario(out / "best.yaml")
+    assert from_set.model_dump() == from_file.model_dump()
+    assert (out / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| best | 4 | 0 |" in (out / "report.md").read_text()
+
+
+@pytest.mark.parametrize("args, words", [
+    (["--trials", "0"], "trials"),
+    (["--space", "nope.yaml"], "--space: file not found"),
+    (["--objective", "median"], "--objective"),
+    (["--sampler", "cmaes"], "cmaes takes one objective"),
+])
+def test_bad_tune_input_is_a_one_line_error(tmp_path, capsys, args, words):
+    sp = tmp_path / "space.yaml"
+    sp.write_text(yaml.safe_dump(SPACE))
+    argv = ["tune", "paper-000-comparison", "--space", str(sp), "--out", str(tmp_path / "o"), *args]
+    if "--space" in args:
+        argv = ["tune", "paper-000-comparison", "--out", str(tmp_path / "o"), *args]
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and words in err and err.count("\n") == 1
+
+
+def test_a_space_file_with_nan_or_bad_bytes_is_refused(tmp_path, capsys):
+    sp = tmp_path / "space.yaml"
+    sp.write_text(yaml.safe_dump(SPACE).replace("high: 5.0", "high: .nan"))
+    assert main(["tune", "paper-000-comparison", "--space", str(sp), "--out", str(tmp_path / "o")]) == 2
+    assert "error:" in capsys.readouterr().err
+    sp.write_bytes(b"parameters: \xff\xfe\n")
+    assert main(["tune", "paper-000-comparison", "--space", str(sp), "--out", str(tmp_path / "o")]) == 2
+    assert "UTF-8" in capsys.readouterr().err
