@@ -337,7 +337,8 @@ def build_parser() -> argparse.ArgumentParser:
     sp.set_defaults(fn=_cmd_run)
     sp = sub.add_parser("reproduce", help="reproduce the papers' experiments into a report")
     sp.add_argument("sections", nargs="*", metavar="SECTION",
-                    help="paper-000, paper-002, methods, robustness (default: all)")
+                    help="paper-000, paper-002, methods, robustness (default: these four); tune (the tuning "
+                    "studies, only when named)")
     sp.add_argument("--out", default="out", help="output directory (default: out)")
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
     sp.add_argument("--workers", type=int, default=None,

@@ -2,7 +2,8 @@
 
 Sections: ``paper-000`` (:mod:`.paper000`), ``paper-002`` (:mod:`.paper002`), ``methods``
 (:mod:`.methods`: the coordination methods of both papers on one vehicle), ``robustness``
-(:mod:`.robustness`: the same methods on an imperfect network).  This package depends
+(:mod:`.robustness`: the same methods on an imperfect network); on request only, ``tune``
+(:mod:`.tuning`: the built-in tuning studies, minutes of searching).  This package depends
 on :mod:`quadswarm.pipeline`; nothing in the pipeline, the CLI's ``run`` or the sweeps imports it.
 """
 
@@ -13,9 +14,12 @@ from pathlib import Path
 
 from .report import write_report
 
-__all__ = ["SECTIONS", "reproduce", "run_side_by_side"]
+__all__ = ["SECTIONS", "ON_REQUEST", "reproduce", "run_side_by_side"]
 
+#: the default sections
 SECTIONS = ("paper-000", "paper-002", "methods", "robustness")
+#: sections run only when named
+ON_REQUEST = ("tune",)
 
 
 def _section(name: str, out: Path, draws: int | None, progress: bool, quiet: bool) -> str:
@@ -26,6 +30,9 @@ def _section(name: str, out: Path, draws: int | None, progress: bool, quiet: boo
     if name == "paper-002":
         from .paper002 import reproduce_paper002
         return reproduce_paper002(out, progress=progress, quiet=quiet)
+    if name == "tune":
+        from .tuning import reproduce_tuning
+        return reproduce_tuning(out, progress=progress, quiet=quiet)
     if name == "methods":
         from .methods import reproduce_methods
         return reproduce_methods(out, progress=progress, quiet=quiet)
@@ -44,8 +51,8 @@ def reproduce(out: Path, sections: list[str] | None = None, *, draws: int | None
     from ..errors import ConfigError
     chosen = sections or list(SECTIONS)
     for p in chosen:
-        if p not in SECTIONS:
-            raise ConfigError("SECTION", f"unknown section {p!r}; choose from {list(SECTIONS)}")
+        if p not in SECTIONS + ON_REQUEST:
+            raise ConfigError("SECTION", f"unknown section {p!r}; choose from {list(SECTIONS + ON_REQUEST)}")
     if workers is not None and workers < 1:
         raise ConfigError("--workers", f"must be at least 1; got {workers}")
     n = min(len(chosen), workers if workers is not None else (os.cpu_count() or 1))

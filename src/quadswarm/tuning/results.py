@@ -189,6 +189,16 @@ def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_na
         "pareto_front": [{"trial": res.trials.index(t), "values": list(t.values)}
                          for t in pareto_front(res.trials, res.directions)],
         "best": None}
+    evaluated = [t for t in res.trials if t.user_attrs.get("constraints") is not None]
+    summary["constraint_record"] = [
+        {"constraint": c.label, "held": sum(t.user_attrs["constraints"][i] <= 0 for t in evaluated),
+         "best": min((t.user_attrs["constraints"][i] for t in evaluated), default=None)}
+        for i, c in enumerate(space.constraints)]
+    if evaluated and space.constraints:
+        near = min(evaluated, key=lambda t: (max(t.user_attrs["constraints"]), t.number))
+        summary["closest"] = {"trial": res.trials.index(near), "violation": max(near.user_attrs["constraints"]),
+                              "params": _params(space, near), "constraints": near.user_attrs["constraints"],
+                              "values": list(near.values) if near.values is not None else None}
     files = [out / "trials.csv"]
     if best is not None:
         params = _params(space, best)
@@ -252,6 +262,13 @@ def report_section(space: Space, summary: dict[str, Any], figure: str, level: in
                              + " | ".join(_fmt(v) for v in [*r["values"], *r["constraints"]])
                              + f" | {'yes' if r['feasible'] else 'no'} |")
             lines += ["", "Constraint columns: the value minus its bound (<= 0 holds).", ""]
+    if summary.get("constraints") and summary.get("closest"):
+        lines += ["How often each constraint held (value minus bound, <= 0 holds; best: the lowest any trial reached):",
+                  "", "| constraint | trials where it held | best value |", "|---|---|---|"]
+        for c in summary["constraint_record"]:
+            lines.append(f"| {c['constraint']} | {c['held']} of {summary['trials']} | {_fmt(c['best'])} |")
+        lines += ["", f"Closest to feasible: trial {summary['closest']['trial']}, its largest violation "
+                  f"{_fmt(summary['closest']['violation'])}.", ""]
     lines += [f"![{figure}]({figure})", ""]
     return "\n".join(lines)
 

@@ -49,8 +49,8 @@ constraints:
     where: {protocol: fixed-time}
     less_than: {protocol: finite-time}
     margin: 0.01                        # faster by at least one record sample (100 Hz)
-sampler: {name: tpe, seed: 0, startup_trials: 16}
-trials: 80
+sampler: {name: tpe, seed: 0, startup_trials: 24}
+trials: 240                             # 80 found 4 feasible settings: the constraints bind
 verify_draws: 20
 baselines:
   calibrated (repro): {}

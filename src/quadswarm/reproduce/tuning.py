@@ -1,0 +1,80 @@
+"""The tuning studies (``quadswarm reproduce tune``; not in the default run: minutes of searching).
+
+1. ``paper-000-headline``: is there a setting, within Table 1's ranges, for which paper 000's real
+   formation settles in the same time from every initial range, the fixed-time protocol still faster
+   than the finite-time one in every range?
+2. ``paper-002-gains``: paper 002's gains on the rotor model, fastest formation without saturation or
+   near-collisions, beside the ``paper`` and ``hummingbird`` presets.
+
+Each study is a built-in space (:mod:`quadswarm.tuning.studies`) searched with ``quadswarm tune``'s code
+into ``out/tune/<study>``; the journal there makes an interrupted run resume.  The best setting is then
+simulated again from its ``best.yaml``, with more Monte-Carlo draws than the search used, and those are
+the numbers the report quotes.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..scenarios.loader import load_scenario
+from ..tuning.results import report_section, write_outputs
+from ..tuning.space import load_space
+from ..tuning.studies import BUILTIN_SPACES
+from ..tuning.study import run_tuning
+
+__all__ = ["STUDIES", "reproduce_tuning"]
+
+STUDIES = ("paper-000-headline", "paper-002-gains")
+
+
+def _log(msg: str, quiet: bool) -> None:
+    if not quiet:
+        print(msg, flush=True)
+
+
+def _headline_finding(summary: dict) -> list[str]:
+    """Paper 000's claim (spread <= 15 %, fixed-time faster in every range) against the search's numbers."""
+    best, ver = summary.get("best"), summary.get("verify") or {}
+    if best is None:
+        c = summary.get("closest") or {}
+        return [f"**Finding: no setting searched satisfies every constraint.** The closest (trial {c.get('trial')}) "
+                f"misses by {c.get('violation', float('nan')):.3g} (its constraint values: "
+                f"{', '.join(f'{v:.3g}' for v in c.get('constraints') or [])}).", ""]
+    b = ver.get("best", {})
+    spread = b.get("values", best["values"])[0]
+    ok = spread <= 0.15 and b.get("feasible", True)
+    verdict = ("the paper's flatness (spread <= 15 %) is reached" if ok
+               else "the paper's flatness (spread <= 15 %) is **not** reached")
+    return [f"**Finding:** the best feasible setting found has a settling-time spread of {100 * spread:.1f} % "
+            f"across the four ranges (re-simulated with {ver.get('draws')} draws per range and protocol): "
+            f"{verdict}; its worst fixed-time settling time is {b.get('values', best['values'])[1]:.2f} s.", ""]
+
+
+def reproduce_tuning(out: Path, *, progress: bool = True, quiet: bool = False) -> str:
+    """Run (or resume) the two studies into ``out/tune`` and return the report section (Markdown)."""
+    root = Path(out) / "tune"
+    lines = ["## Tuning: the papers' parameters searched", "",
+             "`quadswarm tune` (docs/tuning.md) searches scenario fields with Optuna; every trial simulates its "
+             "whole batch (Monte-Carlo draws and ranges) in one kernel call. The best setting is simulated again "
+             "from its `best.yaml` file (with more draws where the scenario has draws), beside the baselines; the "
+             "tables quote those re-simulations.", ""]
+    for name in STUDIES:
+        t0 = time.perf_counter()
+        scenario = BUILTIN_SPACES[name]
+        space = load_space(name)
+        _log(f"[tune] {name}: {space.trials} trials of {scenario}", quiet)
+
+        def show(k: int, n: int, rec: dict, name=name) -> None:
+            if not quiet and (k + 1) % 10 == 0:
+                print(f"[tune] {name}: trial {k + 1}/{n}", flush=True)
+        res = run_tuning(load_scenario(scenario), space, root / name, on_trial=show)
+        summary = write_outputs(space, res, root / name, scenario_name=scenario, verify_draws=space.verify_draws)
+        fig = "pareto.png" if len(space.objectives) >= 2 else "history.png"
+        section = report_section(space, summary, f"tune/{name}/{fig}", level=3)
+        lines += [section.replace(f"### Tuning {scenario}", f"### {name} (scenario {scenario})", 1)]
+        if name == "paper-000-headline":
+            lines += _headline_finding(summary)
+        lines += [f"Study time {time.perf_counter() - t0:.1f} s ({res.computed} trials computed now, "
+                  f"{res.resumed} resumed). Files: `tune/{name}/` (trials.csv, best.yaml, verify.json).", ""]
+    return "\n".join(lines)

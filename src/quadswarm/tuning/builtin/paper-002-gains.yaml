@@ -1,0 +1,26 @@
+# Paper 002's gains on the rotor model (mixer, motor lag, rpm limits): the fastest formation that keeps
+# the motors out of saturation and the vehicles apart, against the printed gains (`paper`: they never
+# form, and two vehicles pass 2.5 cm apart) and the ZJU so3_control gains (`hummingbird`).
+# Scenario: paper-002-open (quadswarm tune paper-002-open --space paper-002-gains).
+description: >
+  Paper 002's distributed formation law (18) and SE(3) attitude law (13)-(17) on the rigid body with
+  rotors: the gains kp, kv, kR, kw minimising the formation's settling time, with the motors saturated
+  at most 5 % of the time and no two vehicles closer than 0.5 m (2.5 arm lengths).
+only: {preset: [paper]}
+parameters:
+  - {field: position_law.kp, low: 0.5, high: 10.0, log: true}
+  - {field: position_law.kv, low: 0.5, high: 10.0, log: true}
+  - {field: attitude_law.kR, low: 0.1, high: 10.0, log: true}
+  - {field: attitude_law.kw, low: 0.01, high: 2.0, log: true}
+objectives:
+  - {name: formation settling time (s), metric: formation_time_s@0.05, stat: max}
+constraints:
+  - {name: diverged runs, metric: diverged, stat: count, max: 0}
+  - {name: motor saturation fraction, metric: motor_saturation_fraction, stat: max, max: 0.05}
+  - {name: min pairwise distance (m), metric: min_pairwise_distance_m, stat: min, min: 0.5}
+  - {name: the formation settles (s), metric: formation_time_s@0.05, stat: max, max: 35.0}
+sampler: {name: tpe, seed: 0, startup_trials: 12}
+trials: 60
+baselines:
+  paper: {}
+  hummingbird: {attitude_law.kw: 0.07}
