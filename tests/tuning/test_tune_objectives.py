@@ -71,6 +71,14 @@ def test_constraint_signs_follow_optunas_convention():
     assert c == [-1.0, 1.0, 0.5]
 
 
+def test_a_constraint_that_cannot_be_measured_is_violated():
+    r = rows()
+    for m in r:
+        m["status"] = 2       # every run diverged: no saturation fraction to measure
+    c = constraint_values(r, [Constraint(metric="min_pairwise_distance_m", stat="min", min=0.5)], 15.0)
+    assert c == [math.inf]
+
+
 def test_faster_in_every_group_compares_the_group_statistics():
     r = rows()
     c = Constraint(metric=T, stat="median", over="range", where={"protocol": "fixed-time"},

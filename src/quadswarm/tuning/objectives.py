@@ -9,6 +9,7 @@ reduces one metric over them with its ``stat``.  Constraint values follow Optuna
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import Any
 
@@ -124,7 +125,8 @@ def objective_values(rows: Sequence[dict], objectives: Sequence[Objective], dura
 
 
 def constraint_values(rows: Sequence[dict], constraints: Sequence[Constraint], duration_s: float) -> list[float]:
-    """One value per constraint, ``<= 0`` where it holds (Optuna's convention)."""
+    """One value per constraint, ``<= 0`` where it holds (Optuna's convention); ``inf`` where it cannot be
+    measured (e.g. the motor saturation of runs that all diverged)."""
     out = []
     for c in constraints:
         if c.less_than is not None:
@@ -144,4 +146,5 @@ def constraint_values(rows: Sequence[dict], constraints: Sequence[Constraint], d
             continue
         v = measure(rows, c, duration_s)
         out.append(float(v - c.max) if c.max is not None else float(c.min - v))
-    return out
+    # a value that cannot be measured (a metric of diverged runs only) is a violated constraint
+    return [math.inf if math.isnan(v) else v for v in out]
