@@ -6,7 +6,16 @@ description: >
   Paper 002's distributed formation law (18) and SE(3) attitude law (13)-(17) on the rigid body with
   rotors: the gains kp, kv, kR, kw minimising the formation's settling time, with the motors saturated
   at most 5 % of the time and no two vehicles closer than 0.5 m (2.5 arm lengths).
-only: {preset: [paper]}
+set:                                    # three starts in one batch: the paper's, mirrored, and permuted
+  batch:                                # (the followers must cross: the distance constraint bites)
+    - axes:
+        - name: start
+          field: initial.positions
+          values:
+            - [[-17.0, 3.0, 1.0], [-15.0, 1.0, 1.0], [-18.0, -4.0, 1.0]]
+            - [[-17.0, -3.0, 1.0], [-15.0, -1.0, 1.0], [-18.0, 4.0, 1.0]]
+            - [[-18.0, -4.0, 1.0], [-17.0, 3.0, 1.0], [-15.0, 1.0, 1.0]]
+          labels: [paper, mirrored, permuted]
 parameters:
   - {field: position_law.kp, low: 0.5, high: 10.0, log: true}
   - {field: position_law.kv, low: 0.5, high: 10.0, log: true}
@@ -22,5 +31,5 @@ constraints:
 sampler: {name: tpe, seed: 0, startup_trials: 12}
 trials: 60
 baselines:
-  paper: {}
-  hummingbird: {attitude_law.kw: 0.07}
+  paper: {}                             # kp 2, kv 1.8, kR 1, kw 0.7 (Sec. 5 as printed)
+  hummingbird: {attitude_law.kw: 0.07}  # ZJU so3_control
