@@ -6,16 +6,16 @@ description: >
   Paper 002's distributed formation law (18) and SE(3) attitude law (13)-(17) on the rigid body with
   rotors: the gains kp, kv, kR, kw minimising the formation's settling time, with the motors saturated
   at most 5 % of the time and no two vehicles closer than 0.5 m (2.5 arm lengths).
-set:                                    # three starts in one batch: the paper's, mirrored, and permuted
-  batch:                                # (the followers must cross: the distance constraint bites)
+set:                                    # three starts in one batch: the paper's, mirrored, and wider
+  batch:
     - axes:
         - name: start
           field: initial.positions
           values:
             - [[-17.0, 3.0, 1.0], [-15.0, 1.0, 1.0], [-18.0, -4.0, 1.0]]
             - [[-17.0, -3.0, 1.0], [-15.0, -1.0, 1.0], [-18.0, 4.0, 1.0]]
-            - [[-18.0, -4.0, 1.0], [-17.0, 3.0, 1.0], [-15.0, 1.0, 1.0]]
-          labels: [paper, mirrored, permuted]
+            - [[-20.0, 6.0, 1.0], [-15.0, 3.0, 1.0], [-21.0, -8.0, 1.0]]
+          labels: [paper, mirrored, wide]
 parameters:
   - {field: position_law.kp, low: 0.5, high: 10.0, log: true}
   - {field: position_law.kv, low: 0.5, high: 10.0, log: true}
