@@ -51,24 +51,28 @@ def _headline_finding(summary: dict) -> list[str]:
             f"{verdict}; its worst fixed-time settling time is {b.get('values', best['values'])[1]:.2f} s.", ""]
 
 
-def reproduce_tuning(out: Path, *, progress: bool = True, quiet: bool = False) -> str:
-    """Run (or resume) the two studies into ``out/tune`` and return the report section (Markdown)."""
+def reproduce_tuning(out: Path, *, progress: bool = True, quiet: bool = False, studies: tuple[str, ...] = STUDIES,
+                     trials: int | None = None) -> str:
+    """Run (or resume) the studies into ``out/tune`` and return the report section (Markdown).
+
+    ``studies`` (default both) and ``trials`` (default each space's) make a shorter run for tests."""
     root = Path(out) / "tune"
     lines = ["## Tuning: the papers' parameters searched", "",
              "`quadswarm tune` (docs/tuning.md) searches scenario fields with Optuna; every trial simulates its "
              "whole batch (Monte-Carlo draws and ranges) in one kernel call. The best setting is simulated again "
              "from its `best.yaml` file (with more draws where the scenario has draws), beside the baselines; the "
              "tables quote those re-simulations.", ""]
-    for name in STUDIES:
+    for name in studies:
         t0 = time.perf_counter()
         scenario = BUILTIN_SPACES[name]
         space = load_space(name)
-        _log(f"[tune] {name}: {space.trials} trials of {scenario}", quiet)
+        n_trials = trials if trials is not None else space.trials
+        _log(f"[tune] {name}: {n_trials} trials of {scenario}", quiet)
 
         def show(k: int, n: int, rec: dict, name=name) -> None:
             if not quiet and (k + 1) % 10 == 0:
                 print(f"[tune] {name}: trial {k + 1}/{n}", flush=True)
-        res = run_tuning(load_scenario(scenario), space, root / name, on_trial=show)
+        res = run_tuning(load_scenario(scenario), space, root / name, trials=n_trials, on_trial=show)
         summary = write_outputs(space, res, root / name, scenario_name=scenario, verify_draws=space.verify_draws)
         fig = "pareto.png" if len(space.objectives) >= 2 else "history.png"
         section = report_section(space, summary, f"tune/{name}/{fig}", level=3)
