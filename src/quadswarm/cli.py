@@ -213,8 +213,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
             print(f"  {k} = {v}")
         ver = summary.get("verify")
         if ver:
-            for lab in [k for k in ver if k != "draws"]:
-                r = ver[lab]
+            for lab, r in ver["settings"].items():
                 vals = ", ".join(f"{_fmt(v)}" for v in r["values"])
                 print(f"  re-simulated {lab}: {vals} ({r['runs']} runs, {r['diverged']} diverged, "
                       f"{'feasible' if r['feasible'] else 'infeasible'})")

@@ -145,3 +145,20 @@ def test_choices_map_back_to_their_values():
     assert pq.choice_labels() == ["[2,3]", "[4,5]"]
     assert pq.overlay("[4,5]") == {"coordination.p": 4, "coordination.q": 5}
     assert m.overlay('"M3"') == {"coordination.mapping": "M3"}
+
+
+def test_certificate_metrics_agree_with_the_certificate_report():
+    from quadswarm.analysis.certificates import certificate_metrics, certify
+    from quadswarm.scenarios import build_run_set
+    from quadswarm.scenarios.loader import load_scenario
+    s = load_scenario("paper-002-open")
+    batch = build_run_set(s)
+    per_run = certificate_metrics(batch)
+    cert = certify(s, batch)["runs"]
+    assert [c["theorem2_ok"] for c in per_run] == [cert[p]["theorem2"]["ok"] for p in ("paper", "hummingbird")]
+    assert [c["theorem2_failed_conditions"] for c in per_run] == \
+        [len(cert[p]["theorem2"]["failed"]) for p in ("paper", "hummingbird")]
+    # the printed gains fail Theorem 2 (docs/paper-002.md): the metric says so
+    assert per_run[0]["theorem2_ok"] is False and per_run[0]["theorem2_failed_conditions"] >= 1
+    # a composition the theorems are not about has no certificate
+    assert set(certificate_metrics(build_run_set(load_scenario("paper-000-feasibility")))) == {None}

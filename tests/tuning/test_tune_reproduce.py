@@ -34,7 +34,7 @@ def test_the_section_quotes_the_re_simulated_numbers(tmp_path):
     assert "### paper-002-gains (scenario paper-002-open)" in text
     assert "How often each constraint held" in text
     if summary["best"] is not None:
-        ver = json.loads((tmp_path / "tune" / "paper-002-gains" / "verify.json").read_text())
+        ver = json.loads((tmp_path / "tune" / "paper-002-gains" / "verify.json").read_text())["settings"]
         assert f"| hummingbird | {ver['hummingbird']['runs']} |" in text
     else:
         assert "No feasible trial" in text

@@ -154,7 +154,7 @@ def test_the_command_writes_a_best_setting_that_reproduces_the_search(tmp_path, 
     row = rows[best["trial"]]
     assert float(row["coordination.alpha1"]) == best["params"]["coordination.alpha1"]
     # the best setting re-simulated from best.yaml (read back from disk): the search's numbers, bit for bit
-    ver = json.loads((out / "verify.json").read_text())
+    ver = json.loads((out / "verify.json").read_text())["settings"]
     assert ver["best"]["values"] == best["values"] and ver["best"]["constraints"] == best["constraints"]
     assert ver["paper"]["runs"] == ver["best"]["runs"] == 4
     # best-set.txt is the --set argument that turns the searched scenario into best.yaml

@@ -16,7 +16,8 @@ from ..control.gains import check_theorem1, check_theorem2, format_certificate, 
 from ..errors import ConfigError
 from ..planning.polynomial import PiecewisePolynomial
 
-__all__ = ["certify", "certificate_text", "initial_psi", "thrust_bound", "require_certifiable", "certifiable",
+__all__ = ["certify", "certificate_metrics", "CERTIFICATE_METRICS",
+           "certificate_text", "initial_psi", "thrust_bound", "require_certifiable", "certifiable",
            "fly_gains", "flight_text"]
 
 
@@ -110,6 +111,35 @@ def certify(s, batch=None, *, select: bool = False) -> dict[str, Any]:
         r0 = rs.runs[0].scenario
         out["selected"] = select_gains(rs.topology, jl, d, Omega1=om, kp=r0.position_law.kp, kv=r0.position_law.kv,
                                        v_sign=s.certificates.v_sign, Psi0=initial_psi(rs, 0))
+    return out
+
+
+#: the per-run metrics :func:`certificate_metrics` gives (``quadswarm tune`` constraints)
+CERTIFICATE_METRICS = ("theorem1_ok", "theorem2_ok", "theorem2_failed_conditions")
+
+
+def certificate_metrics(batch) -> list[dict[str, Any] | None]:
+    """Theorems 1-2 for every run of a batch, in batch order: ``theorem1_ok`` (the initial-condition check
+    (21) with the run's ``Psi_i(0)``), ``theorem2_ok`` and ``theorem2_failed_conditions`` (the count of
+    (28)-(38) that fail), or ``None`` for a run whose composition the theorems are not about.  ``D_i`` and
+    ``Omega1`` as in :func:`certify` (the run's ``certificates`` section)."""
+    from ..vehicles.models import inertia_matrix
+    out: list[dict[str, Any] | None] = [None] * batch.n_runs
+    for g in batch.groups:
+        r0 = g.runs[0].scenario
+        if not certifiable(r0):
+            continue
+        jl = [inertia_matrix(r0.vehicle)] * r0.topology.followers
+        d = np.full(r0.topology.followers, r0.certificates.D) if r0.certificates.D is not None else thrust_bound(g)
+        for k, spec in enumerate(g.runs):
+            r = spec.scenario
+            kp, kv, kR, kw = _gains(r)
+            psi0 = initial_psi(g, k)
+            t1 = check_theorem1(kR, kw, jl, Psi0=psi0)
+            t2 = check_theorem2(g.topology, jl, d, r.certificates.Omega1, kp, kv, kR, kw,
+                                v_sign=r.certificates.v_sign, Psi0=psi0)
+            out[int(g.run_index[k])] = {"theorem1_ok": bool(t1["ok"]), "theorem2_ok": bool(t2["ok"]),
+                                        "theorem2_failed_conditions": len(t2["failed"])}
     return out
 
 

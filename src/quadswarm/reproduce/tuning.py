@@ -41,7 +41,7 @@ def _headline_finding(summary: dict) -> list[str]:
         return [f"**Finding: no setting searched satisfies every constraint.** The closest (trial {c.get('trial')}) "
                 f"misses by {c.get('violation', float('nan')):.3g} (its constraint values: "
                 f"{', '.join(f'{v:.3g}' for v in c.get('constraints') or [])}).", ""]
-    b = ver.get("best", {})
+    b = ver.get("settings", {}).get("best", {})
     spread = b.get("values", best["values"])[0]
     ok = spread <= 0.15 and b.get("feasible", True)
     verdict = ("the paper's flatness (spread <= 15 %) is reached" if ok

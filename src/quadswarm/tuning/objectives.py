@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
-from .space import Constraint, Objective, _Measure, finite_or
+from .space import Constraint, _Measure, finite_or
 
 __all__ = ["select", "metric_values", "reduce", "measure", "objective_values", "constraint_values",
            "default_censor"]
@@ -119,8 +119,8 @@ def measure(rows: Sequence[dict], meas: _Measure, duration_s: float) -> float:
     return reduce(metric_values(sel, meas.metric, censor), meas.stat)
 
 
-def objective_values(rows: Sequence[dict], objectives: Sequence[Objective], duration_s: float) -> list[float]:
-    """One value per objective (to minimise or maximise as each says)."""
+def objective_values(rows: Sequence[dict], objectives: Sequence[_Measure], duration_s: float) -> list[float]:
+    """One value per objective (to minimise or maximise as each says), or per reported measure."""
     return [measure(rows, o, duration_s) for o in objectives]
 
 

@@ -73,13 +73,15 @@ def trials_csv(space: Space, res: TuneResult) -> str:
     pcols = [p.label for p in space.parameters]
     ocols = [o.label for o in space.objectives]
     ccols = [c.label for c in space.constraints]
-    w.writerow(["trial", *pcols, *ocols, *ccols, "feasible", "runs", "diverged", "seconds", "runs_per_s",
+    rcols = [m.label for m in space.report]
+    w.writerow(["trial", *pcols, *ocols, *ccols, *rcols, "feasible", "runs", "diverged", "seconds", "runs_per_s",
                 "error"])
     for k, t in enumerate(res.trials):
         vals = t.values if t.values is not None else t.user_attrs.get("values") or [None] * len(ocols)
         cons = t.user_attrs.get("constraints") or [None] * len(ccols)
+        rep = t.user_attrs.get("report") or [None] * len(rcols)
         w.writerow([k, *[t.params.get(c) for c in pcols], *[_num(v) for v in vals], *[_num(v) for v in cons],
-                    feasible(t), t.user_attrs.get("runs"), t.user_attrs.get("diverged"),
+                    *[_num(v) for v in rep], feasible(t), t.user_attrs.get("runs"), t.user_attrs.get("diverged"),
                     _num(t.user_attrs.get("seconds")), _num(t.user_attrs.get("runs_per_s")),
                     t.user_attrs.get("error", "")])
     return buf.getvalue()
@@ -104,19 +106,22 @@ def _baseline_patches(v) -> list[dict]:
 
 
 def verify(space: Space, best_yaml: Path, base, draws: int | None) -> dict[str, Any]:
-    """Simulate the best setting again from ``best_yaml`` (read back from disk) and the baselines."""
+    """Simulate the best setting again from ``best_yaml`` (read back from disk) and the baselines.
+
+    Returns ``{"draws", "set" (the fields ``verify_set`` changed), "settings": {"best" | baseline: the
+    trial record of :func:`~quadswarm.tuning.study.evaluate`}}``."""
     from ..scenarios.batching import with_draws
-    from ..scenarios.loader import load_scenario
+    from ..scenarios.loader import load_scenario, with_overrides
 
     def more(sc):
+        if space.verify_set:
+            sc = with_overrides(sc, dict(space.verify_set), allow_large=True)
         return with_draws(sc, draws) if draws is not None and any(b.draws for b in sc.batch or []) else sc
-    out: dict[str, Any] = {"draws": draws}
     rows = {"best": more(load_scenario(best_yaml, allow_large=True))}
     for lab, v in space.baselines.items():
         rows[lab] = more(tuned(base, _baseline_patches(v)) if v else base)
-    for lab, sc in rows.items():
-        out[lab] = evaluate(sc, space)
-    return out
+    return {"draws": draws, "set": sorted(space.verify_set),
+            "settings": {lab: evaluate(sc, space) for lab, sc in rows.items()}}
 
 
 def _plot(space: Space, res: TuneResult, best, path: Path) -> Path:
@@ -183,7 +188,8 @@ def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_na
         "computed_now": res.computed, "resumed": res.resumed, "interrupted": res.interrupted,
         "feasible_trials": sum(feasible(t) for t in res.trials),
         "objectives": [o.label for o in space.objectives], "directions": res.directions,
-        "constraints": [c.label for c in space.constraints], "sampler": space.sampler.model_dump(),
+        "constraints": [c.label for c in space.constraints], "report": [m.label for m in space.report],
+        "sampler": space.sampler.model_dump(),
         "runs_per_trial": res.trials[0].user_attrs.get("runs") if res.trials else None,
         "median_runs_per_s": sorted(thr)[len(thr) // 2] if thr else None,
         "pareto_front": [{"trial": res.trials.index(t), "values": list(t.values)}
@@ -210,7 +216,8 @@ def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_na
         arg = _set_argument(patches)
         atomic_write(out / "best-set.txt", lambda p: p.write_text(arg + "\n"))
         summary["best"] = {"trial": res.trials.index(best), "params": params, "values": list(best.values),
-                           "constraints": best.user_attrs.get("constraints"), "patches": patches,
+                           "constraints": best.user_attrs.get("constraints"),
+                           "report": best.user_attrs.get("report") or [], "patches": patches,
                            "set_argument": arg}
         files += [out / "best.yaml", out / "best-set.txt"]
         if verify_draws is not None or space.baselines:
@@ -250,18 +257,20 @@ def report_section(space: Space, summary: dict[str, Any], figure: str, level: in
                   "(or `quadswarm run best.yaml`).", ""]
         ver = summary.get("verify")
         if ver:
-            cols = [*summary["objectives"], *summary["constraints"]]
-            lines += [f"Re-simulated from `best.yaml` (draws per block: {ver['draws'] or 'as searched'}):", "",
+            cols = [*summary["objectives"], *summary["constraints"], *summary["report"]]
+            changed = f"; changed for it: {', '.join(ver['set'])}" if ver.get("set") else ""
+            lines += [f"Re-simulated from `best.yaml` (draws per block: {ver['draws'] or 'as searched'}{changed}):", "",
                       "| setting | runs | diverged | " + " | ".join(cols) + " | feasible |",
                       "|---|---|---|" + "---|" * len(cols) + "---|"]
             lines.append(f"| search (trial {best['trial']}) | {summary['runs_per_trial']} | - | "
-                         + " | ".join(_fmt(v) for v in [*best["values"], *(best["constraints"] or [])]) + " | yes |")
-            for lab in ["best", *[k for k in ver if k not in ("draws", "best")]]:
-                r = ver[lab]
+                         + " | ".join(_fmt(v) for v in [*best["values"], *(best["constraints"] or []),
+                                                         *best["report"]]) + " | yes |")
+            for lab, r in ver["settings"].items():
                 lines.append(f"| {lab} | {r['runs']} | {r['diverged']} | "
-                             + " | ".join(_fmt(v) for v in [*r["values"], *r["constraints"]])
+                             + " | ".join(_fmt(v) for v in [*r["values"], *r["constraints"], *r["report"]])
                              + f" | {'yes' if r['feasible'] else 'no'} |")
-            lines += ["", "Constraint columns: the value minus its bound (<= 0 holds).", ""]
+            lines += ["", "Constraint columns: the value minus its bound (<= 0 holds)"
+                      + ("; the last columns are reported, not optimised." if summary["report"] else "."), ""]
     if summary.get("constraints") and summary.get("closest"):
         lines += ["How often each constraint held (value minus bound, <= 0 holds; best: the lowest any trial reached):",
                   "", "| constraint | trials where it held | best value |", "|---|---|---|"]

@@ -37,7 +37,7 @@ from pydantic import Field, ValidationError, model_validator
 from ..config import FiniteFloat, Strict
 from ..errors import ConfigError
 
-__all__ = ["Parameter", "Objective", "Constraint", "SamplerConfig", "Space", "parse_space", "load_space",
+__all__ = ["Parameter", "Measure", "Objective", "Constraint", "SamplerConfig", "Space", "parse_space", "load_space",
            "STATS", "parse_objective"]
 
 #: statistics of a metric over the selected runs (``q90`` etc. are quantiles)
@@ -155,6 +155,10 @@ def _is_quantile(s: str) -> bool:
     return len(s) > 1 and s[0] == "q" and s[1:].replace(".", "", 1).isdigit() and 0 <= float(s[1:]) <= 100
 
 
+class Measure(_Measure):
+    """A statistic reported beside the objectives (``report:`` in the space file)."""
+
+
 class Objective(_Measure):
     direction: Literal["minimize", "maximize"] = "minimize"
 
@@ -206,10 +210,14 @@ class Space(Strict):
     parameters: Annotated[list[Parameter], Field(min_length=1, max_length=1000)]
     objectives: Annotated[list[Objective], Field(min_length=1, max_length=10)]
     constraints: list[Constraint] = []
+    #: further statistics measured for every trial and re-simulation (tables only; not optimised)
+    report: Annotated[list[Measure], Field(max_length=50)] = []
     sampler: SamplerConfig = SamplerConfig()
     trials: Annotated[int, Field(ge=1, le=1000000)] = 50
     #: re-simulation of the best setting: Monte-Carlo draws per block (more than the search's)
     verify_draws: Annotated[int, Field(ge=0, le=1000000)] | None = None
+    #: overrides of the re-simulation only (e.g. a batch of more starts than the search used)
+    verify_set: dict[str, Any] = {}
     #: settings re-simulated beside the best one: label -> patches (a list) or one every-run overlay;
     #: ``{}`` is the scenario as given
     baselines: dict[str, list[dict[str, Any]] | dict[str, Any]] = {}

@@ -83,26 +83,37 @@ def tuned(s, patches: list[dict[str, Any]]):
 
 def evaluate(s, space: Space) -> dict[str, Any]:
     """Simulate the batch of ``s`` (already tuned) and measure the space's objectives and constraints."""
+    from ..analysis.certificates import CERTIFICATE_METRICS, certificate_metrics
     from ..analysis.metrics import run_metrics
     from ..pipeline import metric_options
     from ..scenarios import build_run_set
     from ..sim.runner import simulate
     t0 = time.perf_counter()
-    ds = simulate(build_run_set(s))
+    batch = build_run_set(s)
+    ds = simulate(batch)
     rows = run_metrics(ds, **metric_options(s))
     seconds = time.perf_counter() - t0
+    named = {m.metric for m in [*space.objectives, *space.constraints, *space.report]}
+    if named & set(CERTIFICATE_METRICS):
+        # paper 002's Theorems 1-2 for the run's gains (not timed: analysis, not simulation)
+        for m, c in zip(rows, certificate_metrics(batch), strict=True):
+            if c is not None:
+                m.update(c)
     duration = float(s.simulation.duration)
     values = objective_values(rows, space.objectives, duration)
+    reported = objective_values(rows, space.report, duration)
     cons = constraint_values(rows, space.constraints, duration)
     diverged = sum(int(m.get("status", 0)) != 0 for m in rows)
-    return {"values": values, "constraints": cons, "feasible": all(c <= 0 for c in cons), "runs": len(rows),
+    return {"values": values, "constraints": cons, "report": reported, "feasible": all(c <= 0 for c in cons),
+            "runs": len(rows),
             "diverged": diverged, "seconds": seconds, "runs_per_s": len(rows) / seconds if seconds > 0 else None}
 
 
 def fingerprint(s, space: Space) -> str:
-    """Hash of the evaluated scenario, the space (but its trial count) and the package version."""
+    """Hash of the evaluated scenario, the space and the package version: what decides the trials (not the
+    trial count, the description, or the re-simulation's draws, overrides and baselines)."""
     sp = space.model_dump(mode="json")
-    for k in ("trials", "verify_draws", "description"):
+    for k in ("trials", "verify_draws", "verify_set", "baselines", "description"):
         sp.pop(k, None)
     text = json.dumps({"scenario": s.model_dump(mode="json"), "space": sp}, sort_keys=True) + __version__
     return hashlib.sha256(text.encode()).hexdigest()[:20]
@@ -242,7 +253,7 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
                 study.tell(trial, state=TS.FAIL)
                 rec = {"error": f"{e.field}: {e.message}"}
             else:
-                for key in ("constraints", "feasible", "runs", "diverged", "seconds", "runs_per_s"):
+                for key in ("constraints", "report", "feasible", "runs", "diverged", "seconds", "runs_per_s"):
                     trial.set_user_attr(key, rec[key])
                 for i, c in enumerate(rec["constraints"]):
                     trial.set_constraint(f"c{i:03d}", c)

@@ -49,6 +49,13 @@ constraints:
     where: {protocol: fixed-time}
     less_than: {protocol: finite-time}
     margin: 0.01                        # faster by at least one record sample (100 Hz)
+report:                                 # the flatness itself: the median settling time in each range
+  - {name: "fixed-time (0,2) (s)", metric: convergence_time_s@0.05, stat: median, where: {protocol: fixed-time, range: "(0,2)"}}
+  - {name: "fixed-time (3,5) (s)", metric: convergence_time_s@0.05, stat: median, where: {protocol: fixed-time, range: "(3,5)"}}
+  - {name: "fixed-time (5,10) (s)", metric: convergence_time_s@0.05, stat: median, where: {protocol: fixed-time, range: "(5,10)"}}
+  - {name: "fixed-time (10,20) (s)", metric: convergence_time_s@0.05, stat: median, where: {protocol: fixed-time, range: "(10,20)"}}
+  - {name: "finite-time worst range (s)", metric: convergence_time_s@0.05, stat: median, over: range, where: {protocol: finite-time}}
+  - {name: max tilt (deg), metric: max_tilt_deg, stat: max}
 sampler: {name: tpe, seed: 0, startup_trials: 24}
 trials: 240                             # 80 found 4 feasible settings: the constraints bind
 verify_draws: 20
