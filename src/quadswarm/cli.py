@@ -211,12 +211,11 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         print(f"best (trial {best['trial']}): {vals}")
         for k, v in best["params"].items():
             print(f"  {k} = {v}")
-        ver = summary.get("verify")
-        if ver:
-            for lab, r in ver["settings"].items():
-                vals = ", ".join(f"{_fmt(v)}" for v in r["values"])
-                print(f"  re-simulated {lab}: {vals} ({r['runs']} runs, {r['diverged']} diverged, "
-                      f"{'feasible' if r['feasible'] else 'infeasible'})")
+    for lab, r in (summary.get("verify") or {}).get("settings", {}).items():
+        vals = ", ".join(f"{_fmt(v)}" for v in r["values"])
+        print(f"  re-simulated {lab}: {vals} ({r['runs']} runs, {r['diverged']} diverged, "
+              f"{'feasible' if r['feasible'] else 'infeasible'})")
+    if best is not None:
         print(f"use it: quadswarm run {args.scenario} --set '{best['set_argument']}'")
     for f in summary["files"]:
         print(f"wrote {f}")

@@ -105,8 +105,9 @@ def _baseline_patches(v) -> list[dict]:
     return [{"set": dict(v)}] if v else []
 
 
-def verify(space: Space, best_yaml: Path, base, draws: int | None) -> dict[str, Any]:
-    """Simulate the best setting again from ``best_yaml`` (read back from disk) and the baselines.
+def verify(space: Space, best_yaml: Path | None, base, draws: int | None) -> dict[str, Any]:
+    """Simulate the best setting again from ``best_yaml`` (read back from disk; ``None``: no feasible
+    setting was found) and the baselines.
 
     Returns ``{"draws", "set" (the fields ``verify_set`` changed), "settings": {"best" | baseline: the
     trial record of :func:`~quadswarm.tuning.study.evaluate`}}``."""
@@ -117,7 +118,7 @@ def verify(space: Space, best_yaml: Path, base, draws: int | None) -> dict[str, 
         if space.verify_set:
             sc = with_overrides(sc, dict(space.verify_set), allow_large=True)
         return with_draws(sc, draws) if draws is not None and any(b.draws for b in sc.batch or []) else sc
-    rows = {"best": more(load_scenario(best_yaml, allow_large=True))}
+    rows = {"best": more(load_scenario(best_yaml, allow_large=True))} if best_yaml is not None else {}
     for lab, v in space.baselines.items():
         rows[lab] = more(tuned(base, _baseline_patches(v)) if v else base)
     return {"draws": draws, "set": sorted(space.verify_set),
@@ -220,10 +221,11 @@ def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_na
                            "report": best.user_attrs.get("report") or [], "patches": patches,
                            "set_argument": arg}
         files += [out / "best.yaml", out / "best-set.txt"]
-        if verify_draws is not None or space.baselines:
-            summary["verify"] = verify(space, out / "best.yaml", res.scenario, verify_draws)
-            write_json(summary["verify"], out / "verify.json")
-            files.append(out / "verify.json")
+    if (best is not None and verify_draws is not None) or space.baselines:
+        summary["verify"] = verify(space, out / "best.yaml" if best is not None else None, res.scenario,
+                                   verify_draws)
+        write_json(summary["verify"], out / "verify.json")
+        files.append(out / "verify.json")
     name = "pareto.png" if len(space.objectives) >= 2 else "history.png"
     if res.trials and any(t.values is not None for t in res.trials):
         files.append(_plot(space, res, best, out / name))
@@ -255,29 +257,34 @@ def report_section(space: Space, summary: dict[str, Any], figure: str, level: in
         lines += [f"| `{k}` | {v} |" for k, v in best["params"].items()]
         lines += ["", f"Use it: `quadswarm run {summary['scenario']} --set '{best['set_argument']}'` "
                   "(or `quadswarm run best.yaml`).", ""]
-        ver = summary.get("verify")
-        if ver:
-            cols = [*summary["objectives"], *summary["constraints"], *summary["report"]]
-            changed = f"; changed for it: {', '.join(ver['set'])}" if ver.get("set") else ""
-            lines += [f"Re-simulated from `best.yaml` (draws per block: {ver['draws'] or 'as searched'}{changed}):", "",
-                      "| setting | runs | diverged | " + " | ".join(cols) + " | feasible |",
-                      "|---|---|---|" + "---|" * len(cols) + "---|"]
+    ver = summary.get("verify")
+    if ver:
+        cols = [*summary["objectives"], *summary["constraints"], *summary["report"]]
+        changed = f"; changed for it: {', '.join(ver['set'])}" if ver.get("set") else ""
+        what = "The best setting re-simulated from `best.yaml`, and the baselines" if best is not None else \
+            "The baselines"
+        lines += [f"{what} (draws per block: {ver['draws'] or 'as searched'}{changed}):", "",
+                  "| setting | runs | diverged | " + " | ".join(cols) + " | feasible |",
+                  "|---|---|---|" + "---|" * len(cols) + "---|"]
+        if best is not None:
             lines.append(f"| search (trial {best['trial']}) | {summary['runs_per_trial']} | - | "
                          + " | ".join(_fmt(v) for v in [*best["values"], *(best["constraints"] or []),
                                                          *best["report"]]) + " | yes |")
-            for lab, r in ver["settings"].items():
-                lines.append(f"| {lab} | {r['runs']} | {r['diverged']} | "
-                             + " | ".join(_fmt(v) for v in [*r["values"], *r["constraints"], *r["report"]])
-                             + f" | {'yes' if r['feasible'] else 'no'} |")
-            lines += ["", "Constraint columns: the value minus its bound (<= 0 holds)"
-                      + ("; the last columns are reported, not optimised." if summary["report"] else "."), ""]
+        for lab, r in ver["settings"].items():
+            lines.append(f"| {lab} | {r['runs']} | {r['diverged']} | "
+                         + " | ".join(_fmt(v) for v in [*r["values"], *r["constraints"], *r["report"]])
+                         + f" | {'yes' if r['feasible'] else 'no'} |")
+        lines += ["", "Constraint columns: the value minus its bound (<= 0 holds)"
+                  + ("; the last columns are reported, not optimised." if summary["report"] else "."), ""]
     if summary.get("constraints") and summary.get("closest"):
         lines += ["How often each constraint held (value minus bound, <= 0 holds; best: the lowest any trial reached):",
                   "", "| constraint | trials where it held | best value |", "|---|---|---|"]
         for c in summary["constraint_record"]:
             lines.append(f"| {c['constraint']} | {c['held']} of {summary['trials']} | {_fmt(c['best'])} |")
-        lines += ["", f"Closest to feasible: trial {summary['closest']['trial']}, its largest violation "
-                  f"{_fmt(summary['closest']['violation'])}.", ""]
+        lines.append("")
+        if best is None:
+            lines += [f"Closest to feasible: trial {summary['closest']['trial']}, its largest violation "
+                      f"{_fmt(summary['closest']['violation'])}.", ""]
     lines += [f"![{figure}]({figure})", ""]
     return "\n".join(lines)
 

@@ -6,14 +6,16 @@ description: >
   Paper 002's distributed formation law (18) and SE(3) attitude law (13)-(17) on the rigid body with
   rotors: the gains kp, kv, kR, kw minimising the formation's settling time, with the motors saturated
   at most 5 % of the time and no two vehicles closer than 0.5 m (2.5 arm lengths).
-set:                                    # three starts in one batch: the paper's, mirrored, and wider
+set:                                    # three starts in one batch: the paper's, mirrored (followers 2 and 3
+                                        # relabelled so that no two must cross: law (18) does not avoid
+                                        # collisions), and wider
   batch:
     - axes:
         - name: start
           field: initial.positions
           values:
             - [[-17.0, 3.0, 1.0], [-15.0, 1.0, 1.0], [-18.0, -4.0, 1.0]]
-            - [[-17.0, -3.0, 1.0], [-15.0, -1.0, 1.0], [-18.0, 4.0, 1.0]]
+            - [[-17.0, -3.0, 1.0], [-18.0, 4.0, 1.0], [-15.0, -1.0, 1.0]]
             - [[-20.0, 6.0, 1.0], [-15.0, 3.0, 1.0], [-21.0, -8.0, 1.0]]
           labels: [paper, mirrored, wide]
 parameters:
@@ -34,7 +36,7 @@ report:
   - {name: Theorem 1 holds (fraction of runs), metric: theorem1_ok, stat: fraction}
   - {name: Theorem 2 holds (fraction of runs), metric: theorem2_ok, stat: fraction}
 sampler: {name: tpe, seed: 0, startup_trials: 12}
-trials: 60
+trials: 100
 verify_set:                             # the re-simulation adds three starts the search never saw
   batch:
     - axes:
@@ -42,7 +44,7 @@ verify_set:                             # the re-simulation adds three starts th
           field: initial.positions
           values:
             - [[-17.0, 3.0, 1.0], [-15.0, 1.0, 1.0], [-18.0, -4.0, 1.0]]
-            - [[-17.0, -3.0, 1.0], [-15.0, -1.0, 1.0], [-18.0, 4.0, 1.0]]
+            - [[-17.0, -3.0, 1.0], [-18.0, 4.0, 1.0], [-15.0, -1.0, 1.0]]
             - [[-20.0, 6.0, 1.0], [-15.0, 3.0, 1.0], [-21.0, -8.0, 1.0]]
             - [[-13.0, 3.0, 1.0], [-12.0, -2.0, 1.0], [-16.0, 0.0, 1.0]]
             - [[-19.0, 0.0, 1.0], [-14.0, 4.0, 1.0], [-14.0, -4.0, 1.0]]
