@@ -157,6 +157,8 @@ def test_the_command_writes_a_best_setting_that_reproduces_the_search(tmp_path, 
     ver = json.loads((out / "verify.json").read_text())["settings"]
     assert ver["best"]["values"] == best["values"] and ver["best"]["constraints"] == best["constraints"]
     assert ver["paper"]["runs"] == ver["best"]["runs"] == 4
+    step = json.loads((out / "verify.json").read_text())["step_check"]
+    assert len(step["values"]) == 2 and step["max_change"] == max(abs(c) for c in step["changes"])
     # best-set.txt is the --set argument that turns the searched scenario into best.yaml
     key, value = parse_override((out / "best-set.txt").read_text().strip())
     searched = prepare(scenario(), space())
@@ -165,6 +167,28 @@ def test_the_command_writes_a_best_setting_that_reproduces_the_search(tmp_path, 
     assert from_set.model_dump() == from_file.model_dump()
     assert (out / "pareto.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| best | 4 | 0 |" in (out / "report.md").read_text()
+
+
+def test_the_step_check_halves_every_runs_step_and_keeps_a_digital_controllers_rate():
+    from quadswarm.scenarios.build import expand_batch
+    from quadswarm.scenarios.loader import parse_scenario
+    from quadswarm.tuning.study import halved_step_runs
+    s = prepare(load_scenario("paper-000-comparison"), space())
+    s = with_overrides(s, {"patches": [{"where": {"protocol": "finite-time"},
+                                        "set": {"simulation.controller": "sampled", "simulation.dt": 0.001}}]})
+    before = expand_batch(s, lambda d, src: parse_scenario(d, source=src))
+    after = halved_step_runs(s)
+    assert [r.labels for r in after] == [r.labels for r in before]
+    for a, b in zip(after, before, strict=True):
+        assert a.scenario.simulation.dt == b.scenario.simulation.dt / 2
+        if b.scenario.simulation.controller == "sampled":
+            assert a.scenario.simulation.control_rate_hz == 1000.0   # the digital controller's rate is kept
+        else:
+            assert a.scenario.simulation.control_rate_hz is None
+        da, db = a.scenario.model_dump(), b.scenario.model_dump()
+        for d in (da, db):
+            d["simulation"].pop("dt"), d["simulation"].pop("control_rate_hz")
+        assert da == db
 
 
 @pytest.mark.parametrize("args, words", [

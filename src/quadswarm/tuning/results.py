@@ -25,7 +25,7 @@ import yaml
 
 from ..io.results import atomic_write, write_json
 from .space import Space
-from .study import TuneResult, evaluate, patches_of, tuned
+from .study import TuneResult, evaluate, halved_step_runs, patches_of, tuned
 
 __all__ = ["feasible", "pareto_front", "best_trial", "trials_csv", "write_outputs", "verify"]
 
@@ -121,8 +121,20 @@ def verify(space: Space, best_yaml: Path | None, base, draws: int | None) -> dic
     rows = {"best": more(load_scenario(best_yaml, allow_large=True))} if best_yaml is not None else {}
     for lab, v in space.baselines.items():
         rows[lab] = more(tuned(base, _baseline_patches(v)) if v else base)
-    return {"draws": draws, "set": sorted(space.verify_set),
-            "settings": {lab: evaluate(sc, space) for lab, sc in rows.items()}}
+    settings = {lab: evaluate(sc, space) for lab, sc in rows.items()}
+    out: dict[str, Any] = {"draws": draws, "set": sorted(space.verify_set), "settings": settings}
+    if "best" in rows:
+        # the step check: the best setting at half the step; its change is what a printed digit can trust
+        half = evaluate(rows["best"], space, runs=halved_step_runs(rows["best"]))
+        a, b = settings["best"], half
+        out["step_check"] = {
+            "values": half["values"], "constraints": half["constraints"], "report": half["report"],
+            "max_change": max((abs(x - y) for x, y in zip([*a["values"], *a["report"]], [*b["values"], *b["report"]],
+                                                          strict=True) if math.isfinite(x) and math.isfinite(y)),
+                              default=0.0),
+            "changes": [float(y - x) for x, y in zip([*a["values"], *a["report"]], [*b["values"], *b["report"]],
+                                                      strict=True)]}
+    return out
 
 
 def _plot(space: Space, res: TuneResult, best, path: Path) -> Path:
@@ -274,8 +286,17 @@ def report_section(space: Space, summary: dict[str, Any], figure: str, level: in
             lines.append(f"| {lab} | {r['runs']} | {r['diverged']} | "
                          + " | ".join(_fmt(v) for v in [*r["values"], *r["constraints"], *r["report"]])
                          + f" | {'yes' if r['feasible'] else 'no'} |")
+        sc = ver.get("step_check")
+        if sc is not None:
+            lines.append("| best, half the step | " + f"{ver['settings']['best']['runs']} | - | "
+                         + " | ".join(_fmt(v) for v in [*sc["values"], *sc["constraints"], *sc["report"]]) + " | "
+                         + ("yes" if all(c <= 0 for c in sc["constraints"]) else "no") + " |")
         lines += ["", "Constraint columns: the value minus its bound (<= 0 holds)"
-                  + ("; the last columns are reported, not optimised." if summary["report"] else "."), ""]
+                  + ("; the last columns are reported, not optimised." if summary["report"] else ".")]
+        if sc is not None:
+            lines += [f"Step check: at half the step the best setting's objectives and reported values change by at "
+                      f"most {sc['max_change']:.3g} (settling times are read on the record samples)."]
+        lines.append("")
     if summary.get("constraints") and summary.get("closest"):
         lines += ["How often each constraint held (value minus bound, <= 0 holds; best: the lowest any trial reached):",
                   "", "| constraint | trials where it held | best value |", "|---|---|---|"]

@@ -35,7 +35,7 @@ from ..errors import ConfigError
 from .objectives import constraint_values, objective_values
 from .space import Parameter, Space
 
-__all__ = ["prepare", "patches_of", "tuned", "evaluate", "run_tuning", "TuneResult", "STUDY_NAME"]
+__all__ = ["prepare", "patches_of", "tuned", "evaluate", "halved_step_runs", "run_tuning", "TuneResult", "STUDY_NAME"]
 
 STUDY_NAME = "quadswarm-tune"
 JOURNAL = "study.journal"
@@ -81,15 +81,32 @@ def tuned(s, patches: list[dict[str, Any]]):
     return with_overrides(s, {"patches": own + patches}, allow_large=True)
 
 
-def evaluate(s, space: Space) -> dict[str, Any]:
-    """Simulate the batch of ``s`` (already tuned) and measure the space's objectives and constraints."""
+def halved_step_runs(s) -> list:
+    """The runs of ``s`` with every run's integration step halved, the rest unchanged (a digital controller
+    that ran at every step keeps its rate): the step check of a re-simulation."""
+    from ..scenarios.build import RunSpec, expand_batch
+    from ..scenarios.loader import parse_scenario
+    out = []
+    for spec in expand_batch(s, lambda d, src: parse_scenario(d, source=src, allow_large=True)):
+        sim = spec.scenario.simulation
+        upd: dict[str, Any] = {"dt": sim.dt / 2.0}
+        if sim.control_rate_hz is None and sim.controller == "sampled":
+            upd["control_rate_hz"] = 1.0 / sim.dt
+        r = spec.scenario.model_copy(update={"simulation": sim.model_copy(update=upd)})
+        out.append(RunSpec(r, spec.labels, spec.draw, spec.seed))
+    return out
+
+
+def evaluate(s, space: Space, runs: list | None = None) -> dict[str, Any]:
+    """Simulate the batch of ``s`` (already tuned; or its ``runs``, e.g. :func:`halved_step_runs`) and
+    measure the space's objectives, constraints and reported statistics."""
     from ..analysis.certificates import CERTIFICATE_METRICS, certificate_metrics
     from ..analysis.metrics import run_metrics
     from ..pipeline import metric_options
     from ..scenarios import build_run_set
     from ..sim.runner import simulate
     t0 = time.perf_counter()
-    batch = build_run_set(s)
+    batch = build_run_set(s, runs=runs)
     ds = simulate(batch)
     rows = run_metrics(ds, **metric_options(s))
     seconds = time.perf_counter() - t0
