@@ -40,6 +40,16 @@ def test_a_patch_reaches_the_runs_a_batch_axis_sets_the_whole_section_of():
         assert da == db
 
 
+def test_a_patch_that_changes_the_protocol_or_range_relabels_the_run():
+    s = with_overrides(comparison(), {"patches": [
+        {"where": {"protocol": "linear", "preset": "repro"}, "set": {"initial.range": [1, 4]}}]})
+    for r in runs(s):
+        if r.labels["protocol"] == "linear" and r.labels["preset"] == "repro":
+            assert r.labels["range"] == "(1,4)" and list(r.scenario.initial.range) == [1, 4]
+        else:
+            assert r.labels["range"] != "(1,4)"
+
+
 def test_a_patch_on_a_scenario_without_batch_equals_the_override():
     s = load_scenario("paper-002-open")
     one = with_overrides(s, {"batch": None})

@@ -216,7 +216,9 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         print(f"  re-simulated {lab}: {vals} ({r['runs']} runs, {r['diverged']} diverged, "
               f"{'feasible' if r['feasible'] else 'infeasible'})")
     if best is not None:
-        print(f"use it: quadswarm run {args.scenario} --set '{best['set_argument']}'")
+        import shlex
+        print(f"use it: quadswarm run {Path(args.out) / 'best.yaml'}  (or, on the scenario as searched: "
+              f"--set {shlex.quote(best['set_argument'])})")
     for f in summary["files"]:
         print(f"wrote {f}")
     return EXIT_OK if best is not None else EXIT_FAIL

@@ -162,3 +162,51 @@ def test_certificate_metrics_agree_with_the_certificate_report():
     assert per_run[0]["theorem2_ok"] is False and per_run[0]["theorem2_failed_conditions"] >= 1
     # a composition the theorems are not about has no certificate
     assert set(certificate_metrics(build_run_set(load_scenario("paper-000-feasibility")))) == {None}
+
+
+def test_a_statistic_over_groups_is_the_worst_group_in_the_direction_that_matters():
+    r = rows()
+    ft = {"protocol": "fixed-time"}
+    # per range, max of the fixed-time times: (0,2) -> 3, (10,20) -> 5
+    o = Objective(metric=T, stat="max", over="range", where=ft)
+    assert measure(r, o, 15.0, "max") == 5.0
+    assert constraint_values(r, [Constraint(metric=T, stat="max", over="range", where=ft, max=4.0)], 15.0) == [1.0]
+    # a lower bound looks at the worst (smallest) group: min distance 1.0 in both groups of draw 0
+    c = Constraint(metric="min_pairwise_distance_m", stat="max", over="range", where=ft, min=1.5)
+    assert constraint_values(r, [c], 15.0) == [-0.5]      # every range's max is 2.0
+    c = Constraint(metric="min_pairwise_distance_m", stat="min", over="range", where=ft, min=1.5)
+    assert constraint_values(r, [c], 15.0) == [0.5]       # every range's min is 1.0: violated by 0.5
+    # a diverged-run count per range: one diverged run in one range is enough to violate
+    r[0]["status"] = 1
+    assert constraint_values(r, [Constraint(metric="diverged", stat="count", over="range", max=0)], 15.0) == [1.0]
+
+
+def test_count_and_fraction_leave_out_runs_whose_metric_is_unknown_but_keep_certificates():
+    r = rows()
+    for m in r:
+        m["theorem2_ok"] = True
+    r[1]["status"] = 2                         # diverged: its flight metrics are unknown, its certificate is not
+    assert measure(r, Objective(metric="closer_than_two_arm_lengths", stat="fraction"), 15.0) == 3 / 7
+    assert measure(r, Objective(metric="theorem2_ok", stat="fraction"), 15.0) == 1.0
+
+
+def test_a_spread_of_equal_groups_is_zero_and_of_a_zero_group_infinite():
+    r = [{"range": g, "status": 0, "x": v} for g, v in (("a", 0.0), ("b", 0.0))]
+    assert measure(r, Objective(metric="x", stat="spread", over="range"), 15.0) == 0.0
+    r[1]["x"] = 1.0
+    assert measure(r, Objective(metric="x", stat="spread", over="range"), 15.0) == math.inf
+
+
+def test_a_comparison_with_no_runs_on_one_side_is_a_config_error():
+    c = Constraint(metric=T, stat="median", where={"protocol": "fixed-time"}, less_than={"protocol": "linear"})
+    with pytest.raises(ConfigError, match="no run matches"):
+        constraint_values(rows(), [c], 15.0)
+
+
+@pytest.mark.parametrize("extra, words", [
+    ({"integer": True, "low": 1, "high": 9, "step": 0.5}, "must be an integer"),
+    ({"log": True, "step": 0.1}, "cannot be log-uniform"),
+])
+def test_a_grid_that_optuna_would_refuse_is_named(extra, words):
+    with pytest.raises(ConfigError, match=words):
+        parse_space({"parameters": [{**P, **extra}], "objectives": O})

@@ -18,13 +18,21 @@ def test_the_tuning_studies_run_only_when_named():
 
 @pytest.mark.parametrize("name", sorted(BUILTIN_SPACES))
 def test_the_built_in_spaces_fit_their_scenarios(name):
-    from quadswarm.tuning.study import patches_of, prepare, tuned
+    from quadswarm.scenarios.batching import deterministic_only
+    from quadswarm.scenarios.loader import with_overrides
+    from quadswarm.tuning.study import check_space, evaluate, patches_of, prepare, tuned
     space = load_space(name)
     base = prepare(load_scenario(BUILTIN_SPACES[name]), space)
+    check_space(base, space)          # labels, baselines, the re-simulation's overrides
     # a setting in the middle of every range is accepted by every run it names
     mid = {p.label: (p.choice_labels()[0] if p.choices else (p.low + p.high) / 2) for p in space.parameters}
-    tuned(base, patches_of(space, mid))
+    s = tuned(base, patches_of(space, mid))
     assert space.verify_draws is None or space.verify_draws > (space.draws or 0)
+    # every metric the space names is one its runs have (a short flight: the names, not the values)
+    short = with_overrides(deterministic_only(s) if any(b.draws for b in s.batch or []) else s,
+                           {"simulation.duration": 0.2})
+    rec = evaluate(short, space)
+    assert len(rec["values"]) == len(space.objectives) and len(rec["report"]) == len(space.report)
 
 
 def test_the_section_quotes_the_re_simulated_numbers(tmp_path):
@@ -33,11 +41,11 @@ def test_the_section_quotes_the_re_simulated_numbers(tmp_path):
     assert summary["trials"] == 3
     assert "### paper-002-gains (scenario paper-002-open)" in text
     assert "How often each constraint held" in text
-    if summary["best"] is not None:
-        ver = json.loads((tmp_path / "tune" / "paper-002-gains" / "verify.json").read_text())["settings"]
-        assert f"| hummingbird | {ver['hummingbird']['runs']} |" in text
-    else:
-        assert "No feasible trial" in text
+    # the baselines are re-simulated whether or not a feasible setting was found
+    ver = json.loads((tmp_path / "tune" / "paper-002-gains" / "verify.json").read_text())["settings"]
+    assert ver["hummingbird"]["runs"] == 6      # the re-simulation's own batch: six starts
+    assert f"| hummingbird | 6 | {ver['hummingbird']['diverged']} |" in text
+    assert ("No feasible trial" in text) == (summary["best"] is None)
     # run again: the study resumes from its journal, nothing is computed
     again = reproduce_tuning(tmp_path, quiet=True, studies=("paper-002-gains",), trials=3)
     assert "(0 trials computed now, 3 resumed)" in again

@@ -59,7 +59,6 @@ def test_the_same_seed_gives_the_same_trials_and_another_seed_others(tmp_path):
     assert table(a) == table(b)   # bit-identical simulations, the sampler seeded per trial
     c = run_tuning(scenario(), space(sampler={"name": "tpe", "seed": 4, "startup_trials": 2}), tmp_path / "c")
     assert [t.params for t in c.trials] != [t.params for t in a.trials]
-    # the trials after the random start-up ones came from TPE's model of the earlier ones: not all equal
     assert len({json.dumps(t.params, sort_keys=True) for t in a.trials}) == 5
 
 
@@ -82,13 +81,48 @@ def test_an_interrupted_run_continues_from_its_stored_trials(tmp_path):
     assert more.resumed == 5 and more.computed == 1 and table(more)[:5] == table(ref)
 
 
+def test_a_trial_left_running_is_evaluated_again_with_its_parameters(tmp_path):
+    import optuna
+    from optuna.storages import JournalStorage
+    from optuna.storages.journal import JournalFileBackend
+
+    from quadswarm.tuning.study import STUDY_NAME
+    ref = run_tuning(scenario(), space(trials=2), tmp_path / "ref")
+    out = tmp_path / "s"
+    run_tuning(scenario(), space(trials=1), out)
+    # a process that died in the middle of a trial: asked, never told (parameters unlike the sampler's)
+    st = optuna.load_study(study_name=STUDY_NAME, storage=JournalStorage(JournalFileBackend(str(out / JOURNAL))))
+    dists = {k: v for k, v in ref.trials[0].distributions.items()}
+    st.enqueue_trial({"coordination.alpha1": 1.25, "p/q": "[4,5]", "position_law.kp": 30.0})
+    left = st.ask(dists)
+    res = run_tuning(scenario(), space(trials=2), out)
+    assert res.interrupted == 1 and res.resumed == 1 and res.computed == 1
+    again = res.trials[1]
+    assert again.params == left.params and again.user_attrs["resumed_from"] == left.number
+    assert table(res)[0] == table(ref)[0]
+
+
+def test_a_mistake_in_the_space_stops_the_run_with_its_name(tmp_path):
+    with pytest.raises(ConfigError, match="parameters\\[0\\].where: matches no run"):
+        run_tuning(scenario(), space(parameters=[{**SPACE["parameters"][0], "where": {"protocol": "linear"}}]),
+                   tmp_path / "w")
+    assert not (tmp_path / "w" / JOURNAL).exists() or _finished_and_running(tmp_path / "w" / JOURNAL) == (0, 0)
+    bad = space(objectives=[{"metric": "settling_time", "stat": "max"}])
+    with pytest.raises(ConfigError, match="'settling_time' is not a metric"):
+        run_tuning(scenario(), bad, tmp_path / "m")
+    # the trial it was measuring is not counted as finished
+    assert _finished_and_running(tmp_path / "m" / JOURNAL) == (0, 0)
+    with pytest.raises(ConfigError, match="baselines.x"):
+        run_tuning(scenario(), space(baselines={"x": {"coordination.alpha1": -1.0}}), tmp_path / "b")
+
+
 def test_a_directory_of_another_search_is_refused(tmp_path):
     run_tuning(scenario(), space(trials=1), tmp_path)
     with pytest.raises(ConfigError, match="another scenario or space"):
         run_tuning(scenario(), space(trials=1, sampler={"name": "random", "seed": 0}), tmp_path)
 
 
-def _finished_and_running(journal):
+def _trials(journal) -> list:
     import optuna
     from optuna.storages import JournalStorage
     from optuna.storages.journal import JournalFileBackend
@@ -97,9 +131,19 @@ def _finished_and_running(journal):
         st = optuna.load_study(study_name="quadswarm-tune",
                                storage=JournalStorage(JournalFileBackend(str(journal))))
     except (KeyError, ValueError):
-        return 0, 0
-    states = [t.state.name for t in st.get_trials(deepcopy=False)]
+        return []
+    return st.get_trials(deepcopy=False)
+
+
+def _finished_and_running(journal):
+    states = [t.state.name for t in _trials(journal)] if journal.exists() else []
     return states.count("COMPLETE"), states.count("RUNNING")
+
+
+def _running_params(journal):
+    """(number, parameters) of the one running trial, or (None, {}) (the journal is read while it is written)."""
+    r = [t for t in _trials(journal) if t.state.name == "RUNNING"]
+    return (r[0].number, dict(r[0].params)) if len(r) == 1 else (None, {})
 
 
 @pytest.mark.slow
@@ -114,9 +158,9 @@ def test_a_run_killed_by_sigkill_resumes_without_losing_or_rerunning_a_trial(tmp
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     t0 = time.monotonic()
     try:
-        while True:   # kill it while a trial is being simulated, after two trials are stored
-            done, running = _finished_and_running(out / JOURNAL) if (out / JOURNAL).exists() else (0, 0)
-            if done >= 2 and running == 1:
+        while True:   # kill it while a trial is being simulated (its parameters stored), after two trials
+            done, running = _finished_and_running(out / JOURNAL)
+            if done >= 2 and running == 1 and len(_running_params(out / JOURNAL)[1]) == len(SPACE["parameters"]):
                 break
             assert proc.poll() is None, "the run finished before it could be killed"
             assert time.monotonic() - t0 < 300
@@ -128,10 +172,15 @@ def test_a_run_killed_by_sigkill_resumes_without_losing_or_rerunning_a_trial(tmp
             proc.kill()
     assert proc.returncode == -signal.SIGKILL
     stored, _ = _finished_and_running(out / JOURNAL)
+    killed = _running_params(out / JOURNAL)
     r = subprocess.run(cmd[:-1], capture_output=True, text=True, env={**os.environ})
     assert r.returncode == 0, r.stderr
     assert f"resumed: {stored} stored trial(s) kept, 1 interrupted trial(s) evaluated again" in r.stdout
     assert f"({6 - stored} computed now" in r.stdout
+    number, params = killed
+    assert number is not None
+    resumed = [t for t in _trials(out / JOURNAL) if t.user_attrs.get("resumed_from") == number]
+    assert len(resumed) == 1 and resumed[0].params == params and resumed[0].state.name == "COMPLETE"
     got = list(csv.DictReader((out / "trials.csv").open()))
     want = list(csv.DictReader((ref / "trials.csv").open()))
     timing = ("seconds", "runs_per_s")
@@ -145,7 +194,7 @@ def test_the_command_writes_a_best_setting_that_reproduces_the_search(tmp_path, 
     out = tmp_path / "o"
     assert main(["tune", "paper-000-comparison", "--space", str(sp), "--out", str(out)]) == 0
     printed = capsys.readouterr().out
-    assert "trial 4/4:" in printed and "use it: quadswarm run paper-000-comparison --set 'patches=" in printed
+    assert "trial 4/4:" in printed and f"use it: quadswarm run {out / 'best.yaml'}" in printed
     summary = json.loads((out / "tune.json").read_text())
     rows = list(csv.DictReader((out / "trials.csv").open()))
     assert len(rows) == summary["trials"] == 4
@@ -158,7 +207,7 @@ def test_the_command_writes_a_best_setting_that_reproduces_the_search(tmp_path, 
     assert ver["best"]["values"] == best["values"] and ver["best"]["constraints"] == best["constraints"]
     assert ver["paper"]["runs"] == ver["best"]["runs"] == 4
     step = json.loads((out / "verify.json").read_text())["step_check"]
-    assert len(step["values"]) == 2 and step["max_change"] == max(abs(c) for c in step["changes"])
+    assert len(step["values"]) == len(step["changes"]) == 2
     # best-set.txt is the --set argument that turns the searched scenario into best.yaml
     key, value = parse_override((out / "best-set.txt").read_text().strip())
     searched = prepare(scenario(), space())

@@ -47,7 +47,7 @@ def _headline_finding(summary: dict) -> list[str]:
     verdict = ("the paper's flatness (spread <= 15 %) is reached" if ok
                else "the paper's flatness (spread <= 15 %) is **not** reached")
     return [f"**Finding:** the best feasible setting found has a settling-time spread of {100 * spread:.1f} % "
-            f"across the four ranges (re-simulated with {ver.get('draws')} draws per range and protocol): "
+            f"across the four ranges (re-simulated with {ver.get('draws')} fresh draws per range and protocol): "
             f"{verdict}; its worst fixed-time settling time is {b.get('values', best['values'])[1]:.2f} s.", ""]
 
 

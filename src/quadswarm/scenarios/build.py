@@ -170,7 +170,10 @@ def _patched(s, runs: list[RunSpec], parse) -> list[RunSpec]:
                 cache[key] = parse(data, f"patches{chosen}")
             except ConfigError as e:
                 raise ConfigError(f"patches{chosen}: {e.field}", e.message) from None
-        out.append(RunSpec(cache[key], spec.labels, spec.draw, spec.seed))
+        # a patch that changes what a default label names (the protocol, preset or range) relabels the run
+        before, after = default_labels(spec.scenario), default_labels(cache[key])
+        labels = {**spec.labels, **{k: v for k, v in after.items() if v != before[k]}}
+        out.append(RunSpec(cache[key], labels, spec.draw, spec.seed))
     for k, n in enumerate(hits):
         if n == 0:
             seen: dict[str, set[str]] = {}

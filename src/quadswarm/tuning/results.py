@@ -6,7 +6,8 @@ Files written in ``OUT`` (each atomically: whole or not at all):
 * ``trials.csv``: one row per finished trial (parameters, objectives, constraints, feasibility, runs,
   seconds, runs per second, error);
 * ``best.yaml``: the evaluated scenario with the best setting as ``patches`` (``quadswarm run best.yaml``);
-* ``best-set.txt``: the same setting as one ``--set patches=...`` argument for the original scenario;
+* ``best-set.txt``: the same setting as one ``--set patches=...`` argument: applied to the scenario as
+  searched (the space's ``set``, ``only`` and ``draws`` applied) it gives ``best.yaml``;
 * ``pareto.png`` (two or more objectives: the first two, the feasible front marked) or ``history.png``;
 * ``verify.json``: the best setting and the baselines simulated again from ``best.yaml`` read back,
   with ``verify_draws`` Monte-Carlo draws (more than the search used);
@@ -18,6 +19,7 @@ from __future__ import annotations
 import csv
 import io
 import math
+import shlex
 from pathlib import Path
 from typing import Any
 
@@ -25,7 +27,7 @@ import yaml
 
 from ..io.results import atomic_write, write_json
 from .space import Space
-from .study import TuneResult, evaluate, halved_step_runs, patches_of, tuned
+from .study import TuneResult, baseline_patches, evaluate, halved_step_runs, patches_of, tuned
 
 __all__ = ["feasible", "pareto_front", "best_trial", "trials_csv", "write_outputs", "verify"]
 
@@ -99,41 +101,46 @@ def _set_argument(patches: list[dict]) -> str:
     return f"patches={text}"
 
 
-def _baseline_patches(v) -> list[dict]:
-    if isinstance(v, list):
-        return v
-    return [{"set": dict(v)}] if v else []
-
-
 def verify(space: Space, best_yaml: Path | None, base, draws: int | None) -> dict[str, Any]:
     """Simulate the best setting again from ``best_yaml`` (read back from disk; ``None``: no feasible
     setting was found) and the baselines.
 
+    With ``draws``, every Monte-Carlo block gets that many fresh draws, seeded after the ones the search
+    used.  The best setting is also simulated at half the step (``step_check``: its values and their
+    changes, ``inf`` where a value stops being finite).
+
     Returns ``{"draws", "set" (the fields ``verify_set`` changed), "settings": {"best" | baseline: the
-    trial record of :func:`~quadswarm.tuning.study.evaluate`}}``."""
-    from ..scenarios.batching import with_draws
+    trial record of :func:`~quadswarm.tuning.study.evaluate`}, "step_check"}``."""
     from ..scenarios.loader import load_scenario, with_overrides
+    has_draws = any(b.draws for b in base.batch or [])
 
     def more(sc):
         if space.verify_set:
             sc = with_overrides(sc, dict(space.verify_set), allow_large=True)
-        return with_draws(sc, draws) if draws is not None and any(b.draws for b in sc.batch or []) else sc
+        if draws is None or not any(b.draws for b in sc.batch or []):
+            return sc
+        # fresh draws: seeds after the ones the search used (draw d of a block has seed `seed + d`)
+        blocks = [b.model_dump(mode="json") for b in sc.batch]
+        for b in blocks:
+            if b.get("draws"):
+                b["draws"]["seed"] += b["draws"]["count"]
+                b["draws"]["count"] = int(draws)
+        return with_overrides(sc, {"batch": blocks}, allow_large=True)
     rows = {"best": more(load_scenario(best_yaml, allow_large=True))} if best_yaml is not None else {}
     for lab, v in space.baselines.items():
-        rows[lab] = more(tuned(base, _baseline_patches(v)) if v else base)
+        rows[lab] = more(tuned(base, baseline_patches(v)) if v else base)
     settings = {lab: evaluate(sc, space) for lab, sc in rows.items()}
-    out: dict[str, Any] = {"draws": draws, "set": sorted(space.verify_set), "settings": settings}
+    out: dict[str, Any] = {"draws": draws if has_draws else None, "set": sorted(space.verify_set),
+                           "settings": settings}
     if "best" in rows:
-        # the step check: the best setting at half the step; its change is what a printed digit can trust
+        # the step check: the best setting at half the step, value by value
         half = evaluate(rows["best"], space, runs=halved_step_runs(rows["best"]))
-        a, b = settings["best"], half
-        out["step_check"] = {
-            "values": half["values"], "constraints": half["constraints"], "report": half["report"],
-            "max_change": max((abs(x - y) for x, y in zip([*a["values"], *a["report"]], [*b["values"], *b["report"]],
-                                                          strict=True) if math.isfinite(x) and math.isfinite(y)),
-                              default=0.0),
-            "changes": [float(y - x) for x, y in zip([*a["values"], *a["report"]], [*b["values"], *b["report"]],
-                                                      strict=True)]}
+        a = [*settings["best"]["values"], *settings["best"]["report"]]
+        b = [*half["values"], *half["report"]]
+        changes = [float(y - x) if math.isfinite(x) and math.isfinite(y) else (0.0 if x == y else math.inf)
+                   for x, y in zip(a, b, strict=True)]
+        out["step_check"] = {"values": half["values"], "constraints": half["constraints"], "report": half["report"],
+                             "changes": changes}
     return out
 
 
@@ -184,7 +191,7 @@ def _fmt(v) -> str:
         return "-"
     v = float(v)
     if not math.isfinite(v):
-        return "inf" if v > 0 else "nan"
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
     return f"{v:.4g}"
 
 
@@ -203,7 +210,7 @@ def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_na
         "objectives": [o.label for o in space.objectives], "directions": res.directions,
         "constraints": [c.label for c in space.constraints], "report": [m.label for m in space.report],
         "sampler": space.sampler.model_dump(),
-        "runs_per_trial": res.trials[0].user_attrs.get("runs") if res.trials else None,
+        "runs_per_trial": next((t.user_attrs["runs"] for t in res.trials if t.user_attrs.get("runs")), None),
         "median_runs_per_s": sorted(thr)[len(thr) // 2] if thr else None,
         "pareto_front": [{"trial": res.trials.index(t), "values": list(t.values)}
                          for t in pareto_front(res.trials, res.directions)],
@@ -226,14 +233,14 @@ def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_na
         header = (f"# quadswarm tune: the best setting found for {scenario_name} (trial {res.trials.index(best)} of "
                   f"{len(res.trials)}), as patches of the scenario searched.\n")
         atomic_write(out / "best.yaml", lambda p: p.write_text(header + scenario_to_yaml(best_s)))
-        arg = _set_argument(patches)
+        arg = _set_argument([p.model_dump(mode="json") for p in (res.scenario.patches or [])] + patches)
         atomic_write(out / "best-set.txt", lambda p: p.write_text(arg + "\n"))
         summary["best"] = {"trial": res.trials.index(best), "params": params, "values": list(best.values),
                            "constraints": best.user_attrs.get("constraints"),
                            "report": best.user_attrs.get("report") or [], "patches": patches,
                            "set_argument": arg}
         files += [out / "best.yaml", out / "best-set.txt"]
-    if (best is not None and verify_draws is not None) or space.baselines:
+    if (best is not None and (verify_draws is not None or space.verify_set)) or space.baselines:
         summary["verify"] = verify(space, out / "best.yaml" if best is not None else None, res.scenario,
                                    verify_draws)
         write_json(summary["verify"], out / "verify.json")
@@ -267,8 +274,8 @@ def report_section(space: Space, summary: dict[str, Any], figure: str, level: in
     else:
         lines += [f"Best setting (trial {best['trial']}):", "", "| parameter | value |", "|---|---|"]
         lines += [f"| `{k}` | {v} |" for k, v in best["params"].items()]
-        lines += ["", f"Use it: `quadswarm run {summary['scenario']} --set '{best['set_argument']}'` "
-                  "(or `quadswarm run best.yaml`).", ""]
+        lines += ["", f"Use it: `quadswarm run best.yaml`, or on the scenario as searched (the space's `set`, "
+                  f"`only`, `draws` applied) `--set {shlex.quote(best['set_argument'])}`.", ""]
     ver = summary.get("verify")
     if ver:
         cols = [*summary["objectives"], *summary["constraints"], *summary["report"]]
@@ -294,8 +301,10 @@ def report_section(space: Space, summary: dict[str, Any], figure: str, level: in
         lines += ["", "Constraint columns: the value minus its bound (<= 0 holds)"
                   + ("; the last columns are reported, not optimised." if summary["report"] else ".")]
         if sc is not None:
-            lines += [f"Step check: at half the step the best setting's objectives and reported values change by at "
-                      f"most {sc['max_change']:.3g} (settling times are read on the record samples)."]
+            names = [*summary["objectives"], *summary["report"]]
+            lines += ["Step check, the change at half the step: " + "; ".join(
+                f"{n} {_fmt(c)}" for n, c in zip(names, sc["changes"], strict=True))
+                + " (settling times are read on the 100 Hz record samples: 0.01 s is one sample)."]
         lines.append("")
     if summary.get("constraints") and summary.get("closest"):
         lines += ["How often each constraint held (value minus bound, <= 0 holds; best: the lowest any trial reached):",

@@ -11,7 +11,7 @@ A space file is YAML (read with the scenario loader's checks: UTF-8, nesting dep
         high: 5.0
         where: {protocol: fixed-time}     # only these runs (labels); default every run
       - fields: [coordination.p, coordination.q]   # one choice sets several fields
-        choices: [[1, 3], [3, 5], [5, 7]]
+        choices: [[2, 3], [4, 5], [4, 7]]
         where: {protocol: fixed-time}
     objectives:
       - {metric: convergence_time_s@0.05, stat: spread, over: range, where: {protocol: fixed-time}}
@@ -50,7 +50,7 @@ class Parameter(Strict):
 
     ``field`` names one dotted scenario path; ``fields`` names several that one choice sets together
     (each choice is then a list with one value per field, e.g. the exponents ``p, q`` of paper 000's
-    protocol (8), which must stay odd with ``p < q``).  ``name`` labels the parameter in the trials
+    protocol (8), p even and q odd with ``p < q``).  ``name`` labels the parameter in the trials
     table (default: the field, or the fields joined by ``/``).
     """
 
@@ -83,6 +83,12 @@ class Parameter(Strict):
                 raise ValueError("fields (several paths) need choices, one list of values per choice")
             if self.integer and (self.low != int(self.low) or self.high != int(self.high)):
                 raise ValueError("integer: true needs integer low and high")
+            if self.step is not None and self.log:
+                raise ValueError("step: a grid cannot be log-uniform (give step or log: true, not both)")
+            if self.step is not None and self.integer and self.step != int(self.step):
+                raise ValueError(f"step: must be an integer with integer: true, got {self.step}")
+        elif self.log or self.integer or self.step is not None:
+            raise ValueError("log, integer and step are for a range (low, high), not for choices")
         else:
             if not self.choices:
                 raise ValueError("choices: needs at least one value")
@@ -116,11 +122,15 @@ class _Measure(Strict):
     """A statistic of one per-run metric over the runs ``where`` selects.
 
     ``stat``: ``mean``, ``median``, ``max`` (the worst case of a time), ``min``, ``qNN`` (the NN-th
-    percentile, e.g. ``q90``), ``count`` / ``fraction`` (of runs whose metric is true or non-zero),
-    ``spread`` (with ``over``: ``max_g v_g / min_g v_g - 1`` of the per-group ``group_stat``, e.g. the
-    spread of the settling time across the initial ranges).  ``metric: diverged`` is 1 for a run whose
-    status is not ok.  A time that never settled (``inf``) or a run that diverged (NaN) counts as
-    ``censor`` (default: twice the scenario's duration for a metric in seconds).
+    percentile, e.g. ``q90``), ``count`` / ``fraction`` (of runs whose metric is true or non-zero; a run
+    whose metric is NaN is left out), ``spread`` (with ``over``: ``max_g v_g / min_g v_g - 1`` of the
+    per-group ``group_stat``, e.g. the spread of the settling time across the initial ranges).  Any other
+    ``stat`` with ``over`` is computed per group and the worst group counts: the largest for an objective
+    to minimise, a ``max`` bound or a reported measure, the smallest for an objective to maximise or a
+    ``min`` bound.  ``metric: diverged`` is 1 for a run whose status is not ok.  A time that never
+    settled (``inf``) or a run that diverged counts as ``censor`` (default: twice the scenario's duration
+    for a metric in seconds); a diverged run's other metrics are NaN (its certificates are kept: they are
+    analysis of the gains, not of the flight).
     """
 
     name: str | None = None
@@ -193,7 +203,8 @@ class Constraint(_Measure):
 
 class SamplerConfig(Strict):
     """Optuna sampler: ``tpe`` (default; constraints and several objectives), ``cmaes`` (one objective, no
-    constraints), ``nsga2`` (several objectives), ``random``; ``startup_trials`` random trials first."""
+    constraints), ``nsga2`` (several objectives), ``random``; ``startup_trials``: random trials before
+    TPE's or CMA-ES's model is used (NSGA-II starts from its random first generation)."""
 
     name: Literal["tpe", "cmaes", "nsga2", "random"] = "tpe"
     seed: Annotated[int, Field(ge=0, lt=2**31)] = 0

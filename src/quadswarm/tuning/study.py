@@ -35,7 +35,8 @@ from ..errors import ConfigError
 from .objectives import constraint_values, objective_values
 from .space import Parameter, Space
 
-__all__ = ["prepare", "patches_of", "tuned", "evaluate", "halved_step_runs", "run_tuning", "TuneResult", "STUDY_NAME"]
+__all__ = ["prepare", "check_space", "patches_of", "baseline_patches", "tuned", "evaluate", "halved_step_runs",
+           "run_tuning", "TuneResult", "STUDY_NAME"]
 
 STUDY_NAME = "quadswarm-tune"
 JOURNAL = "study.journal"
@@ -72,6 +73,13 @@ def patches_of(space: Space, params: dict[str, Any]) -> list[dict[str, Any]]:
         wheres[key] = p.where
         by_where.setdefault(key, {}).update(p.overlay(params[p.label]))
     return [({"where": copy.deepcopy(wheres[k])} if wheres[k] else {}) | {"set": v} for k, v in by_where.items()]
+
+
+def baseline_patches(v) -> list[dict]:
+    """A baseline's patches: a list as given, or one every-run patch of a mapping (``{}``: none)."""
+    if isinstance(v, list):
+        return v
+    return [{"set": dict(v)}] if v else []
 
 
 def tuned(s, patches: list[dict[str, Any]]):
@@ -127,8 +135,8 @@ def evaluate(s, space: Space, runs: list | None = None) -> dict[str, Any]:
 
 
 def fingerprint(s, space: Space) -> str:
-    """Hash of the evaluated scenario, the space and the package version: what decides the trials (not the
-    trial count, the description, or the re-simulation's draws, overrides and baselines)."""
+    """Hash of the evaluated scenario, the space and the package version: the space without its trial count,
+    description and re-simulation settings (draws, overrides, baselines), which do not change a trial."""
     sp = space.model_dump(mode="json")
     for k in ("trials", "verify_draws", "verify_set", "baselines", "description"):
         sp.pop(k, None)
@@ -186,9 +194,40 @@ def _exclusive(out: Path) -> Iterator[None]:
 
 
 def _finished(optuna, study) -> list:
+    """Completed trials and settings the scenario rejected, in order; not the interrupted ones."""
     TS = optuna.trial.TrialState
-    return [t for t in study.get_trials(deepcopy=False)
-            if t.state == TS.COMPLETE or (t.state == TS.FAIL and "error" in t.user_attrs)]
+    return [t for t in study.get_trials(deepcopy=False) if "interrupted" not in t.user_attrs and
+            (t.state == TS.COMPLETE or (t.state == TS.FAIL and "error" in t.user_attrs))]
+
+
+def check_space(base, space: Space) -> None:
+    """The space's labels, selections, baselines and re-simulation overrides against the runs of ``base``,
+    before anything is simulated (the metric names are checked by the first trial)."""
+    from ..scenarios.build import expand_batch
+    from ..scenarios.loader import parse_scenario, with_overrides
+    from .objectives import select
+    labels = [dict(r.labels) for r in expand_batch(base, lambda d, src: parse_scenario(d, source=src,
+                                                                                         allow_large=True))]
+    have = "; ".join(f"{k}: {sorted({m[k] for m in labels})}" for k in sorted(labels[0]) if any(m[k] for m in labels))
+    for kind, items in (("parameters", space.parameters), ("objectives", space.objectives),
+                        ("constraints", space.constraints), ("report", space.report)):
+        for i, it in enumerate(items):
+            for what, w in (("where", it.where), ("less_than", getattr(it, "less_than", None))):
+                if w and not select(labels, w):
+                    raise ConfigError(f"space: {kind}[{i}].{what}", f"matches no run (the runs' labels: {have})")
+            over = getattr(it, "over", None)
+            if over is not None and over not in labels[0]:
+                raise ConfigError(f"space: {kind}[{i}].over", f"{over!r} is not a label of the runs ({have})")
+    for lab, v in space.baselines.items():
+        try:
+            tuned(base, baseline_patches(v))
+        except ConfigError as e:
+            raise ConfigError(f"space: baselines.{lab}: {e.field}", e.message) from None
+    if space.verify_set:
+        try:
+            with_overrides(base, dict(space.verify_set), allow_large=True)
+        except ConfigError as e:
+            raise ConfigError(f"space: verify_set: {e.field}", e.message) from None
 
 
 @dataclass
@@ -228,6 +267,7 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     base = prepare(s, space)
+    check_space(base, space)
     fp = fingerprint(base, space)
     dists = {p.label: _distribution(optuna, p) for p in space.parameters}
     directions = [o.direction for o in space.objectives]
@@ -264,12 +304,17 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
             params = {p.label: trial.params[p.label] for p in space.parameters}
             try:
                 s_trial = tuned(base, patches_of(space, params))
-                rec = evaluate(s_trial, space)
             except ConfigError as e:      # a setting the scenario rejects (e.g. a gain out of its range)
                 trial.set_user_attr("error", f"{e.field}: {e.message}")
                 study.tell(trial, state=TS.FAIL)
                 rec = {"error": f"{e.field}: {e.message}"}
             else:
+                try:
+                    rec = evaluate(s_trial, space)
+                except BaseException:     # a mistake in the space (a metric no run has ...), or an interruption
+                    storage.set_trial_user_attr(trial._trial_id, "interrupted", True)
+                    study.tell(trial, state=TS.FAIL)
+                    raise
                 for key in ("constraints", "report", "feasible", "runs", "diverged", "seconds", "runs_per_s"):
                     trial.set_user_attr(key, rec[key])
                 for i, c in enumerate(rec["constraints"]):
@@ -278,7 +323,8 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
                 if all(math.isfinite(v) for v in vals):
                     study.tell(trial, vals)
                 else:
-                    trial.set_user_attr("error", "an objective is not finite (every selected run diverged?)")
+                    rec["error"] = "an objective is not finite (every selected run diverged?)"
+                    trial.set_user_attr("error", rec["error"])
                     trial.set_user_attr("values", [float(v) for v in vals])
                     study.tell(trial, state=TS.FAIL)
             computed += 1

@@ -57,7 +57,7 @@ report:                                 # the flatness itself: the median settli
   - {name: "finite-time worst range (s)", metric: convergence_time_s@0.05, stat: median, over: range, where: {protocol: finite-time}}
   - {name: max tilt (deg), metric: max_tilt_deg, stat: max}
 sampler: {name: tpe, seed: 0, startup_trials: 24}
-trials: 240                             # 80 found 4 feasible settings: the constraints bind
+trials: 240                             # the constraints bind: most random settings are infeasible
 verify_draws: 20
 baselines:
   calibrated (repro): {}
