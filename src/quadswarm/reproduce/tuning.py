@@ -33,12 +33,25 @@ def _log(msg: str, quiet: bool) -> None:
         print(msg, flush=True)
 
 
-def _headline_finding(summary: dict) -> list[str]:
-    """Paper 000's claim (spread <= 15 %, fixed-time faster in every range) against the search's numbers."""
+def _headline_finding(summary: dict, trials: list, censor_s: float) -> list[str]:
+    """Paper 000's claim (spread <= 15 %, fixed-time faster in every range) against the search's numbers;
+    ``trials`` the finished trials (objectives: spread, worst settling time), ``censor_s`` the value of a
+    time that never settled."""
+    from ..tuning.results import feasible
+    done = [t for t in trials if t.values is not None]
+    flat = [t for t in done if t.values[0] <= 0.15]
+    never = [t for t in flat if t.values[1] >= censor_s]
+    late = sorted(t.values[1] for t in flat if t.values[1] < censor_s)
+    lines = [f"Of the {len(done)} evaluated trials, {len(flat)} have a spread of at most 15 %: {len(never)} of them "
+             f"never settle in any range (every time censored at {censor_s:g} s, so their spread is 0), "
+             f"{len(late)} settle"
+             + (f" at {late[0]:.2f}-{late[-1]:.2f} s (worst run)" if late else "")
+             + f"; {sum(feasible(t) for t in flat)} of them satisfy the constraints.", ""]
     best, ver = summary.get("best"), summary.get("verify") or {}
     if best is None:
         c = summary.get("closest") or {}
-        return [f"**Finding: no setting searched satisfies every constraint.** The closest (trial {c.get('trial')}) "
+        return lines + [
+                f"**Finding: no setting searched satisfies every constraint.** The closest (trial {c.get('trial')}) "
                 f"misses by {c.get('violation', float('nan')):.3g} (its constraint values: "
                 f"{', '.join(f'{v:.3g}' for v in c.get('constraints') or [])}).", ""]
     b = ver.get("settings", {}).get("best", {})
@@ -46,7 +59,7 @@ def _headline_finding(summary: dict) -> list[str]:
     ok = spread <= 0.15 and b.get("feasible", True)
     verdict = ("the paper's flatness (spread <= 15 %) is reached" if ok
                else "the paper's flatness (spread <= 15 %) is **not** reached")
-    return [f"**Finding:** the best feasible setting found has a settling-time spread of {100 * spread:.1f} % "
+    return lines + [f"**Finding:** the best feasible setting found has a settling-time spread of {100 * spread:.1f} % "
             f"across the four ranges (re-simulated with {ver.get('draws')} fresh draws per range and protocol): "
             f"{verdict}; its worst fixed-time settling time is {b.get('values', best['values'])[1]:.2f} s.", ""]
 
@@ -78,7 +91,7 @@ def reproduce_tuning(out: Path, *, progress: bool = True, quiet: bool = False, s
         section = report_section(space, summary, f"tune/{name}/{fig}", level=3)
         lines += [section.replace(f"### Tuning {scenario}", f"### {name} (scenario {scenario})", 1)]
         if name == "paper-000-headline":
-            lines += _headline_finding(summary)
+            lines += _headline_finding(summary, res.trials, 2.0 * float(res.scenario.simulation.duration))
         lines += [f"Study time {time.perf_counter() - t0:.1f} s ({res.computed} trials computed now, "
                   f"{res.resumed} resumed). Files: `tune/{name}/` (trials.csv, best.yaml, verify.json).", ""]
     return "\n".join(lines)
