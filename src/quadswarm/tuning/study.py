@@ -311,10 +311,11 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
             else:
                 try:
                     rec = evaluate(s_trial, space)
-                except BaseException:     # a mistake in the space (a metric no run has ...), or an interruption
+                except ConfigError:       # a mistake in the space (a metric no run has ...): not a finished trial
                     storage.set_trial_user_attr(trial._trial_id, "interrupted", True)
                     study.tell(trial, state=TS.FAIL)
                     raise
+                # (an interruption leaves the trial running: the next start evaluates its parameters again)
                 for key in ("constraints", "report", "feasible", "runs", "diverged", "seconds", "runs_per_s"):
                     trial.set_user_attr(key, rec[key])
                 for i, c in enumerate(rec["constraints"]):
