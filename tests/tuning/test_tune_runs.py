@@ -62,6 +62,17 @@ def test_the_same_seed_gives_the_same_trials_and_another_seed_others(tmp_path):
     assert len({json.dumps(t.params, sort_keys=True) for t in a.trials}) == 5
 
 
+@pytest.mark.parametrize("sampler", ["cmaes", "nsga2", "random"])
+def test_every_sampler_gives_the_same_trials_for_the_same_seed(tmp_path, sampler):
+    over = {"sampler": {"name": sampler, "seed": 1, "startup_trials": 1}, "trials": 4}
+    if sampler == "cmaes":   # one objective, no constraints, continuous parameters
+        over |= {"objectives": SPACE["objectives"][1:], "constraints": [],
+                 "parameters": [SPACE["parameters"][0], SPACE["parameters"][2]]}
+    a = run_tuning(scenario(), space(**over), tmp_path / "a")
+    b = run_tuning(scenario(), space(**over), tmp_path / "b")
+    assert len(a.trials) == 4 and table(a) == table(b)
+
+
 def test_an_interrupted_run_continues_from_its_stored_trials(tmp_path):
     ref = run_tuning(scenario(), space(), tmp_path / "ref")
     seen = []
@@ -114,6 +125,26 @@ def test_a_mistake_in_the_space_stops_the_run_with_its_name(tmp_path):
     assert _finished_and_running(tmp_path / "m" / JOURNAL) == (0, 0)
     with pytest.raises(ConfigError, match="baselines.x"):
         run_tuning(scenario(), space(baselines={"x": {"coordination.alpha1": -1.0}}), tmp_path / "b")
+
+
+def test_ctrl_c_during_a_simulation_leaves_the_trial_to_be_evaluated_again(tmp_path, monkeypatch):
+    import quadswarm.tuning.study as study
+    ref = run_tuning(scenario(), space(trials=3), tmp_path / "ref")
+    real, calls = study.evaluate, []
+
+    def interrupted_second(*a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise KeyboardInterrupt
+        return real(*a, **k)
+    monkeypatch.setattr(study, "evaluate", interrupted_second)
+    with pytest.raises(KeyboardInterrupt):
+        run_tuning(scenario(), space(trials=3), tmp_path / "s")
+    monkeypatch.setattr(study, "evaluate", real)
+    res = run_tuning(scenario(), space(trials=3), tmp_path / "s")
+    assert res.resumed == 1 and res.interrupted == 1 and res.computed == 2
+    assert res.trials[1].user_attrs["resumed_from"] == 1
+    assert table(res) == table(ref)
 
 
 def test_a_directory_of_another_search_is_refused(tmp_path):

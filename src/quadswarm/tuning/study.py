@@ -159,6 +159,10 @@ def _sampler(optuna, space: Space, seed: int):
     if cfg.name == "tpe":
         return optuna.samplers.TPESampler(seed=seed, n_startup_trials=cfg.startup_trials)
     if cfg.name == "cmaes":
+        try:
+            import cmaes  # noqa: F401 - Optuna's CMA-ES sampler imports it on first use
+        except ImportError:
+            raise ConfigError("sampler.name", "cmaes needs the cmaes package: pip install 'quadswarm[tune]'") from None
         return optuna.samplers.CmaEsSampler(seed=seed, n_startup_trials=cfg.startup_trials)
     if cfg.name == "nsga2":
         return optuna.samplers.NSGAIISampler(seed=seed)
