@@ -32,3 +32,18 @@ def test_uncompressed_files_have_no_filters(tmp_path):
     write_result(_dataset(), tmp_path / "u.nc", compress=False)
     with h5py.File(tmp_path / "u.nc", "r") as f:
         assert not f["position"].shuffle and f["position"].compression is None
+
+
+def test_an_atomically_written_file_has_the_permissions_of_an_ordinary_one(tmp_path):
+    import os
+    import stat
+
+    from quadswarm.io.results import atomic_write
+    old = os.umask(0o022)
+    try:
+        p = atomic_write(tmp_path / "a.json", lambda q: q.write_text("{}"))
+        ordinary = tmp_path / "b.json"
+        ordinary.write_text("{}")
+    finally:
+        os.umask(old)
+    assert stat.S_IMODE(p.stat().st_mode) == stat.S_IMODE(ordinary.stat().st_mode) == 0o644

@@ -22,8 +22,17 @@ from .jsonfmt import dumps, read_json
 __all__ = ["write_result", "read_result", "write_json", "read_json", "atomic_write"]
 
 
+def _umask() -> int:
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:
-    """Call ``writer(tmp_path)`` and rename ``tmp_path`` to ``path`` only if it succeeds."""
+    """Call ``writer(tmp_path)`` and rename ``tmp_path`` to ``path`` only if it succeeds.
+
+    The file gets the permissions of a file created with ``open`` (``0o666`` less the umask), not the
+    owner-only mode of the temporary file."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -31,6 +40,7 @@ def atomic_write(path: str | Path, writer: Callable[[Path], None]) -> Path:
     tmp_path = Path(tmp)
     try:
         writer(tmp_path)
+        os.chmod(tmp_path, 0o666 & ~_umask())
         os.replace(tmp_path, path)
     except BaseException:
         tmp_path.unlink(missing_ok=True)
