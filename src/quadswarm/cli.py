@@ -196,7 +196,7 @@ def _cmd_tune(args: argparse.Namespace) -> int:
         vals = ", ".join(f"{o.label} {_fmt(v)}" for o, v in zip(space.objectives, rec["values"], strict=True))
         print(f"trial {k + 1}/{n}: {vals}; {'feasible' if rec['feasible'] else 'infeasible'} "
               f"({rec['runs']} runs, {rec['seconds']:.2f} s, {rec['runs_per_s']:.1f} runs/s)", flush=True)
-    res = run_tuning(s, space, Path(args.out), on_trial=show)
+    res = run_tuning(s, space, Path(args.out), on_trial=show, allow_large=args.allow_large)
     if res.resumed or res.interrupted:
         print(f"resumed: {res.resumed} stored trial(s) kept, {res.interrupted} interrupted trial(s) evaluated again")
     summary = write_outputs(space, res, Path(args.out), scenario_name=args.scenario,

@@ -147,6 +147,18 @@ def test_ctrl_c_during_a_simulation_leaves_the_trial_to_be_evaluated_again(tmp_p
     assert table(res) == table(ref)
 
 
+def test_a_search_beyond_the_size_limits_is_refused_unless_allowed(tmp_path):
+    huge = space(draws=1000000)
+    with pytest.raises(ConfigError, match="more than the available memory"):
+        run_tuning(scenario(), huge, tmp_path / "h")
+    # a setting beyond them is a rejected trial, not a crash
+    sp = space(parameters=[{"field": "simulation.duration", "low": 3500.0, "high": 3600.0},
+                           {"field": "simulation.record_rate_hz", "low": 1900.0, "high": 2000.0}], trials=1,
+               set={"simulation.duration": 4.0, "simulation.record": "all"})   # ~0.4 TB of records
+    res = run_tuning(scenario(), sp, tmp_path / "d")
+    assert "pass --allow-large" in res.trials[0].user_attrs["error"]
+
+
 def test_a_directory_of_another_search_is_refused(tmp_path):
     run_tuning(scenario(), space(trials=1), tmp_path)
     with pytest.raises(ConfigError, match="another scenario or space"):

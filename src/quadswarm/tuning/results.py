@@ -101,7 +101,7 @@ def _set_argument(patches: list[dict]) -> str:
     return f"patches={text}"
 
 
-def verify(space: Space, best_yaml: Path | None, base, draws: int | None) -> dict[str, Any]:
+def verify(space: Space, best_yaml: Path | None, base, draws: int | None, allow_large: bool = False) -> dict[str, Any]:
     """Simulate the best setting again from ``best_yaml`` (read back from disk; ``None``: no feasible
     setting was found) and the baselines.
 
@@ -111,24 +111,26 @@ def verify(space: Space, best_yaml: Path | None, base, draws: int | None) -> dic
 
     Returns ``{"draws", "set" (the fields ``verify_set`` changed), "settings": {"best" | baseline: the
     trial record of :func:`~quadswarm.tuning.study.evaluate`}, "step_check"}``."""
+    from .. import limits
     from ..scenarios.loader import load_scenario, with_overrides
     has_draws = any(b.draws for b in base.batch or [])
 
     def more(sc):
         if space.verify_set:
-            sc = with_overrides(sc, dict(space.verify_set), allow_large=True)
-        if draws is None or not any(b.draws for b in sc.batch or []):
-            return sc
-        # fresh draws: seeds after the ones the search used (draw d of a block has seed `seed + d`)
-        blocks = [b.model_dump(mode="json") for b in sc.batch]
-        for b in blocks:
-            if b.get("draws"):
-                b["draws"]["seed"] += b["draws"]["count"]
-                b["draws"]["count"] = int(draws)
-        return with_overrides(sc, {"batch": blocks}, allow_large=True)
+            sc = with_overrides(sc, dict(space.verify_set), allow_large=True)   # the draws below may shrink it
+        if draws is not None and any(b.draws for b in sc.batch or []):
+            # fresh draws: seeds after the ones the search used (draw d of a block has seed `seed + d`)
+            blocks = [b.model_dump(mode="json") for b in sc.batch]
+            for b in blocks:
+                if b.get("draws"):
+                    b["draws"]["seed"] += b["draws"]["count"]
+                    b["draws"]["count"] = int(draws)
+            sc = with_overrides(sc, {"batch": blocks}, allow_large=True)
+        limits.check(sc, allow_large=allow_large)
+        return sc
     rows = {"best": more(load_scenario(best_yaml, allow_large=True))} if best_yaml is not None else {}
     for lab, v in space.baselines.items():
-        rows[lab] = more(tuned(base, baseline_patches(v)) if v else base)
+        rows[lab] = more(tuned(base, baseline_patches(v), allow_large) if v else base)
     settings = {lab: evaluate(sc, space) for lab, sc in rows.items()}
     out: dict[str, Any] = {"draws": draws if has_draws else None, "set": sorted(space.verify_set),
                            "settings": settings}
@@ -229,7 +231,7 @@ def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_na
     if best is not None:
         params = _params(space, best)
         patches = patches_of(space, params)
-        best_s = tuned(res.scenario, patches)
+        best_s = tuned(res.scenario, patches, allow_large=True)   # the setting of a trial that ran
         header = (f"# quadswarm tune: the best setting found for {scenario_name} (trial {res.trials.index(best)} of "
                   f"{len(res.trials)}), as patches of the scenario searched.\n")
         atomic_write(out / "best.yaml", lambda p: p.write_text(header + scenario_to_yaml(best_s)))
@@ -242,7 +244,7 @@ def write_outputs(space: Space, res: TuneResult, out: str | Path, *, scenario_na
         files += [out / "best.yaml", out / "best-set.txt"]
     if (best is not None and (verify_draws is not None or space.verify_set)) or space.baselines:
         summary["verify"] = verify(space, out / "best.yaml" if best is not None else None, res.scenario,
-                                   verify_draws)
+                                   verify_draws, res.allow_large)
         write_json(summary["verify"], out / "verify.json")
         files.append(out / "verify.json")
     name = "pareto.png" if len(space.objectives) >= 2 else "history.png"

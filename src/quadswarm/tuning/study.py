@@ -51,16 +51,19 @@ def _optuna():
     return optuna
 
 
-def prepare(s, space: Space):
-    """The scenario a search evaluates: ``s`` with the space's ``set``, ``only`` and ``draws``."""
+def prepare(s, space: Space, allow_large: bool = False):
+    """The scenario a search evaluates: ``s`` with the space's ``set``, ``only`` and ``draws``, checked
+    against the size limits (:mod:`quadswarm.limits`) unless ``allow_large``."""
+    from .. import limits
     from ..scenarios.batching import restrict, with_draws
     from ..scenarios.loader import with_overrides
     if space.set:
-        s = with_overrides(s, dict(space.set), allow_large=True)
+        s = with_overrides(s, dict(space.set), allow_large=True)   # only/draws below may make it small
     if space.only:
         s = restrict(s, **space.only)
     if space.draws is not None:
         s = with_draws(s, space.draws)
+    limits.check(s, allow_large=allow_large)
     return s
 
 
@@ -82,11 +85,12 @@ def baseline_patches(v) -> list[dict]:
     return [{"set": dict(v)}] if v else []
 
 
-def tuned(s, patches: list[dict[str, Any]]):
-    """``s`` with ``patches`` appended to its own (validated: a setting no run accepts is a ConfigError)."""
+def tuned(s, patches: list[dict[str, Any]], allow_large: bool = False):
+    """``s`` with ``patches`` appended to its own (validated: a setting no run accepts, or one beyond the size
+    limits unless ``allow_large``, is a ConfigError)."""
     from ..scenarios.loader import with_overrides
     own = [p.model_dump(mode="json") for p in (s.patches or [])]
-    return with_overrides(s, {"patches": own + patches}, allow_large=True)
+    return with_overrides(s, {"patches": own + patches}, allow_large=allow_large)
 
 
 def halved_step_runs(s) -> list:
@@ -204,7 +208,7 @@ def _finished(optuna, study) -> list:
             (t.state == TS.COMPLETE or (t.state == TS.FAIL and "error" in t.user_attrs))]
 
 
-def check_space(base, space: Space) -> None:
+def check_space(base, space: Space, allow_large: bool = False) -> None:
     """The space's labels, selections, baselines and re-simulation overrides against the runs of ``base``,
     before anything is simulated (the metric names are checked by the first trial)."""
     from ..scenarios.build import expand_batch
@@ -224,12 +228,12 @@ def check_space(base, space: Space) -> None:
                 raise ConfigError(f"space: {kind}[{i}].over", f"{over!r} is not a label of the runs ({have})")
     for lab, v in space.baselines.items():
         try:
-            tuned(base, baseline_patches(v))
+            tuned(base, baseline_patches(v), allow_large)
         except ConfigError as e:
             raise ConfigError(f"space: baselines.{lab}: {e.field}", e.message) from None
     if space.verify_set:
         try:
-            with_overrides(base, dict(space.verify_set), allow_large=True)
+            with_overrides(base, dict(space.verify_set), allow_large=allow_large)
         except ConfigError as e:
             raise ConfigError(f"space: verify_set: {e.field}", e.message) from None
 
@@ -245,10 +249,11 @@ class TuneResult:
     directions: list[str]
     fingerprint: str
     scenario: Any = field(repr=False, default=None)
+    allow_large: bool = False
 
 
 def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
-               on_trial: Callable[[int, int, dict], None] | None = None) -> TuneResult:
+               on_trial: Callable[[int, int, dict], None] | None = None, allow_large: bool = False) -> TuneResult:
     """Run (or resume) a search of ``space`` over scenario ``s`` until ``trials`` trials are finished.
 
     Parameters
@@ -263,6 +268,9 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
         Finished trials wanted (default ``space.trials``); a resumed run computes only the missing ones.
     on_trial
         Called as ``on_trial(k, n, record)`` after trial ``k`` (0-based) of ``n`` is computed.
+    allow_large
+        Run scenarios beyond the size limits (:mod:`quadswarm.limits`); otherwise the searched scenario
+        beyond them is an error and a trial's setting beyond them a rejected trial.
     """
     optuna = _optuna()
     n_wanted = int(trials if trials is not None else space.trials)
@@ -270,8 +278,8 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
         raise ConfigError("--trials", f"must be >= 1, got {n_wanted}")
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    base = prepare(s, space)
-    check_space(base, space)
+    base = prepare(s, space, allow_large)
+    check_space(base, space, allow_large)
     fp = fingerprint(base, space)
     dists = {p.label: _distribution(optuna, p) for p in space.parameters}
     directions = [o.direction for o in space.objectives]
@@ -307,7 +315,7 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
             trial = study.ask(dists)
             params = {p.label: trial.params[p.label] for p in space.parameters}
             try:
-                s_trial = tuned(base, patches_of(space, params))
+                s_trial = tuned(base, patches_of(space, params), allow_large)
             except ConfigError as e:      # a setting the scenario rejects (e.g. a gain out of its range)
                 trial.set_user_attr("error", f"{e.field}: {e.message}")
                 study.tell(trial, state=TS.FAIL)
@@ -337,4 +345,4 @@ def run_tuning(s, space: Space, out: str | Path, *, trials: int | None = None,
                 on_trial(k, n_wanted, {"params": params, **rec})
         final = _finished(optuna, study)
     return TuneResult(trials=final, computed=computed, resumed=resumed, interrupted=interrupted,
-                      directions=directions, fingerprint=fp, scenario=base)
+                      directions=directions, fingerprint=fp, scenario=base, allow_large=allow_large)
