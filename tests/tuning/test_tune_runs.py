@@ -308,3 +308,22 @@ def test_a_space_file_with_nan_or_bad_bytes_is_refused(tmp_path, capsys):
     sp.write_bytes(b"parameters: \xff\xfe\n")
     assert main(["tune", "paper-000-comparison", "--space", str(sp), "--out", str(tmp_path / "o")]) == 2
     assert "UTF-8" in capsys.readouterr().err
+
+
+def test_a_second_tuning_process_on_the_same_directory_is_refused(tmp_path):
+    import fcntl
+    out = tmp_path / "o"
+    out.mkdir()
+    with open(out / ".tune.lock", "w") as f:
+        fcntl.flock(f, fcntl.LOCK_EX)       # another process holds the directory
+        with pytest.raises(ConfigError, match="used by another running `quadswarm tune`"):
+            run_tuning(scenario(), space(trials=1), out)
+    assert not (out / JOURNAL).exists()
+
+
+def test_without_optuna_the_command_says_what_to_install(tmp_path, monkeypatch, capsys):
+    monkeypatch.setitem(sys.modules, "optuna", None)     # import optuna raises ImportError
+    sp = tmp_path / "space.yaml"
+    sp.write_text(yaml.safe_dump(SPACE))
+    assert main(["tune", "paper-000-comparison", "--space", str(sp), "--out", str(tmp_path / "o")]) == 2
+    assert "pip install 'quadswarm[tune]'" in capsys.readouterr().err
