@@ -33,8 +33,8 @@ from ..planning.components import LeaderPlan, formation_plan
 from ..planning.polynomial import PiecewisePolynomial
 from ..vehicles.models import L_ATTITUDE, L_POSITION, N_LIMITS
 
-__all__ = ["RunSpec", "Composition", "RunSet", "Batch", "BuildContext", "expand_batch", "composition_of",
-           "build_run_set", "apply_overlay", "range_label", "topology_of"]
+__all__ = ["RunSpec", "Composition", "RunSet", "Batch", "BuildContext", "expand_batch", "labels_match",
+           "composition_of", "build_run_set", "apply_overlay", "range_label", "topology_of"]
 
 #: stage order of the state columns
 STATE_ORDER = ("vehicle", "coordinate", "position", "attitude", "actuate")
@@ -139,10 +139,12 @@ def default_labels(r) -> dict[str, str]:
 MAX_RUNS = 10_000_000
 
 
-def _matches(where: dict[str, Any], labels: dict[str, str]) -> bool:
+def labels_match(where: dict[str, Any], labels: dict[str, Any]) -> bool:
+    """Whether ``labels`` (a run's, or a metrics row) has, for every key of ``where``, the value it names
+    or one of the values it lists (compared as text: ``draw: 3`` matches the label ``3``)."""
     for k, want in where.items():
         allowed = [str(w) for w in want] if isinstance(want, list) else [str(want)]
-        if labels.get(k) not in allowed:
+        if k not in labels or str(labels[k]) not in allowed:
             return False
     return True
 
@@ -155,7 +157,7 @@ def _patched(s, runs: list[RunSpec], parse) -> list[RunSpec]:
     cache: dict[str, Any] = {}
     out = []
     for spec in runs:
-        chosen = [k for k, pa in enumerate(s.patches) if _matches(pa.where, spec.labels)]
+        chosen = [k for k, pa in enumerate(s.patches) if labels_match(pa.where, spec.labels)]
         if not chosen:
             out.append(spec)
             continue

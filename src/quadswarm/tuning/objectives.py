@@ -23,18 +23,10 @@ __all__ = ["select", "metric_values", "reduce", "measure", "objective_values", "
 
 
 def select(rows: Sequence[dict], where: dict[str, Any]) -> list[dict]:
-    """The rows whose labels match ``where`` (label -> value or list of values)."""
-    out = []
-    for m in rows:
-        ok = True
-        for k, want in where.items():
-            allowed = [str(w) for w in want] if isinstance(want, list) else [str(want)]
-            if str(m.get(k)) not in allowed:
-                ok = False
-                break
-        if ok:
-            out.append(m)
-    return out
+    """The rows whose labels match ``where`` (label -> value or list of values), as a patch's ``where``
+    selects runs (:func:`quadswarm.scenarios.build.labels_match`)."""
+    from ..scenarios.build import labels_match
+    return [m for m in rows if labels_match(where, m)]
 
 
 def default_censor(metric: str, duration_s: float) -> float | None:
