@@ -38,8 +38,16 @@ def _cmd_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_show(args: argparse.Namespace) -> int:
-    from .scenarios.loader import builtin_text
-    sys.stdout.write(builtin_text(args.name))
+    from .scenarios.loader import builtin_names, builtin_text
+    from .tuning.studies import BUILTIN_SPACES, builtin_space_path
+    if args.name in BUILTIN_SPACES and args.name not in builtin_names():
+        sys.stdout.write(builtin_space_path(args.name).read_text())
+        return EXIT_OK
+    try:
+        sys.stdout.write(builtin_text(args.name))
+    except ConfigError:
+        raise ConfigError("NAME", f"no built-in scenario or tuning space named {args.name!r}; scenarios: "
+                          f"{', '.join(builtin_names())}; tuning spaces: {', '.join(BUILTIN_SPACES)}") from None
     return EXIT_OK
 
 
@@ -320,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     sp = sub.add_parser("list", help="list the built-in scenarios")
     sp.set_defaults(fn=_cmd_list)
-    sp = sub.add_parser("show", help="print a built-in scenario as YAML (copy it to write your own)")
+    sp = sub.add_parser("show", help="print a built-in scenario or tuning space as YAML (copy it to write your own)")
     sp.add_argument("name")
     sp.set_defaults(fn=_cmd_show)
     sp = sub.add_parser("run", help="simulate a scenario (built-in name or YAML file)")

@@ -54,3 +54,19 @@ def test_the_section_quotes_the_re_simulated_numbers(tmp_path):
 def test_an_unknown_section_is_a_config_error(tmp_path, capsys):
     assert main(["reproduce", "tuning", "--out", str(tmp_path)]) == 2
     assert "'tune'" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN_SPACES))
+def test_show_prints_a_built_in_space_that_parses_back(name, capsys, tmp_path):
+    from quadswarm.tuning.space import parse_space
+    assert main(["show", name]) == 0
+    text = capsys.readouterr().out
+    p = tmp_path / "copy.yaml"
+    p.write_text(text)
+    assert load_space(str(p)) == load_space(name) == parse_space(__import__("yaml").safe_load(text))
+
+
+def test_show_of_an_unknown_name_lists_both_kinds(capsys):
+    assert main(["show", "paper-000-headlines"]) == 2
+    err = capsys.readouterr().err
+    assert "tuning spaces: paper-000-headline" in err and "paper-000-comparison" in err
