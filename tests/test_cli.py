@@ -27,6 +27,9 @@ def test_list_and_show(capsys):
     assert "paper-000-feasibility" in out and "paper-000-comparison" in out
     assert "paper reproduction:" in out and "methods-on-rigid-body" in out
     assert out.index("paper reproduction:") < out.index("paper-000-feasibility")
+    assert "tuning spaces (quadswarm tune SCENARIO --space NAME):" in out
+    tuning = out[out.index("tuning spaces"):]
+    assert "paper-000-headline" in tuning and "of paper-000-comparison" in tuning and "paper-002-gains" in tuning
     assert main(["show", "paper-000-feasibility"]) == 0
     shown = yaml.safe_load(capsys.readouterr().out)
     assert shown["coordination"]["p"] == 4

@@ -34,6 +34,15 @@ def _cmd_list(args: argparse.Namespace) -> int:
             desc = " ".join(s.description.split())
             if desc:
                 print(f"  {'':34s} {desc[:100]}")
+    from .tuning.space import load_space
+    from .tuning.studies import BUILTIN_SPACES
+    print("tuning spaces (quadswarm tune SCENARIO --space NAME):")
+    for name, scenario in BUILTIN_SPACES.items():
+        sp = load_space(name)
+        print(f"  {name:34s} {len(sp.parameters)} parameters of {scenario}, {sp.trials} trials")
+        desc = " ".join(sp.description.split())
+        if desc:
+            print(f"  {'':34s} {desc[:100]}")
     return EXIT_OK
 
 
