@@ -329,6 +329,17 @@ def _cmd_view(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _scenario_options(sp: argparse.ArgumentParser, *, batch: bool) -> None:
+    """The options every command that loads a scenario takes (read by :func:`_load`): ``--set``,
+    ``--allow-large`` and, for a command that runs a batch, ``--only`` and ``--draws``."""
+    sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. simulation.duration=5")
+    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
+    if batch:
+        sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]",
+                        help="keep only these values of a batch axis, e.g. protocol=fixed-time")
+        sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="quadswarm", description="Multi-quadrotor formation control: "
                                 "simulate, compare and certify formation controllers.")
@@ -343,11 +354,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp = sub.add_parser("run", help="simulate a scenario (built-in name or YAML file)")
     sp.add_argument("scenario")
     sp.add_argument("--out", required=True, help="output directory")
-    sp.add_argument("--set", action="append", metavar="KEY=VALUE", help="override a field, e.g. simulation.duration=5")
-    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
-    sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]",
-                    help="keep only these values of a batch axis, e.g. protocol=fixed-time")
-    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
+    _scenario_options(sp, batch=True)
     sp.add_argument("--no-figures", action="store_true")
     sp.add_argument("--strict", action="store_true", help="a diverged run is an error (exit 1), nothing is written")
     sp.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -369,10 +376,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--executor", default="local", choices=["local", "processes", "dask"])
     sp.add_argument("--workers", type=int, default=1)
     sp.add_argument("--scheduler", default=None, help="Dask scheduler address (default: a local cluster)")
-    sp.add_argument("--set", action="append", metavar="KEY=VALUE")
-    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
-    sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]", help="keep only these values of an axis")
-    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
+    _scenario_options(sp, batch=True)
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_sweep)
     sp = sub.add_parser("tune", help="optimise gains / protocol parameters over Monte-Carlo batches (Optuna)")
@@ -388,22 +392,17 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--seed", type=int, default=None, help="sampler seed (default: the space's, 0)")
     sp.add_argument("--verify-draws", type=int, default=None,
                     help="re-simulate the best setting with this many Monte-Carlo draws per block")
-    sp.add_argument("--set", action="append", metavar="KEY=VALUE")
-    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
-    sp.add_argument("--only", action="append", metavar="AXIS=LABEL[,LABEL]", help="keep only these values of an axis")
-    sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per batch block that has draws")
+    _scenario_options(sp, batch=True)
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_tune)
     sp = sub.add_parser("bounds", help="settling-time bounds of Theorems 1-2 for a scenario")
     sp.add_argument("scenario")
-    sp.add_argument("--set", action="append", metavar="KEY=VALUE")
-    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
+    _scenario_options(sp, batch=False)
     sp.set_defaults(fn=_cmd_bounds)
     sp = sub.add_parser("gains", help="paper 002's Theorem 1-2 certificates of a scenario's gains (Algorithm 1)")
     sp.add_argument("scenario")
     sp.add_argument("--select", action="store_true", help="also print gains that pass Theorem 2")
-    sp.add_argument("--set", action="append", metavar="KEY=VALUE")
-    sp.add_argument("--allow-large", action="store_true", help=_ALLOW_LARGE)
+    _scenario_options(sp, batch=False)
     sp.set_defaults(fn=_cmd_gains)
     sp = sub.add_parser("plot", help="figures from a result file, without re-simulating")
     sp.add_argument("result", metavar="RESULT")

@@ -34,7 +34,7 @@ from ..planning.polynomial import PiecewisePolynomial
 from ..vehicles.models import L_ATTITUDE, L_POSITION, N_LIMITS
 
 __all__ = ["RunSpec", "Composition", "RunSet", "Batch", "BuildContext", "expand_batch", "labels_match",
-           "composition_of", "build_run_set", "apply_overlay", "range_label", "topology_of"]
+           "labels_summary", "composition_of", "build_run_set", "apply_overlay", "range_label", "topology_of"]
 
 #: stage order of the state columns
 STATE_ORDER = ("vehicle", "coordinate", "position", "attitude", "actuate")
@@ -149,6 +149,16 @@ def labels_match(where: dict[str, Any], labels: dict[str, Any]) -> bool:
     return True
 
 
+def labels_summary(labels: list[dict[str, Any]]) -> str:
+    """``"preset: ['repro']; protocol: ['finite-time', 'fixed-time']; ..."``: every label the runs carry and
+    its values (labels no run sets are left out), for a message about a selection that matches nothing."""
+    seen: dict[str, set[str]] = {}
+    for lab in labels:
+        for k, v in lab.items():
+            seen.setdefault(k, set()).add(str(v))
+    return "; ".join(f"{k}: {sorted(v)}" for k, v in sorted(seen.items()) if v != {""})
+
+
 def _patched(s, runs: list[RunSpec], parse) -> list[RunSpec]:
     """``runs`` with the scenario's ``patches`` applied to the runs whose labels match (in order)."""
     if not s.patches:
@@ -178,12 +188,8 @@ def _patched(s, runs: list[RunSpec], parse) -> list[RunSpec]:
         out.append(RunSpec(cache[key], labels, spec.draw, spec.seed))
     for k, n in enumerate(hits):
         if n == 0:
-            seen: dict[str, set[str]] = {}
-            for spec in runs:
-                for lab, v in spec.labels.items():
-                    seen.setdefault(lab, set()).add(v)
-            have = "; ".join(f"{lab}: {sorted(v)}" for lab, v in sorted(seen.items()) if v != {""})
-            raise ConfigError(f"patches[{k}].where", f"matches no run (the runs' labels: {have})")
+            raise ConfigError(f"patches[{k}].where",
+                              f"matches no run (the runs' labels: {labels_summary([r.labels for r in runs])})")
     return out
 
 

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ConfigError
+from ..scenarios.build import labels_match
 from .space import Constraint, _Measure, finite_or
 
 __all__ = ["select", "metric_values", "reduce", "measure", "objective_values", "constraint_values",
@@ -25,7 +26,6 @@ __all__ = ["select", "metric_values", "reduce", "measure", "objective_values", "
 def select(rows: Sequence[dict], where: dict[str, Any]) -> list[dict]:
     """The rows whose labels match ``where`` (label -> value or list of values), as a patch's ``where``
     selects runs (:func:`quadswarm.scenarios.build.labels_match`)."""
-    from ..scenarios.build import labels_match
     return [m for m in rows if labels_match(where, m)]
 
 

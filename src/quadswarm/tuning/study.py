@@ -211,12 +211,12 @@ def _finished(optuna, study) -> list:
 def check_space(base, space: Space, allow_large: bool = False) -> None:
     """The space's labels, selections, baselines and re-simulation overrides against the runs of ``base``,
     before anything is simulated (the metric names are checked by the first trial)."""
-    from ..scenarios.build import expand_batch
+    from ..scenarios.build import expand_batch, labels_summary
     from ..scenarios.loader import parse_scenario, with_overrides
     from .objectives import select
     labels = [dict(r.labels) for r in expand_batch(base, lambda d, src: parse_scenario(d, source=src,
                                                                                          allow_large=True))]
-    have = "; ".join(f"{k}: {sorted({m[k] for m in labels})}" for k in sorted(labels[0]) if any(m[k] for m in labels))
+    have = labels_summary(labels)
     for kind, items in (("parameters", space.parameters), ("objectives", space.objectives),
                         ("constraints", space.constraints), ("report", space.report)):
         for i, it in enumerate(items):
