@@ -7,6 +7,8 @@ reference where it was measured).  ``composition`` names the stage components, `
 kernel that ran them (:func:`quadswarm.sim.runner.kernel_of`), ``compile_s`` the first call's time
 beyond a timed call's: compilation with ``--cold`` (a fresh, empty numba cache directory for this
 process, so every kernel is compiled), else the warm start (loading the cached machine code).
+``neighbour_pass`` says how the kernel formed the neighbour sums: ``edges`` (each edge once, a batch of an
+antisymmetric pair law: :func:`quadswarm.sim.runner.edge_pass_groups`), ``slots`` (per lane and neighbour).
 
 Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)-(4), RK4):
 
@@ -61,7 +63,7 @@ from quadswarm.scenarios import build_run_set
 from quadswarm.scenarios.batching import restrict
 from quadswarm.scenarios.loader import load_scenario, with_overrides
 from quadswarm.sim.paper000_view import view
-from quadswarm.sim.runner import kernel_of, simulate
+from quadswarm.sim.runner import edge_pass_groups, kernel_of, simulate
 
 sys.path.insert(0, str(Path(__file__).parent))
 from reference_numpy import simulate_reference  # noqa: E402
@@ -177,10 +179,13 @@ def _time_kernel(rs, steps: int, dt: float = 0.002, repeat: int = 5) -> tuple[fl
 
 
 def _tags(rs) -> dict:
-    """``composition`` (stage=component, pipeline order) and ``backend`` (the kernel) of a run set."""
+    """``composition`` (stage=component, pipeline order), ``backend`` (the kernel) and ``neighbour_pass`` of a run
+    set (``edges``: every group evaluates each edge once; ``slots``: once per lane and neighbour; ``mixed``)."""
     names = rs.composition.names
     comp = " ".join(f"{st}={names[st]}" for st in ("coordinate", "position", "attitude", "actuate", "vehicle"))
-    return {"composition": comp, "backend": kernel_of(rs)}
+    edges = edge_pass_groups(rs)
+    nbr = "edges" if edges and all(edges) else "mixed" if any(edges) else "slots"
+    return {"composition": comp, "backend": kernel_of(rs), "neighbour_pass": nbr}
 
 
 CACHE = "cold" if "--cold" in sys.argv else "warm"

@@ -143,6 +143,13 @@ class LaneLaw:
         its inputs per neighbour and stage, and a network carries them in every packet.
     pair_inputs, pair_width
         See ``pair``.
+    pair_antisymmetric
+        ``pair(b, a) == -pair(a, b)`` bit for bit for all inputs (e.g. a sum of odd functions of the
+        disagreements ``(x_a - h_a) - (x_b - h_b)``: IEEE subtraction and ``sign(x) |x|^g`` are exactly odd).
+        The generated kernel then evaluates each undirected edge once for the batches it runs, and gives
+        each endpoint ``+/-`` the value: the same bits as one evaluation per neighbour
+        (:mod:`quadswarm.sim.generated`, the edge pass); ``tests/test_pair_laws.py`` checks the property
+        of every built-in law that declares it.
     post, post_inputs
         Vehicle only: ``post(*post_inputs) -> tuple`` of the new own state after a step (``"state"``,
         ``"par"`` inputs), e.g. the projection of R onto SO(3).
@@ -162,6 +169,7 @@ class LaneLaw:
     pair: Any = None
     pair_inputs: tuple[str, ...] = ()
     pair_width: int = 0
+    pair_antisymmetric: bool = False
     post: Any = None
     post_inputs: tuple[str, ...] = ("state", "par")
     check: Any = None

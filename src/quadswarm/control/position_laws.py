@@ -222,7 +222,8 @@ register(Component(
     equations="paper 002 eq. (18)",
     lane=LaneLaw(fn=formation_t, leader_fn=formation_leader_t,
                  inputs=("x",) + _REF + ("pair", "par", "vpar"), outputs=_OUT,
-                 pair=formation_pair_lane, pair_inputs=("pv", "plan.offset", "plan.offset_velocity"), pair_width=6)))
+                 pair=formation_pair_lane, pair_inputs=("pv", "plan.offset", "plan.offset_velocity"), pair_width=6,
+                 pair_antisymmetric=True)))
 
 register(Component(
     stage="position", name="se3-tracking", config=Se3Position, row=_kp_kv, fn=se3_tracking_lane,

@@ -231,7 +231,8 @@ for _name, _cfg, _eq in (("fixed-time", FixedTimeCoordination, "paper 000 eqs. (
         lane=LaneLaw(fn=consensus_t, inputs=("state", "pair", "plan.offset_accel", "plan.leader_accel", "plan.jerk",
                                              "plan.snap", "par"),
                      outputs=("dstate",) + _REF_SIGNALS, pair=consensus_pair_t,
-                     pair_inputs=("state", "plan.offset", "plan.offset_velocity"), pair_width=12)))
+                     pair_inputs=("state", "plan.offset", "plan.offset_velocity"), pair_width=12,
+                     pair_antisymmetric=True)))
 
 register(Component(
     stage="coordinate", name="none", config=PlanReference, row=lambda cfg, ctx: np.zeros(1),

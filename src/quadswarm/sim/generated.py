@@ -65,6 +65,10 @@ ONE_COPY = True
 #: the compute loops run over the lanes rounded up to a multiple of this (one 512-bit vector of float64):
 #: a group of a few agents then runs in the loops' vector bodies, not their scalar remainders (pad_lanes)
 LANE_PAD = 8
+#: the gather's edge pass (each edge of an antisymmetric pair law once, on batches:
+#: :func:`quadswarm.sim.lane_support.edge_pass_applies`); $QUADSWARM_EDGE_PASS=0 turns it off (the slot pass,
+#: the same bits: for measuring it)
+EDGE_PASS = os.environ.get("QUADSWARM_EDGE_PASS", "1") != "0"
 _HELD = ("command.thrust", "command.torque")
 #: the stages whose laws see the measured vehicle state (quadswarm.sensors): the controller's
 _MEASURED = ("position", "attitude")
@@ -406,13 +410,31 @@ def _gather_source(comp) -> str:
            f'    """Neighbour sums of the {st} law ({comp.components[st].name}): NB rows = sum_j a_ij pair(i, j).',
            "",
            "    With ``net`` the neighbours' columns come from the received packets in ``NS`` (quadswarm.network),",
-           '    the weights from ``WEFF``, and with ``same`` the own columns too (from the same send time)."""',
+           "    the weights from ``WEFF``, and with ``same`` the own columns too (from the same send time).",
+           "    With ``edge_mode`` (an antisymmetric pair law on a batch: :func:`edge_slots`) each edge is evaluated",
+           "    once, into the rows of ``EV``, and every lane's sum is formed from them in its CSR order (the same",
+           '    bits: ``pair(j, i) = -pair(i, j)`` exactly, and the negation is exact)."""',
            "    WS = WEFF if net else NW",
-           "    if not (net and same):",
+           "    OUT = EV if edge_mode else NB",
+           "    if not (net and same) and not edge_mode:",
            "        for q in range(nl):"]
     src += ["            " + f"GA[{g} * ROW + q] = {arr}[{c} * ROW + q]" for g, (arr, c) in enumerate(ncols)]
-    src += ["    for k in range(max(n_slots, 1)):",
-            "        if net:",
+    src += ["    for k in range(1 if edge_mode else max(n_slots, 1)):",
+            "        cnt = nv",
+            "        if edge_mode:",
+            # agent-major lanes (lane i m + k: agent i of run k): an edge's endpoints are two blocks of m lanes,
+            # copied as blocks (slices from 0: no index fix-ups) to the edge lanes e m .. e m + m - 1
+            "            for e in range(n_edges):",
+            "                ia = EDG_A[e] * m", "                ib = EDG_B[e] * m", "                u0 = e * m"]
+    for g, (arr, c) in enumerate(ncols):
+        src += [ind + f"dst = GA[{g} * ROW + u0:{g} * ROW + u0 + m]",
+                ind + f"src = {arr}[{c} * ROW + ia:{c} * ROW + ia + m]",
+                ind + "for u in range(m):", ind + "    dst[u] = src[u]",
+                ind + f"dst = GB[{g} * ROW + u0:{g} * ROW + u0 + m]",
+                ind + f"src = {arr}[{c} * ROW + ib:{c} * ROW + ib + m]",
+                ind + "for u in range(m):", ind + "    dst[u] = src[u]"]
+    src += ["            cnt = min(-(-(n_edges * m) // LANE_PAD) * LANE_PAD, ROW)",
+            "        elif net:",
             "            for q in range(nl):"]
     src += [ind + f"GB[{g} * ROW + q] = NS[(rx0 + k * {npi} + {g}) * ROW + q]" for g in range(npi)]
     src += ["            if same:", "                for q in range(nl):"]
@@ -436,11 +458,33 @@ def _gather_source(comp) -> str:
     # the pair loop runs over the padded lane count nv (pad_lanes), in its vector body, not its scalar remainder
     # (one run of 5 agents, 6 lanes: the gather 47.7 -> 36.1 % of the kernel's profile).  The padding lanes
     # read zeros or an earlier group's columns, and only their own (not live) derivatives read their sums.
-    src += ["        for q in range(nv):", "            w = WS[k * ROW + q] if n_slots > 0 else 0.0"]
+    # One copy of the loop for the slots and the edges (it inlines the pair law: a second copy doubled the
+    # gather's compile time); an edge's term is 0 + 1 * d = d (a -0 becomes +0, which adds the same to a sum).
+    src += ["        for q in range(cnt):",
+            "            w = 1.0 if edge_mode else (WS[k * ROW + q] if n_slots > 0 else 0.0)"]
     src += ["            " + x for x in own_l + nbr_l]
     src += ["            " + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
-    src += ["            " + f"NB[{c} * ROW + q] = (NB[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]"
+    src += ["            " + f"OUT[{c} * ROW + q] = (OUT[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]"
             for c in range(W)]
+    # the edge pass's sums: agent by agent and slot by slot in CSR order, the slot pass's expression with
+    # d = +/- the edge's term (ES_S), so the same bits; a lane without neighbours gets 0 (as 0 + 0 pair(i, i))
+    src += ["    if edge_mode:",
+            "        for i in range(n1):",
+            "            q0 = i * m",
+            "            if DEG[i] == 0:"]
+    for c in range(W):
+        src += [ind + f"dst = NB[{c} * ROW + q0:{c} * ROW + q0 + m]", ind + "for u in range(m):",
+                ind + "    dst[u] = 0.0"]
+    src += ["            for sl in range(DEG[i]):",
+            "                e = ES_E[sl * n1 + i]",
+            "                sgn = ES_S[sl * n1 + i]",
+            "                w = ES_W[sl * n1 + i]",
+            "                b0 = e * m"]
+    for c in range(W):
+        src += [ind + f"dst = NB[{c} * ROW + q0:{c} * ROW + q0 + m]",
+                ind + f"src = EV[{c} * ROW + b0:{c} * ROW + b0 + m]",
+                ind + "for u in range(m):",
+                ind + "    dst[u] = (dst[u] if sl > 0 else 0.0) + w * (sgn * src[u])"]
     return "\n".join(src) + "\n"
 
 
@@ -541,6 +585,17 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
                 ph = p
         neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
         slot_offsets(NBR, n_slots, nl, SOFF, SNEX, SEXC)
+        nnz = max(indptr[n1], 1)
+        EDG_A = np.zeros(nnz, dtype=np.int64)        # the edge pass's tables (edge_slots)
+        EDG_B = np.zeros(nnz, dtype=np.int64)
+        ES_E = np.zeros(max(n_slots, 1) * n1, dtype=np.int64)
+        ES_S = np.zeros(max(n_slots, 1) * n1)
+        ES_W = np.zeros(max(n_slots, 1) * n1)
+        DEG = np.zeros(n1, dtype=np.int64)
+        n_edges = edge_slots(indptr, indices, PH_W[ph], n1, EDG_A, EDG_B, ES_E, ES_S, ES_W, DEG)
+        # each edge evaluated once (lane_support.edge_pass_applies), otherwise every lane and neighbour slot
+        edge_mode = edge_pass_applies(EDGE_PAIRS, net, m, n_slots, n_edges, n)
+        EV = np.zeros((N_PAIR if edge_mode else 1) * n)
         NS = np.zeros(W_NS * n)
         WEFF = np.zeros(max(n_slots, 1) * n)
         GA = np.zeros(max(N_PAIR_IN, 1) * n)   # zeros: the padding lanes' pair terms are finite
@@ -600,7 +655,8 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
 '''
 
 #: the neighbour pass's arguments after the state and plan rows (``gather(Z, PL{gargs})`` in the templates)
-_GATHER_ARGS = "NB, GB, NBR, NW, n_slots, nl, nv, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0{pargs}"
+_GATHER_ARGS = ("NB, GB, NBR, NW, n_slots, nl, nv, SOFF, SNEX, SEXC, NS, WEFF, GA, net, same, rx0, rxo0, "
+                "edge_mode, EDG_A, EDG_B, n_edges, ES_E, ES_S, ES_W, DEG, EV, m, n1{pargs}")
 
 _STEPS_CONTINUOUS = '''
         for s in range(s0, s1):
@@ -684,6 +740,7 @@ _STEP_START = '''
                 ph += 1
                 neighbour_slots(indptr, indices, PH_W[ph], m, n1, n, NBR, NW)
                 slot_offsets(NBR, n_slots, nl, SOFF, SNEX, SEXC)
+                edge_slots(indptr, indices, PH_W[ph], n1, EDG_A, EDG_B, ES_E, ES_S, ES_W, DEG)
                 drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
                 fault_lanes(PH_ROT[ph], m, n1, n, RF)
             if not t == t_plan:
@@ -913,12 +970,15 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
     ``row``: the row length in lanes, :func:`quadswarm.sim.lane_support.row_length`; ``sampled``: the sampled
     controller, else the continuous-time loop)."""
     tracked = comp.leader_mode != "prescribed"
+    edge_pairs = EDGE_PASS and any(comp.components[st].lane.pair is not None
+                                   and comp.components[st].lane.pair_antisymmetric for st in _ORDER)
     head = ['"""Generated by quadswarm.sim.generated for the composition ' +
             " ".join(f"{st}={comp.components[st].name}" for st in _ORDER) +
             f' (leader {comp.leader_mode}).  Do not edit: regenerated from the components."""',
             "import numpy as np",
             "from quadswarm._jit import njit, njit_nogil",
-            "from quadswarm.sim.lane_support import N_PLAN, pack, plan_lanes, plan_static, record_group, unpack",
+            "from quadswarm.sim.lane_support import N_PLAN, edge_pass_applies, edge_slots, pack, plan_lanes,"
+            " plan_static, record_group, unpack",
             "from quadswarm.sim.engine import control_modes",
             "from quadswarm.network import NT_ON, NT_SAME, net_offsets, network_init, network_lanes, network_step",
             "from quadswarm.wind import T_ON as T_ON_TURB, turbulence_init, turbulence_step",
@@ -932,6 +992,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
             f"N_STATE = {comp.n_state}",
             f"N_PAIR = {max([comp.components[st].lane.pair_width for st in _ORDER] + [0])}",
             f"N_PAIR_IN = {len(_pair_columns(comp))}",
+            f"EDGE_PAIRS = {edge_pairs}",
             f"PRESCRIBED = {not tracked}",
             f"HAS_COORD_PRESCRIBE = {comp.components['coordinate'].prescribe is not None}",
             f"SAFETY = {bool(comp.safety)}", ""]
@@ -1001,7 +1062,7 @@ def compiled_kernel(comp, widths: dict[str, int], n_limits: int, row: int, sampl
     ``sampled``: the sampled controller's kernel (:mod:`quadswarm.sim.sampled`), else the continuous loop's."""
     from .composed import _in_package
     key = (comp.key + "_" + "_".join(str(widths[st]) for st in _ORDER) + f"_{n_limits}_{row}"
-           + ("_sampled" if sampled else ""))
+           + ("_sampled" if sampled else "") + ("" if EDGE_PASS else "_slots"))
     if key in _KERNELS:
         return _KERNELS[key]
     g = _globals(comp)

@@ -37,7 +37,7 @@ from ..signals import (
 from .status import RUNNING
 
 __all__ = ["N_PLAN", "ROW_QUANTUM", "ROW_PAD", "row_length", "plan_static", "offsets_eval", "plan_lanes", "pack",
-           "unpack", "record_group", "groups"]
+           "unpack", "record_group", "groups", "edge_slots", "edge_pass_applies", "EDGE_MIN_RUNS"]
 
 #: the plan signals are the first N_PLAN bus columns (plan.position .. plan.leader_accel)
 N_PLAN = max(s.offset + s.width for n, s in SIGNALS.items() if n.startswith("plan."))
@@ -57,6 +57,50 @@ def row_length(lanes: int) -> int:
     """The row length (lanes: a multiple of :data:`ROW_QUANTUM` plus :data:`ROW_PAD`) for groups of at most
     ``lanes`` lanes."""
     return -(-max(lanes, 1) // ROW_QUANTUM) * ROW_QUANTUM + ROW_PAD
+
+
+@njit
+def edge_slots(indptr, indices, weights, n1, EDG_A, EDG_B, ES_E, ES_S, ES_W, DEG):
+    """The edges of the CSR graph for the gather's edge pass; returns their number.
+
+    Agent ``i``'s CSR neighbour ``j`` at slot ``sl`` is edge ``ES_E[sl n1 + i]`` with sign ``ES_S`` (+1: the edge
+    was made by ``i``, its term is ``pair(i, j)``; -1: by ``j``, whose list holds ``i``, its term ``pair(j, i)``)
+    and weight ``ES_W`` (``weights``, the phase's); ``EDG_A``/``EDG_B`` the edge's first and second agent;
+    ``DEG`` each agent's neighbour count.  A link listed one way only is an edge used by one side."""
+    ne = 0
+    for i in range(n1):
+        DEG[i] = indptr[i + 1] - indptr[i]
+        for sl in range(indptr[i + 1] - indptr[i]):
+            j = indices[indptr[i] + sl]
+            found = -1
+            if j < i:
+                for sj in range(indptr[j + 1] - indptr[j]):
+                    if indices[indptr[j] + sj] == i and found < 0:
+                        found = sj
+            if found >= 0:
+                ES_E[sl * n1 + i] = ES_E[found * n1 + j]
+                ES_S[sl * n1 + i] = -1.0
+            else:
+                EDG_A[ne] = i
+                EDG_B[ne] = j
+                ES_E[sl * n1 + i] = ne
+                ES_S[sl * n1 + i] = 1.0
+                ne += 1
+            ES_W[sl * n1 + i] = weights[indptr[i] + sl]
+    return ne
+
+
+#: the fewest runs in a group for the edge pass: an edge's lanes are a block of this many (one 512-bit vector)
+EDGE_MIN_RUNS = 8
+
+
+@njit
+def edge_pass_applies(antisymmetric, net, m, n_slots, n_edges, n):
+    """Whether the gather evaluates each edge once (:mod:`quadswarm.sim.generated`, the edge pass): the pair law
+    is antisymmetric (``LaneLaw.pair_antisymmetric``), no network delivers the neighbours' columns (each side
+    then sees the other's packet of its own time), the group has at least :data:`EDGE_MIN_RUNS` runs (``m``:
+    the block an edge's lanes form) and the edges' ``n_edges m`` lanes fit one row of ``n``."""
+    return antisymmetric and (not net) and m >= EDGE_MIN_RUNS and n_slots > 0 and n_edges * m <= n
 
 
 @njit

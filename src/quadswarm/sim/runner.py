@@ -62,6 +62,31 @@ def kernel_of(rs) -> str:
     return "composed"
 
 
+def edge_pass_groups(rs) -> list[bool]:
+    """For each lane group the generated kernel forms of the run set ``rs``: whether its neighbour pass evaluates each
+    edge once (:func:`quadswarm.sim.lane_support.edge_pass_applies`, with the kernel's inputs); ``[]`` on the
+    reference backend."""
+    if kernel_of(rs) != "generated":
+        return []
+    from ..network import MAX_LANES_NETWORK
+    from .generated import EDGE_PASS, MAX_LANES
+    from .lane_support import edge_pass_applies, edge_slots, groups, row_length
+    phases = rs.phases
+    net_on = bool(rs.network_row[0] > 0.5)
+    n1 = rs.n_agents
+    gptr, _ = groups(rs.params, rs.limits, n1, MAX_LANES_NETWORK if net_on else MAX_LANES)
+    row = row_length(int(np.diff(gptr).max()) * n1)
+    indptr, indices, weights = _composed_model(rs, phases)[5:8]
+    n_slots = int(np.diff(indptr).max()) if indptr.size > 1 else 0
+    s = max(n_slots, 1)
+    tables = (np.zeros(max(indptr[-1], 1), np.int64), np.zeros(max(indptr[-1], 1), np.int64),
+              np.zeros(s * n1, np.int64), np.zeros(s * n1), np.zeros(s * n1), np.zeros(n1, np.int64))
+    n_edges = edge_slots(indptr, indices, np.ascontiguousarray(weights, float), n1, *tables)
+    antisymmetric = EDGE_PASS and any(c.lane is not None and c.lane.pair is not None and c.lane.pair_antisymmetric
+                                      for c in rs.composition.components.values())
+    return [bool(edge_pass_applies(antisymmetric, net_on, int(m), n_slots, n_edges, row)) for m in np.diff(gptr)]
+
+
 def _channels(rs) -> list[tuple[str, int, int, str, tuple]]:
     """Recorded channels ``(name, column in [state | diagnostics], width, unit, labels)``."""
     comp_ch = rs.composition.channels()
