@@ -20,7 +20,9 @@ the Python source of one kernel and compiles it with numba:
 * **neighbour pass** (``gather``, generated when a law couples agents) -- ``sum_j a_ij pair(lane i, lane j)``
   over the CSR graph into the rows ``NB``, before the stage loop (the pair terms read only state
   columns and plan signals, which every lane has before the loop); the neighbours' columns are copied
-  to contiguous rows first, so that the pair terms vectorise.
+  to contiguous rows first, so that the pair terms vectorise.  Per lane and neighbour slot (the slot
+  pass), or, for an exactly antisymmetric pair law on a batch, once per edge and run (the edge pass:
+  :func:`quadswarm.sim.lane_support.edge_pass_applies`), with the same bits.
 * **generic passes** -- plan rows once per distinct stage time, RK4 stage states and combination, the
   vehicle's post-step projection and check (``post_check``, generated), the run status.
 * **the leader** -- tracked: its lane runs the leader laws (plan reference, ``leader_fn``) by select;
