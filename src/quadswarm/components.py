@@ -160,6 +160,12 @@ class LaneLaw:
         Vehicle only: ``measure(state, errors) -> tuple`` the measured own state that the position and
         attitude laws read (:mod:`quadswarm.sensors`), ``errors`` 9 floats (position, velocity, attitude);
         zero errors must give the state bit for bit.
+    prescribe, prescribe_inputs, prescribe_outputs
+        The component's ``Component.prescribe`` hook in lane form (the hook calls it):
+        ``prescribe(*prescribe_inputs) -> tuple``, inputs ``"state"``, ``"par"``, ``"vpar"``, ``"t"`` and plan
+        signals; outputs ``"state"`` (the component's whole own state) and signal names.  The generated kernel
+        runs a composition's prescribed leaders in one vectorised loop when every hook it calls has this
+        form, else run by run through the hooks.
     """
 
     fn: Any
@@ -174,6 +180,9 @@ class LaneLaw:
     post_inputs: tuple[str, ...] = ("state", "par")
     check: Any = None
     measure: Any = None
+    prescribe: Any = None
+    prescribe_inputs: tuple[str, ...] = ()
+    prescribe_outputs: tuple[str, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -189,12 +189,18 @@ def consensus_t(s, sums, off_acc, lead_acc, jerk, snap, cp):
             jm * jerk[0], jm * jerk[1], jm * jerk[2], jm * snap[0], jm * snap[1], jm * snap[2])
 
 
+@njit_inline
+def consensus_prescribe_t(pos, vel):
+    """A prescribed agent's virtual state (lane form): ``p_hat = p0* + h*``, ``v_hat`` its derivative."""
+    return pos[0], pos[1], pos[2], vel[0], vel[1], vel[2]
+
+
 @njit
 def consensus_prescribe(i, t, x, sg, par, s0, vp, wk):
-    """A prescribed agent's virtual state is its plan: ``p_hat = p0* + h*``, ``v_hat`` its derivative."""
-    for k in range(3):
-        x[i, s0 + k] = sg[i, PLAN_POS + k]
-        x[i, s0 + 3 + k] = sg[i, PLAN_VEL + k]
+    """A prescribed agent's virtual state is its plan: :func:`consensus_prescribe_t`."""
+    y = consensus_prescribe_t(sg[i, PLAN_POS:PLAN_POS + 3], sg[i, PLAN_VEL:PLAN_VEL + 3])
+    for k in range(6):
+        x[i, s0 + k] = y[k]
 
 
 @njit_inline
@@ -232,7 +238,8 @@ for _name, _cfg, _eq in (("fixed-time", FixedTimeCoordination, "paper 000 eqs. (
                                              "plan.snap", "par"),
                      outputs=("dstate",) + _REF_SIGNALS, pair=consensus_pair_t,
                      pair_inputs=("state", "plan.offset", "plan.offset_velocity"), pair_width=12,
-                     pair_antisymmetric=True)))
+                     pair_antisymmetric=True, prescribe=consensus_prescribe_t,
+                     prescribe_inputs=("plan.position", "plan.velocity"), prescribe_outputs=("state",))))
 
 register(Component(
     stage="coordinate", name="none", config=PlanReference, row=lambda cfg, ctx: np.zeros(1),

@@ -490,6 +490,110 @@ def _gather_source(comp) -> str:
     return "\n".join(src) + "\n"
 
 
+_PRESCRIBE_PER_RUN = '''
+@njit
+def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, rec{pargs}):
+    """The leader of every run of the group from its plan (the components' prescribe hooks, per run); with
+    ``rec``, its bus row (the hooks' signals, e.g. a flat wrench) into ``LEADBUS`` for the recording.
+
+    The one-row bus is not cleared between runs: the hooks read plan signals only and write the same
+    columns every call (as the reference's per-run bus, which persists across stages)."""
+    if not (PRESCRIBED or HAS_COORD_PRESCRIBE):
+        return
+    for k in range(m):
+        r = runs[k]
+        if status[r] != RUNNING:
+            continue
+        q = k                         # the leader's lanes are the first m (agent-major)
+        for c in range(S):
+            x1[0, c] = XS[c * ROW + q]
+        for b in range(N_PLAN):
+            bus1[0, b] = PL[b * ROW + q]
+        if PRESCRIBED:
+            VEH_PRESCRIBE(0, t, x1, bus1, pv[r], 0, pv[r], wk)
+        COORD_PRESCRIBE(0, t, x1, bus1, pc[r], lay[0], pv[r], wk)
+        if PRESCRIBED:
+            ACT_PRESCRIBE(0, t, x1, bus1, pu[r], lay[3], pv[r], wk)
+        for c in range(S):
+            XS[c * ROW + q] = x1[0, c]
+        if rec:
+            for b in range(N_BUS):
+                LEADBUS[k * N_BUS + b] = bus1[0, b]
+'''
+
+#: the prescribe hooks in the order the reference calls them (quadswarm.sim.composed): vehicle, coordinate, actuate
+_PRESCRIBE_ORDER = ("vehicle", "coordinate", "actuate")
+
+
+def _prescribe_hooks(comp) -> list[str]:
+    """The stages whose prescribe hook runs for the leader: the vehicle's and the actuator's for a prescribed
+    leader, the coordinating layer's whenever it has one."""
+    c = comp.components
+    prescribed = comp.leader_mode == "prescribed"
+    return [st for st in _PRESCRIBE_ORDER if c[st].prescribe is not None and (prescribed or st == "coordinate")]
+
+
+def _prescribe_source(comp) -> str:
+    """The prescribed leaders' pass: one vectorised loop over the group's leader lanes (``0 .. m-1``) when every
+    hook that runs has a lane form (``LaneLaw.prescribe``), else the hooks run by run on a copied row."""
+    c = comp.components
+    hooks = _prescribe_hooks(comp)
+    if not all(c[st].lane.prescribe is not None for st in hooks):
+        return _PRESCRIBE_PER_RUN
+    head = "def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, rec{pargs}):"
+    L = ["@njit", head,
+         '    """The leader of every run of the group from its plan: the components\' prescribe laws in lane form',
+         "    (vehicle, coordinate, actuate), over the leader lanes 0 .. m-1 (agent-major); a run that has stopped",
+         "    keeps its values.  With ``rec``, the leader's bus row (plan signals and the laws' signals) into",
+         '    ``LEADBUS`` for the recording (the per-run hooks\' bus row, which starts at zero)."""']
+    if not hooks:
+        return "\n".join(L + ["    return"]) + "\n"
+    L += ["    for k in range(m):", "        ok = status[runs[k]] == RUNNING"]
+    local: dict[str, list[str]] = {}          # signal -> the local names of its values
+    for st in hooks:
+        lane = c[st].lane
+        o0 = comp.offsets[st]
+        ns = c[st].n_state
+        args = []
+        for name in lane.prescribe_inputs:
+            if name == "state":
+                args.append("(" + ", ".join(f"XS[{o0 + j} * ROW + k]" for j in range(ns)) + ",)")
+            elif name in ("par", "vpar"):
+                args.append(f"P_{st}" if name == "par" else "P_vehicle")
+            elif name == "t":
+                args.append("t")
+            elif name in local:
+                v = local[name]
+                args.append(v[0] if len(v) == 1 else "(" + ", ".join(v) + ",)")
+            elif name.startswith("plan."):
+                sg = SIGNALS[name]
+                cols = [f"PL[{sg.offset + j} * ROW + k]" for j in range(sg.width)]
+                args.append(cols[0] if sg.width == 1 else "(" + ", ".join(cols) + ",)")
+            else:
+                raise ValueError(f"component {c[st].name!r}: prescribe input {name!r} is not a plan signal, "
+                                 "'state', 'par', 'vpar', 't' or an earlier prescribe law's output")
+        L.append(f"        y_{st} = PRESCRIBE_{st}({', '.join(args)})")
+        j = 0
+        for name in lane.prescribe_outputs:
+            if name == "state":
+                for q in range(ns):
+                    cell = f"XS[{o0 + q} * ROW + k]"
+                    L.append(f"        {cell} = y_{st}[{j + q}] if ok else {cell}")
+                j += ns
+            else:
+                w = SIGNALS[name].width
+                local[name] = [f"y_{st}[{j + q}]" for q in range(w)]
+                j += w
+    L += ["        if rec:", "            for b in range(N_PLAN):",
+          "                LEADBUS[k * N_BUS + b] = PL[b * ROW + k] if ok else LEADBUS[k * N_BUS + b]"]
+    for name, vals in local.items():
+        off = SIGNALS[name].offset
+        for q, v in enumerate(vals):
+            cell = f"LEADBUS[k * N_BUS + {off + q}]"
+            L.append(f"            {cell} = {v} if ok else {cell}")
+    return "\n".join(L) + "\n"
+
+
 def _post_source(comp, row: int) -> str:
     """The vehicle's post-step projection and check, and the finiteness of every state column."""
     veh = comp.components["vehicle"]
@@ -680,14 +784,14 @@ _STEPS_CONTINUOUS = '''
             if not (t + h2) == t_plan:
                 plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + h2
-            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
+            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec{pargs})
             if not fixed_pairs:
                 gather(XS, PL{gargs})
             if SAFETY:
                 proximity(XS, PX, nl, n1, n, SAF)
             derivs(t + h2, XS, K2, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
             stage_rows(XS, Z, K2, h2, nv)
-            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
+            prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec{pargs})
             if not fixed_pairs:
                 gather(XS, PL{gargs})
             if SAFETY:
@@ -697,7 +801,7 @@ _STEPS_CONTINUOUS = '''
             if not (t + dt) == t_plan:
                 plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
                 t_plan = t + dt
-            prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
+            prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec{pargs})
             if not fixed_pairs:
                 gather(XS, PL{gargs})
             if SAFETY:
@@ -756,7 +860,7 @@ _STEP_START = '''
                 if s == 0:
                     turbulence_init(GS, nl, n, AG, TSEED, TB)
                 turbulence_step(s, PL, GS, nl, n, AG, TSEED, TB, WIND0, PLAN_WIND)
-            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, recording)
+            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, recording{pargs})
             if net:
                 if s == 0:
                     network_init(Z, PL, NS, NBR, n_slots, nl, n, pcol_arr, pcol_row, NET)
@@ -765,7 +869,7 @@ _STEP_START = '''
 
 _STEP_END = '''
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
-            prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec)
+            prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec{pargs})
             if bad:
                 alive = run_status(FLAG, LIVE, CHECKED, runs, m, n1, t + dt, status, status_time, status_agent)
                 if alive == 0:
@@ -774,7 +878,7 @@ _STEP_END = '''
             t = t0 + n_total * dt
             if not t == t_plan:
                 plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
-            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, not no_rec)
+            prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, not no_rec{pargs})
 '''
 
 _HELPERS = '''
@@ -828,36 +932,6 @@ def rk4_rows(Z, K1, K2, K3, K4, dt, nl):
         for q in range(nl):
             o = c * ROW + q
             Z[o] += dt / 6.0 * (K1[o] + 2.0 * (K2[o] + K3[o]) + K4[o])
-
-@njit
-def prescribe(t, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, rec):
-    """The leader of every run of the group from its plan (the components' prescribe hooks, per run); with
-    ``rec``, its bus row (the hooks' signals, e.g. a flat wrench) into ``LEADBUS`` for the recording.
-
-    The one-row bus is not cleared between runs: the hooks read plan signals only and write the same
-    columns every call (as the reference's per-run bus, which persists across stages)."""
-    if not (PRESCRIBED or HAS_COORD_PRESCRIBE):
-        return
-    for k in range(m):
-        r = runs[k]
-        if status[r] != RUNNING:
-            continue
-        q = k                         # the leader's lanes are the first m (agent-major)
-        for c in range(S):
-            x1[0, c] = XS[c * ROW + q]
-        for b in range(N_PLAN):
-            bus1[0, b] = PL[b * ROW + q]
-        if PRESCRIBED:
-            VEH_PRESCRIBE(0, t, x1, bus1, pv[r], 0, pv[r], wk)
-        COORD_PRESCRIBE(0, t, x1, bus1, pc[r], lay[0], pv[r], wk)
-        if PRESCRIBED:
-            ACT_PRESCRIBE(0, t, x1, bus1, pu[r], lay[3], pv[r], wk)
-        for c in range(S):
-            XS[c * ROW + q] = x1[0, c]
-        if rec:
-            for b in range(N_BUS):
-                LEADBUS[k * N_BUS + b] = bus1[0, b]
-
 
 @njit
 def neighbour_slots(indptr, indices, weights, m, n1, n, NBR, NW):
@@ -1035,7 +1109,8 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
     steps = steps.replace("{tick}", _TICK.lstrip("\n"))
     driver = (_DRIVER.replace("{steps}", steps) + _HELPERS).replace("{params}", "\n".join(par_lines))
     driver = driver.replace("{gargs}", ", " + _GATHER_ARGS).replace("{pargs}", ", " + ", ".join(pnames))
-    return "\n".join(head + body) + "\n\n" + _gather_source(comp) + "\n\n" + _post_source(comp, row) + driver
+    return ("\n".join(head + body) + "\n\n" + _gather_source(comp) + "\n\n" + _post_source(comp, row) + "\n\n"
+            + _prescribe_source(comp).replace("{pargs}", ", " + ", ".join(pnames)) + driver)
 
 
 _KERNELS: dict[str, object] = {}
@@ -1056,6 +1131,7 @@ def _globals(comp) -> dict:
     g["VEH_PRESCRIBE"] = c["vehicle"].prescribe or _noop_hook
     g["COORD_PRESCRIBE"] = c["coordinate"].prescribe or _noop_hook
     g["ACT_PRESCRIBE"] = c["actuate"].prescribe or _noop_hook
+    g.update({f"PRESCRIBE_{st}": c[st].lane.prescribe for st in _PRESCRIBE_ORDER if c[st].lane.prescribe is not None})
     return g
 
 

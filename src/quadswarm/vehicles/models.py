@@ -164,12 +164,19 @@ def euler_check_t(x, ep, lim):
     return float(DIVERGED_ATTITUDE) if tilted else (float(DIVERGED_BOUND) if far else float(RUNNING))
 
 
+@njit_inline
+def euler_prescribe_t(x, pos, vel):
+    """A prescribed agent's state (lane form): position and velocity its plan, attitude and rates as they are."""
+    return (pos[0], pos[1], pos[2], vel[0], vel[1], vel[2], x[6], x[7], x[8], x[9], x[10], x[11])
+
+
 @njit
 def euler_prescribe(i, t, x, sg, par, s0, vp, wk):
-    """A prescribed agent's position and velocity are its plan (its attitude is left as it is)."""
-    for k in range(3):
-        x[i, k] = sg[i, PLAN_POS + k]
-        x[i, 3 + k] = sg[i, PLAN_VEL + k]
+    """A prescribed agent's position and velocity are its plan (its attitude is left as it is):
+    :func:`euler_prescribe_t`."""
+    y = euler_prescribe_t(x[i], sg[i, PLAN_POS:PLAN_POS + 3], sg[i, PLAN_VEL:PLAN_VEL + 3])
+    for k in range(12):
+        x[i, k] = y[k]
 
 
 @njit
@@ -286,7 +293,8 @@ register(Component(
     provides=("euler", "euler-torque"), equations="paper 000 eqs. (3)-(4)", prescribe=euler_prescribe,
     post=no_post, check=euler_check,
     lane=LaneLaw(fn=euler_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "plan.wind", "par"),
-                 outputs=("dstate",), check=euler_check_t, measure=euler_measure_t),
+                 outputs=("dstate",), check=euler_check_t, measure=euler_measure_t, prescribe=euler_prescribe_t,
+                 prescribe_inputs=("state", "plan.position", "plan.velocity"), prescribe_outputs=("state",)),
     axis_labels={"attitude": ("roll phi", "pitch theta", "yaw psi"),
                  "attitude_rate": ("phi_dot", "theta_dot", "psi_dot")}))
 
