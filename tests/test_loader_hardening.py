@@ -102,6 +102,17 @@ def test_work_and_run_counts_beyond_the_limits(tmp_path, capsys, path, value, fi
     expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), field)
 
 
+def test_a_channel_named_like_a_batch_axis_is_refused_before_simulating(tmp_path, capsys):
+    """robustness.yaml has a batch axis "wind" (its label is a coordinate of the result) and the rigid body records
+    a channel "wind": with record: all the two would share a name.  One line naming the field, exit 2."""
+    d = base("robustness")
+    d["simulation"].update({"duration": 0.01, "record": "all"})
+    line = expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), "simulation.record")
+    assert "'wind'" in line and "batch axis" in line
+    d["simulation"]["record"] = ["position", "wind"]
+    expect_exit_2(capsys, run_argv(write_yaml(tmp_path, d), tmp_path), "simulation.record")
+
+
 def test_records_beyond_memory_name_the_record_rate(tmp_path, capsys):
     d = base("paper-000-comparison")
     d["simulation"].update({"duration": 3600.0, "dt": 0.001, "record_rate_hz": 1000.0, "record": "all"})

@@ -26,8 +26,9 @@ the Python source of one kernel and compiles it with numba:
 * **generic passes** -- plan rows once per distinct stage time, RK4 stage states and combination, the
   vehicle's post-step projection and check (``post_check``, generated), the run status.
 * **the leader** -- tracked: its lane runs the leader laws (plan reference, ``leader_fn``) by select;
-  prescribed: its stage derivative is zero and the components' ``prescribe`` hooks set its state from
-  the plan at every stage (per run, as the reference does).
+  prescribed: its stage derivative is zero and the components' ``prescribe`` laws set its state from
+  the plan at every stage, as the reference does: one loop over the group's leader lanes when every hook
+  has a lane form (``LaneLaw.prescribe``), else run by run through the hooks (:func:`_prescribe_source`).
 
 The kernel has the signature of :func:`quadswarm.sim.engine.make_integrator`'s integrators, so the
 runner calls it the same way.  Modes: continuous (controller at every RK4 stage), with the

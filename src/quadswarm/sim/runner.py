@@ -100,8 +100,14 @@ def _channels(rs) -> list[tuple[str, int, int, str, tuple]]:
         if not want:
             raise ConfigError("simulation.record", "needs at least one channel (or 'all')")
     n_state = rs.composition.n_state
-    return [(n, (c if kind == "state" else n_state + c), w, u, lab) for n, kind, c, w, u, lab in comp_ch
-            if want == "all" or n in want]
+    out = [(n, (c if kind == "state" else n_state + c), w, u, lab) for n, kind, c, w, u, lab in comp_ch
+           if want == "all" or n in want]
+    clash = [c[0] for c in out if c[0] in rs.labels()]
+    if clash:       # a run's labels are coordinates of the result: a channel of the same name cannot sit beside it
+        raise ConfigError("simulation.record", f"the channel {clash[0]!r} has the name of a batch axis (its label "
+                          "is a coordinate of the result): leave it out of the list or rename the axis (batch "
+                          "axes' 'name')")
+    return out
 
 
 KERNELS = ("generated", "composed")

@@ -146,13 +146,22 @@ def rotors_lane(i, t, x, dx, sg, par, s0, indptr, indices, weights, vp, wk):
         si[ACT_FORCE + k] = a[8 + k]
 
 
+@njit_inline
+def rotors_prescribe_t(thrust, torque, par):
+    """A prescribed agent's rotor speeds (lane form): the commanded speeds of the mixer for its flat wrench."""
+    q = mixer_squared(thrust, torque[0], torque[1], torque[2], par)
+    return (command_speed(q[0], par)[0], command_speed(q[1], par)[0], command_speed(q[2], par)[0],
+            command_speed(q[3], par)[0])
+
+
 @njit
 def rotors_prescribe(i, t, x, sg, par, s0, vp, wk):
-    """A prescribed agent's rotors turn at the mixer speeds of its flat wrench (``actuator.thrust/torque``)."""
+    """A prescribed agent's rotors turn at the mixer speeds of its flat wrench (``actuator.thrust/torque``):
+    :func:`rotors_prescribe_t`."""
     si = sg[i]
-    q = mixer_squared(si[ACT_THRUST], si[ACT_TORQUE], si[ACT_TORQUE + 1], si[ACT_TORQUE + 2], par)
+    y = rotors_prescribe_t(si[ACT_THRUST], si[ACT_TORQUE:ACT_TORQUE + 3], par)
     for k in range(4):
-        x[i, s0 + k] = command_speed(q[k], par)[0]
+        x[i, s0 + k] = y[k]
 
 
 def _rotor_row(cfg: RotorActuation, ctx) -> np.ndarray:
@@ -181,4 +190,6 @@ register(Component(
     requires=("wrench", "rotation"), equations="paper 002 Sec. 5 rotor chain (mixer, motor lag, rpm limits)",
     init=_rotor_init, prescribe=rotors_prescribe,
     lane=LaneLaw(fn=rotors_t, inputs=("state", "x", "command.thrust", "command.torque", "plan.wind", "fault", "par"),
-                 outputs=("dstate", "actuator.thrust", "actuator.torque", "actuator.force", "actuator.rotor_raw"))))
+                 outputs=("dstate", "actuator.thrust", "actuator.torque", "actuator.force", "actuator.rotor_raw"),
+                 prescribe=rotors_prescribe_t, prescribe_inputs=("actuator.thrust", "actuator.torque", "par"),
+                 prescribe_outputs=("state",))))

@@ -25,7 +25,7 @@ from pydantic import field_validator
 from .._jit import njit, njit_inline
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict
-from ..control.flatness import F_C, F_M, F_OMEGA, F_R, YAW_EXACT, YAW_MELLINGER, flat_agent_trig
+from ..control.flatness import F_C, F_M, F_OMEGA, F_R, YAW_EXACT, YAW_MELLINGER, flat_agent_t
 from ..rotations import orthonormalize9_t
 from ..signals import (
     ACT_FORCE,
@@ -258,24 +258,33 @@ def rigid_check(i, x, par, lim):
     return int(rigid_check_t(x[i], par, lim))
 
 
+@njit_inline
+def rigid_prescribe_t(pos, vel, acc, jerk, snap, yaw, trig, par):
+    """Flatness map (eqs. 8-11) of the plan (lane form): the state p, v, R, omega (18) of a prescribed agent, then
+    its flat wrench ``m c`` (N) and ``M`` (3, N m) -- the signals ``actuator.thrust/torque`` that the actuator's
+    prescribe law reads.  ``yaw`` is ``plan.yaw`` (psi and its two derivatives), ``trig`` its cosine and sine."""
+    jm = (par[B.B_J], par[B.B_J + 1], par[B.B_J + 2], par[B.B_J + 3], par[B.B_J + 4], par[B.B_J + 5],
+          par[B.B_J + 6], par[B.B_J + 7], par[B.B_J + 8])
+    f = flat_agent_t(acc, jerk, snap, trig[0], trig[1], yaw[1], yaw[2], par[B.B_G], jm, int(par[B.B_YAW_MODE]))
+    r, w, fm = 1 + F_R, 1 + F_OMEGA, 1 + F_M           # f[0] is the Assumption-4 flag
+    return (pos[0], pos[1], pos[2], vel[0], vel[1], vel[2],
+            f[r], f[r + 1], f[r + 2], f[r + 3], f[r + 4], f[r + 5], f[r + 6], f[r + 7], f[r + 8],
+            f[w], f[w + 1], f[w + 2], par[B.B_MASS] * f[1 + F_C], f[fm], f[fm + 1], f[fm + 2])
+
+
 @njit
 def rigid_prescribe(i, t, x, sg, par, s0, vp, wk):
     """Flatness map (eqs. 8-11) of the plan: p, v, R, omega of agent ``i``, and its flat wrench
-    ``(m c, M)`` into ``actuator.thrust/torque`` (for the actuator's prescribe hook)."""
+    ``(m c, M)`` into ``actuator.thrust/torque`` (for the actuator's prescribe hook): :func:`rigid_prescribe_t`."""
     si = sg[i]
-    ff = wk[0:19]
-    flat_agent_trig(si[PLAN_ACC:PLAN_ACC + 3], si[PLAN_JERK:PLAN_JERK + 3], si[PLAN_SNAP:PLAN_SNAP + 3],
-                    si[PLAN_YAW_TRIG], si[PLAN_YAW_TRIG + 1], si[PLAN_YAW + 1], si[PLAN_YAW + 2], par[B.B_G],
-                    par[B.B_J:B.B_J + 9], int(par[B.B_YAW_MODE]), ff)
+    y = rigid_prescribe_t(si[PLAN_POS:PLAN_POS + 3], si[PLAN_VEL:PLAN_VEL + 3], si[PLAN_ACC:PLAN_ACC + 3],
+                          si[PLAN_JERK:PLAN_JERK + 3], si[PLAN_SNAP:PLAN_SNAP + 3], si[PLAN_YAW:PLAN_YAW + 3],
+                          si[PLAN_YAW_TRIG:PLAN_YAW_TRIG + 2], par)
+    for k in range(18):
+        x[i, k] = y[k]
+    si[ACT_THRUST] = y[18]
     for k in range(3):
-        x[i, k] = si[PLAN_POS + k]
-        x[i, 3 + k] = si[PLAN_VEL + k]
-        x[i, 15 + k] = ff[F_OMEGA + k]
-    for k in range(9):
-        x[i, 6 + k] = ff[F_R + k]
-    si[ACT_THRUST] = par[B.B_MASS] * ff[F_C]
-    for k in range(3):
-        si[ACT_TORQUE + k] = ff[F_M + k]
+        si[ACT_TORQUE + k] = y[19 + k]
 
 
 def _rigid_init(cfg, ctx, x0: np.ndarray) -> None:
@@ -308,4 +317,8 @@ register(Component(
     post=rigid_post, check=rigid_check,
     lane=LaneLaw(fn=rigid_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "actuator.force", "plan.wind",
                                           "par"),
-                 outputs=("dstate",), post=rigid_post_t, check=rigid_check_t, measure=rigid_measure_t)))
+                 outputs=("dstate",), post=rigid_post_t, check=rigid_check_t, measure=rigid_measure_t,
+                 prescribe=rigid_prescribe_t,
+                 prescribe_inputs=("plan.position", "plan.velocity", "plan.acceleration", "plan.jerk", "plan.snap",
+                                   "plan.yaw", "plan.yaw_trig", "par"),
+                 prescribe_outputs=("state", "actuator.thrust", "actuator.torque"))))
