@@ -547,8 +547,8 @@ def _prescribe_source(comp) -> str:
          "    (vehicle, coordinate, actuate), over the leader lanes 0 .. m-1 (agent-major); a run that has stopped",
          "    keeps its values.  With ``rec``, the leader's bus row (plan signals and the laws' signals) into",
          '    ``LEADBUS`` for the recording (the per-run hooks\' bus row, which starts at zero)."""']
-    if not hooks:
-        return "\n".join(L + ["    return"]) + "\n"
+    if not hooks and comp.leader_mode != "prescribed":
+        return "\n".join(L + ["    return"]) + "\n"       # a tracked leader without a consensus layer
     L += ["    for k in range(m):", "        ok = status[runs[k]] == RUNNING"]
     local: dict[str, list[str]] = {}          # signal -> the local names of its values
     for st in hooks:
