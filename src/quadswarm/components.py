@@ -311,6 +311,17 @@ class Component:
                 raise ValueError(f"component {self.name!r}: lane output {n!r} is not among the signals it writes")
         if self.n_state and "dstate" not in lane.outputs:
             raise ValueError(f"component {self.name!r}: its lane law must output 'dstate' (it owns state)")
+        if lane.prescribe is not None:
+            if self.prescribe is None:
+                raise ValueError(f"component {self.name!r}: a lane prescribe law needs the prescribe hook it is the "
+                                 "lane form of")
+            for n in lane.prescribe_inputs:
+                if n not in ("state", "par", "vpar", "t") and n not in SIGNALS:
+                    raise ValueError(f"component {self.name!r}: prescribe input {n!r} is not a signal or one of "
+                                     "'state', 'par', 'vpar', 't'")
+            for n in lane.prescribe_outputs:
+                if n != "state" and n not in SIGNALS:
+                    raise ValueError(f"component {self.name!r}: prescribe output {n!r} is not a signal or 'state'")
 
     @property
     def n_state(self) -> int:

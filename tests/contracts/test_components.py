@@ -162,6 +162,22 @@ def test_a_component_that_writes_a_plan_signal_is_refused():
     assert "rogue-plan-writer" not in components("position")
 
 
+@pytest.mark.parametrize("change,match", [
+    ({"prescribe_inputs": ("state", "plan.no_such")}, r"prescribe input 'plan.no_such' is not a signal"),
+    ({"prescribe_outputs": ("dstate",)}, r"prescribe output 'dstate' is not a signal or 'state'"),
+])
+def test_a_lane_prescribe_law_names_known_inputs_and_outputs(change, match):
+    from dataclasses import replace
+
+    from quadswarm.components import register
+    base = components("vehicle")["euler-drag"]
+    with pytest.raises(ValueError, match=match):                 # refused when the component is declared
+        register(replace(base, name="rogue-prescribe", lane=replace(base.lane, **change)))
+    with pytest.raises(ValueError, match=r"needs the prescribe hook"):
+        register(replace(base, name="rogue-prescribe", prescribe=None))
+    assert "rogue-prescribe" not in components("vehicle")
+
+
 def test_yaw_rows_append_the_cosine_and_sine_and_the_wind():
     yaw = np.array([[[0.3, 0.1, 0.0], [-2.0, 0.0, 0.5]]])
     out = yaw_rows(yaw)
