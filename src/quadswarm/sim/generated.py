@@ -429,13 +429,22 @@ def _gather_source(comp) -> str:
             # copied as blocks (slices from 0: no index fix-ups) to the edge lanes e m .. e m + m - 1
             "            for e in range(n_edges):",
             "                ia = EDG_A[e] * m", "                ib = EDG_B[e] * m", "                u0 = e * m"]
-    for g, (arr, c) in enumerate(ncols):
-        src += [ind + f"dst = GA[{g} * ROW + u0:{g} * ROW + u0 + m]",
-                ind + f"src = {arr}[{c} * ROW + ia:{c} * ROW + ia + m]",
-                ind + "for u in range(m):", ind + "    dst[u] = src[u]",
-                ind + f"dst = GB[{g} * ROW + u0:{g} * ROW + u0 + m]",
-                ind + f"src = {arr}[{c} * ROW + ib:{c} * ROW + ib + m]",
-                ind + "for u in range(m):", ind + "    dst[u] = src[u]"]
+    # one loop over the columns of each source array (a tuple of (GA/GB row, source row) pairs), not one copy
+    # loop per column: 24 unrolled copy loops made the first compile of paper 000's composition ~14 s longer
+    for arr in ("XS", "PL"):
+        pairs = [(g, c) for g, (a, c) in enumerate(ncols) if a == arr]
+        if not pairs:
+            continue
+        rows_g = "(" + ", ".join(str(g) for g, _ in pairs) + ",)"
+        rows_c = "(" + ", ".join(str(c) for _, c in pairs) + ",)"
+        src += [ind + f"for jg in range({len(pairs)}):",
+                ind + f"    g = {rows_g}[jg]", ind + f"    c = {rows_c}[jg]",
+                ind + "    dst = GA[g * ROW + u0:g * ROW + u0 + m]",
+                ind + f"    src = {arr}[c * ROW + ia:c * ROW + ia + m]",
+                ind + "    for u in range(m):", ind + "        dst[u] = src[u]",
+                ind + "    dst = GB[g * ROW + u0:g * ROW + u0 + m]",
+                ind + f"    src = {arr}[c * ROW + ib:c * ROW + ib + m]",
+                ind + "    for u in range(m):", ind + "        dst[u] = src[u]"]
     src += ["            cnt = min(-(-(n_edges * m) // LANE_PAD) * LANE_PAD, ROW)",
             "        elif net:",
             "            for q in range(nl):"]
@@ -474,20 +483,21 @@ def _gather_source(comp) -> str:
     src += ["    if edge_mode:",
             "        for i in range(n1):",
             "            q0 = i * m",
-            "            if DEG[i] == 0:"]
-    for c in range(W):
-        src += [ind + f"dst = NB[{c} * ROW + q0:{c} * ROW + q0 + m]", ind + "for u in range(m):",
-                ind + "    dst[u] = 0.0"]
-    src += ["            for sl in range(DEG[i]):",
+            "            if DEG[i] == 0:",
+            f"                for c in range({W}):",
+            "                    dst = NB[c * ROW + q0:c * ROW + q0 + m]",
+            "                    for u in range(m):",
+            "                        dst[u] = 0.0",
+            "            for sl in range(DEG[i]):",
             "                e = ES_E[sl * n1 + i]",
             "                sgn = ES_S[sl * n1 + i]",
             "                w = ES_W[sl * n1 + i]",
-            "                b0 = e * m"]
-    for c in range(W):
-        src += [ind + f"dst = NB[{c} * ROW + q0:{c} * ROW + q0 + m]",
-                ind + f"src = EV[{c} * ROW + b0:{c} * ROW + b0 + m]",
-                ind + "for u in range(m):",
-                ind + "    dst[u] = (dst[u] if sl > 0 else 0.0) + w * (sgn * src[u])"]
+            "                b0 = e * m",
+            f"                for c in range({W}):",
+            "                    dst = NB[c * ROW + q0:c * ROW + q0 + m]",
+            "                    src = EV[c * ROW + b0:c * ROW + b0 + m]",
+            "                    for u in range(m):",
+            "                        dst[u] = (dst[u] if sl > 0 else 0.0) + w * (sgn * src[u])"]
     return "\n".join(src) + "\n"
 
 
