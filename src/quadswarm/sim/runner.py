@@ -68,23 +68,30 @@ def edge_pass_groups(rs) -> list[bool]:
     reference backend."""
     if kernel_of(rs) != "generated":
         return []
-    from ..network import MAX_LANES_NETWORK
-    from .generated import EDGE_PASS, MAX_LANES
-    from .lane_support import edge_pass_applies, edge_slots, groups, row_length
-    phases = rs.phases
+    from .generated import has_edge_pairs
+    from .lane_support import edge_pass_applies, edge_slots
     net_on = bool(rs.network_row[0] > 0.5)
     n1 = rs.n_agents
-    gptr, _ = groups(rs.params, rs.limits, n1, MAX_LANES_NETWORK if net_on else MAX_LANES)
-    row = row_length(int(np.diff(gptr).max()) * n1)
-    indptr, indices, weights = _composed_model(rs, phases)[5:8]
+    gptr, _, row = _lane_groups(rs)
+    indptr, indices, weights = _csr(rs, rs.phases)
     n_slots = int(np.diff(indptr).max()) if indptr.size > 1 else 0
     s = max(n_slots, 1)
     tables = (np.zeros(max(indptr[-1], 1), np.int64), np.zeros(max(indptr[-1], 1), np.int64),
               np.zeros(s * n1, np.int64), np.zeros(s * n1), np.zeros(s * n1), np.zeros(n1, np.int64))
     n_edges = edge_slots(indptr, indices, np.ascontiguousarray(weights, float), n1, *tables)
-    antisymmetric = EDGE_PASS and any(c.lane is not None and c.lane.pair is not None and c.lane.pair_antisymmetric
-                                      for c in rs.composition.components.values())
-    return [bool(edge_pass_applies(antisymmetric, net_on, int(m), n_slots, n_edges, row)) for m in np.diff(gptr)]
+    return [bool(edge_pass_applies(has_edge_pairs(rs.composition), net_on, int(m), n_slots, n_edges, row))
+            for m in np.diff(gptr)]
+
+
+def _lane_groups(rs) -> tuple[np.ndarray, np.ndarray, int]:
+    """The generated kernel's lane groups of ``rs`` (``gptr``, ``gruns``: :func:`quadswarm.sim.lane_support.groups`)
+    and its row length."""
+    from ..network import MAX_LANES_NETWORK
+    from .generated import MAX_LANES
+    from .lane_support import groups, row_length
+    net_on = rs.network_row[0] > 0.5
+    gptr, gruns = groups(rs.params, rs.limits, rs.n_agents, MAX_LANES_NETWORK if net_on else MAX_LANES)
+    return gptr, gruns, row_length(int(np.diff(gptr).max()) * rs.n_agents)
 
 
 def _channels(rs) -> list[tuple[str, int, int, str, tuple]]:
@@ -167,14 +174,10 @@ def _simulate_group(rs, *, progress: bool, chunks: int, kernel: str | None = Non
         if kernel == "generated":
             from ..signals import N_BUS
             from .composed import work_size
-            from .generated import MAX_LANES, compiled_kernel, held_width
-            from .lane_support import groups, row_length
+            from .generated import compiled_kernel, held_width
             widths = {st: rs.params[st].shape[1] for st in ("coordinate", "position", "attitude", "actuate",
                                                              "vehicle")}
-            from ..network import MAX_LANES_NETWORK
-            net_on = rs.network_row[0] > 0.5
-            gptr, gruns = groups(rs.params, rs.limits, n_agents, MAX_LANES_NETWORK if net_on else MAX_LANES)
-            row = row_length(int(np.diff(gptr).max()) * n_agents)
+            gptr, gruns, row = _lane_groups(rs)
             integrate = compiled_kernel(rs.composition, widths, rs.limits.shape[1], row, sampled)
             ht = np.ascontiguousarray(np.transpose(rs.h_coeffs, (1, 2, 3, 0)))   # (K, 3, D+1, N+1)
             netm = _network_model(rs, phases)
@@ -242,13 +245,16 @@ def run_groups(integrate, model: tuple, gptr_at: int, args: tuple, threads: int)
             f.result()
 
 
-def _composed_model(rs, phases=None) -> tuple:
-    # the union of the phases' links (quadswarm.faults) with phase 0's weights: for one phase the topology's CSR,
-    # which is not built a second time (a dense (N+1)^2 scan: ~0.15 s at 10 000 agents)
+def _csr(rs, phases=None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The union of the phases' links (quadswarm.faults) with phase 0's weights: for one phase the topology's CSR,
+    which is not built a second time (a dense (N+1)^2 scan: ~0.15 s at 10 000 agents)."""
     if phases is not None:
-        indptr, indices, weights = phases.indptr, phases.indices, np.ascontiguousarray(phases.weights[0])
-    else:
-        indptr, indices, weights = rs.topology.csr()
+        return phases.indptr, phases.indices, np.ascontiguousarray(phases.weights[0])
+    return rs.topology.csr()
+
+
+def _composed_model(rs, phases=None) -> tuple:
+    indptr, indices, weights = _csr(rs, phases)
     off = rs.composition.offsets
     lay = np.array([off["coordinate"], off["position"], off["attitude"], off["actuate"]], dtype=np.int64)
     p = rs.params
