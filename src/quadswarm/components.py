@@ -401,7 +401,8 @@ def component_hash(c: Component) -> str:
     """
     h = hashlib.sha256(c.key.encode())
     lane = c.lane
-    lane_fns = () if lane is None else (lane.fn, lane.leader_fn, lane.pair, lane.post, lane.check)
+    lane_fns = () if lane is None else (lane.fn, lane.leader_fn, lane.pair, lane.post, lane.check, lane.measure,
+                                        lane.prescribe)
     for f in (c.fn, c.prescribe, c.post, c.check, c.leader_fn, *lane_fns):
         if f is not None:
             h.update(_fn_source(f).encode())
