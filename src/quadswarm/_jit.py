@@ -8,9 +8,11 @@ instead of raising, which keeps exception checks out of the loops.
 
 Compiled code is cached on disk.  Numba invalidates a cached function only when *its own*
 source file changes, not when a function it inlines from another file changes; the cache
-therefore lives in a directory keyed by a hash of the whole package's sources
+therefore lives in a directory keyed by a hash of the package's sources
 (``$QUADSWARM_CACHE_DIR`` or ``~/.cache/quadswarm/numba-<hash>``), so any edit or upgrade
-starts from a clean cache.  Only quadswarm's own functions are affected.
+starts from a clean cache.  Only quadswarm's own functions are affected.  The hash leaves out
+``reproduce/`` (the report's experiments): it holds no compiled code and nothing compiled imports
+it (``tests/test_architecture.py``), so editing the report does not recompile the kernels.
 """
 
 from __future__ import annotations
@@ -74,6 +76,8 @@ def _source_hash() -> str:
     h = hashlib.sha256(numba.__version__.encode())
     root = Path(__file__).parent
     for p in sorted(root.rglob("*.py")):
+        if p.relative_to(root).parts[0] == "reproduce":
+            continue
         h.update(p.relative_to(root).as_posix().encode())
         h.update(p.read_bytes())
     return h.hexdigest()[:16]

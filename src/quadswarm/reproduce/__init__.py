@@ -10,11 +10,13 @@ on :mod:`quadswarm.pipeline`; nothing in the pipeline, the CLI's ``run`` or the 
 from __future__ import annotations
 
 import os
+from dataclasses import replace
 from pathlib import Path
 
+from .parts import Part, run_parts, run_side_by_side
 from .report import write_report
 
-__all__ = ["SECTIONS", "ON_REQUEST", "reproduce", "run_side_by_side"]
+__all__ = ["SECTIONS", "ON_REQUEST", "Part", "reproduce", "run_side_by_side"]
 
 #: the default sections
 SECTIONS = ("paper-000", "paper-002", "methods", "robustness")
@@ -22,32 +24,26 @@ SECTIONS = ("paper-000", "paper-002", "methods", "robustness")
 ON_REQUEST = ("tune",)
 
 
-def _section(name: str, out: Path, draws: int | None, progress: bool, quiet: bool) -> str:
-    """Run one section into ``out`` and return its part of the report (Markdown); picklable, for workers."""
-    if name == "paper-000":
-        from .paper000 import reproduce_paper000
-        return reproduce_paper000(out, draws=draws, progress=progress, quiet=quiet)
-    if name == "paper-002":
-        from .paper002 import reproduce_paper002
-        return reproduce_paper002(out, progress=progress, quiet=quiet)
-    if name == "tune":
-        from .tuning import reproduce_tuning
-        return reproduce_tuning(out, progress=progress, quiet=quiet)
-    if name == "methods":
-        from .methods import reproduce_methods
-        return reproduce_methods(out, progress=progress, quiet=quiet)
-    from .robustness import reproduce_robustness
-    return reproduce_robustness(out, progress=progress, quiet=quiet)
+def _module(name: str):
+    """The module of section ``name``: it defines ``parts(out, *, draws, progress, quiet) -> list[Part]`` and
+    ``compose(out, results, seconds) -> str`` (results and seconds by part name)."""
+    from importlib import import_module
+    return import_module(f".{_MODULES[name]}", __name__)
+
+
+_MODULES = {"paper-000": "paper000", "paper-002": "paper002", "methods": "methods", "robustness": "robustness",
+            "tune": "tuning"}
 
 
 def reproduce(out: Path, sections: list[str] | None = None, *, draws: int | None = None, progress: bool = True,
               quiet: bool = False, workers: int | None = None) -> Path:
     """Run the chosen sections (default all) into ``out`` and write ``out/report.md``; returns its path.
 
-    ``workers`` (default: one per CPU, at most one per section) processes run the sections side by side; each
-    section writes its own files and seeds its own draws, so the results are the same bits with any number
-    of workers.  With more than one worker the progress bars are off (the log lines stay): two processes'
-    bars would overwrite each other."""
+    Each section is a list of independent parts (:mod:`.parts`); ``workers`` (default: one per CPU, at most one
+    per part) processes run the parts of all sections side by side, heaviest first, and each section's report
+    text is composed here from its parts' results.  Each part writes its own files and seeds its own draws, so
+    the results are the same bits with any number of workers.  With more than one worker the progress bars are
+    off (the log lines stay): two processes' bars would overwrite each other."""
     from ..errors import ConfigError
     chosen = sections or list(SECTIONS)
     for p in chosen:
@@ -55,19 +51,15 @@ def reproduce(out: Path, sections: list[str] | None = None, *, draws: int | None
             raise ConfigError("SECTION", f"unknown section {p!r}; choose from {list(SECTIONS + ON_REQUEST)}")
     if workers is not None and workers < 1:
         raise ConfigError("--workers", f"must be at least 1; got {workers}")
-    n = min(len(chosen), workers if workers is not None else (os.cpu_count() or 1))
-    args = [(p, out, draws, progress if n <= 1 else False, quiet) for p in chosen]
-    return write_report(out, run_side_by_side(_section, args, n))
-
-
-def run_side_by_side(fn, args: list[tuple], workers: int) -> list:
-    """``[fn(*a) for a in args]``, in that order, by ``workers`` processes (``fn`` and the arguments picklable;
-    ``workers <= 1``: in this process).  Spawned, not forked: forking a process that holds numba's threads is
-    unsafe.  The first exception raised by a call is raised here."""
-    if workers <= 1 or len(args) <= 1:
-        return [fn(*a) for a in args]
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futures = [pool.submit(fn, *a) for a in args]
-        return [f.result() for f in futures]
+    plan = {name: _module(name).parts(out, draws=draws, progress=progress, quiet=quiet) for name in chosen}
+    every = [part for name in chosen for part in plan[name]]
+    n = min(len(every), workers if workers is not None else (os.cpu_count() or 1))
+    if n > 1:
+        every = [replace(p, kwargs={**p.kwargs, "progress": False}) if "progress" in p.kwargs else p for p in every]
+    results, seconds = run_parts(every, n)
+    texts = []
+    for name in chosen:
+        mine = [p.name for p in plan[name]]
+        texts.append(_module(name).compose(out, {k: results[(name, k)] for k in mine},
+                                           {k: seconds[(name, k)] for k in mine}))
+    return write_report(out, texts)

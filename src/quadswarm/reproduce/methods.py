@@ -16,6 +16,7 @@ from pathlib import Path
 from .. import pipeline
 from ..scenarios.batching import restrict
 from ..sim.status import status_name
+from .parts import Part, compose_whole
 
 __all__ = ["reproduce_methods"]
 
@@ -101,3 +102,11 @@ def reproduce_methods(out: Path, *, progress: bool = True, quiet: bool = False) 
               "digits. References with larger jerk are not measured here.", "",
               "Data: `methods/comparison/result.nc`, `methods/feedforward/result.nc`.", ""]
     return "\n".join(lines)
+
+
+def parts(out: Path, *, draws: int | None = None, progress: bool = True, quiet: bool = False) -> list[Part]:
+    """The section is one part (:mod:`quadswarm.reproduce.parts`; ``weight``: its seconds, warm cache)."""
+    return [Part("methods", "all", reproduce_methods, {"out": out, "progress": progress, "quiet": quiet}, 6.0)]
+
+
+compose = compose_whole

@@ -35,8 +35,9 @@ from ..coordination.bounds import fixed_time_bounds, format_bounds
 from ..io.results import atomic_write
 from ..scenarios.batching import deterministic_only, with_draws
 from ..scenarios.loader import topology_of, with_overrides
+from .parts import Part, run_here
 
-__all__ = ["reproduce_paper000", "sampled_table2"]
+__all__ = ["compose", "parts", "reproduce_paper000", "sampled_table2"]
 
 
 def _log(msg: str, quiet: bool) -> None:
@@ -265,18 +266,9 @@ def linear_lag(ds, eps: float = 0.05) -> dict[str, Any]:
     return out
 
 
-def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = True,
-                       quiet: bool = False) -> str:
-    """Run the paper-000 experiments into ``out/paper-000`` and return the report section (Markdown).
-
-    Parameters
-    ----------
-    out
-        Output directory.
-    draws
-        Override the number of Monte-Carlo draws per range (default: the scenario's, 100).
-    """
-    t_start = time.perf_counter()
+def _part_runs(out: Path, draws: int | None, progress: bool, quiet: bool) -> dict[str, Any]:
+    """The Sec. 5.1 feasibility runs (both tracking presets), their step-size residuals, and all Table-2 runs in one
+    batch: ``out/paper-000/{feasibility-*, comparison}``, ``table2.csv``, ``monte_carlo.csv`` and the figures."""
     root = out / "paper-000"
     feas_base = pipeline.load("paper-000-feasibility")
     feas: dict[str, tuple[Any, dict]] = {}
@@ -290,9 +282,7 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
         s = with_overrides(feas_base, {"simulation.dt": dt, "simulation.record": ["position", "reference_position"]})
         residual[dt] = pipeline.analyse(pipeline.simulate(pipeline.build(s)), s)["runs"][0][
             "max_formation_error_after_5s_m"]
-    cmp_s = pipeline.load("paper-000-comparison")
-    if draws is not None:
-        cmp_s = with_draws(cmp_s, draws)
+    cmp_s = _comparison(draws)
     batch = pipeline.build(cmp_s)
     n_runs = batch.n_runs
     _log(f"[paper-000] Sec. 5.2 comparison: {n_runs} runs in one batch", quiet)
@@ -306,19 +296,47 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
     mc = monte_carlo_stats(metrics)
     atomic_write(root / "table2.csv", lambda p: p.write_text(table2_csv(rows)))
     atomic_write(root / "monte_carlo.csv", lambda p: p.write_text(monte_carlo_csv(mc)))
-    study = step_study(cmp_s, quiet=quiet)
-    atomic_write(root / "step_study.csv", lambda p: p.write_text(csv_text(
+    presets = sorted({r["preset"] for r in rows}, key=lambda p: (p != "repro", p))
+    crit = {pr: criteria_comparison(rows, mc, metrics if pr == "repro" else (), preset=pr) for pr in presets}
+    from ..viz.formation import save_formation_figures
+    figs = save_formation_figures(feas["repro"][0], ds_cmp, root, table=rows, metrics=metrics)
+    return {"rows": rows, "mc": mc, "crit": crit, "c4": {p: criterion_feasibility(m) for p, (_, m) in feas.items()},
+            "feas": {p: m for p, (_, m) in feas.items()}, "residual": residual, "n_runs": n_runs, "t_cmp": t_cmp,
+            "closest": closest_approach_rows(metrics, cmp_s.vehicle.arm_length), "lag": linear_lag(ds_cmp),
+            "figs": figs, "arm": cmp_s.vehicle.arm_length,
+            "draws": max((b.draws.count for b in cmp_s.batch or [] if b.draws is not None), default=0)}
+
+
+def _comparison(draws: int | None):
+    cmp_s = pipeline.load("paper-000-comparison")
+    return with_draws(cmp_s, draws) if draws is not None else cmp_s
+
+
+def _part_step_study(out: Path, quiet: bool) -> dict[str, Any]:
+    """The step-size study of the deterministic Table-2 cells (:func:`step_study`): ``step_study.csv``."""
+    study = step_study(_comparison(None), quiet=quiet)
+    atomic_write(out / "paper-000" / "step_study.csv", lambda p: p.write_text(csv_text(
         [{"preset": k[0], "protocol": k[1], "range": k[2], **{f"dt_{d * 1e3:g}ms": v.get(d, math.nan)
                                                               for d in study["dt"]}}
          for k, v in study["cells"].items()],
         ["preset", "protocol", "range"] + [f"dt_{d * 1e3:g}ms" for d in study["dt"]])))
+    return study
+
+
+def _part_sampled(out: Path, quiet: bool) -> list[dict]:
+    """Table 2 with the sampled controller (:func:`sampled_table2`): ``table2_sampled.csv``."""
     _log("[paper-000] Table 2 with the sampled controller (1 kHz, 250 Hz)", quiet)
-    sampled = sampled_table2(cmp_s)
-    atomic_write(root / "table2_sampled.csv", lambda p: p.write_text(csv_text(
+    sampled = sampled_table2(_comparison(None))
+    atomic_write(out / "paper-000" / "table2_sampled.csv", lambda p: p.write_text(csv_text(
         sampled, ["range", "protocol", "preset", "control_rate_hz", "convergence_time_s"])))
-    presets = sorted({r["preset"] for r in rows}, key=lambda p: (p != "repro", p))
-    crit = {pr: criteria_comparison(rows, mc, metrics if pr == "repro" else (), preset=pr) for pr in presets}
-    c4 = {p: criterion_feasibility(m) for p, (_, m) in feas.items()}
+    return sampled
+
+
+def _part_bounds(out: Path, quiet: bool) -> dict[str, Any]:
+    """The settling-time bounds of Theorems 1-2 and the virtual layer alone against them: ``bounds.txt``,
+    ``virtual_layer_bounds.csv``."""
+    root = out / "paper-000"
+    feas_base = pipeline.load("paper-000-feasibility")
     ft = feas_base.coordination
     topo = topology_of(feas_base)
     bounds = [fixed_time_bounds(topo, ft.alpha1, ft.beta1, ft.alpha2, ft.beta2, ft.p, ft.q, form=f,
@@ -338,18 +356,32 @@ def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = 
         "leader,spread,settling_s\n" + "".join(f"{n.split()[1] if 'switching' in n else 'constant'},{a:.6g},{b:.4f}\n"
                                                 for n, st in studies.items()
                                                 for a, b in zip(st["spread"], st["settling_s"], strict=True))))
-    btxt += "\n\n" + _bound_study_text(studies, bounds)
-    closest = closest_approach_rows(metrics, cmp_s.vehicle.arm_length)
-    lag = linear_lag(ds_cmp)
-    from ..viz.formation import save_formation_figures
-    figs = save_formation_figures(feas["repro"][0], ds_cmp, root, table=rows, metrics=metrics)
-    elapsed = time.perf_counter() - t_start
-    ctx = {"rows": rows, "mc": mc, "crit": crit, "c4": c4, "feas": feas, "btxt": btxt, "figs": figs, "root": root,
-           "out": out, "n_runs": n_runs, "t_cmp": t_cmp, "elapsed": elapsed, "sampled": sampled, "study": study,
-           "studies": studies, "bounds": bounds, "closest": closest, "lag": lag, "residual": residual,
-           "arm": cmp_s.vehicle.arm_length,
-           "draws": max((b.draws.count for b in cmp_s.batch or [] if b.draws is not None), default=0)}
+    return {"btxt": btxt + "\n\n" + _bound_study_text(studies, bounds), "studies": studies, "bounds": bounds}
+
+
+def parts(out: Path, *, draws: int | None = None, progress: bool = True, quiet: bool = False) -> list[Part]:
+    """The section's independent parts (:mod:`quadswarm.reproduce.parts`; ``weight``: their seconds, warm cache).
+
+    ``draws`` overrides the number of Monte-Carlo draws per range (default: the scenario's, 100)."""
+    kw = {"out": out, "quiet": quiet}
+    return [Part("paper-000", "runs", _part_runs, {**kw, "draws": draws, "progress": progress}, 75.0),
+            Part("paper-000", "step-study", _part_step_study, kw, 19.0),
+            Part("paper-000", "bounds", _part_bounds, kw, 20.0),
+            Part("paper-000", "sampled", _part_sampled, kw, 2.0)]
+
+
+def compose(out: Path, results: dict[str, Any], seconds: dict[str, float]) -> str:
+    """The report section from the parts' results (by part name)."""
+    ctx = {**results["runs"], **results["bounds"], "study": results["step-study"], "sampled": results["sampled"],
+           "root": out / "paper-000", "out": out, "elapsed": sum(seconds.values())}
     return _section000(ctx)
+
+
+def reproduce_paper000(out: Path, *, draws: int | None = None, progress: bool = True,
+                       quiet: bool = False) -> str:
+    """Run the paper-000 experiments into ``out/paper-000`` in this process and return the report section
+    (Markdown); ``draws`` overrides the number of Monte-Carlo draws per range (default: the scenario's, 100)."""
+    return run_here(parts(out, draws=draws, progress=progress, quiet=quiet), lambda r, s: compose(out, r, s))
 
 
 def _section000(c: dict) -> str:
@@ -362,7 +394,8 @@ def _section000(c: dict) -> str:
     lines = ["## Paper 000: fixed-time hierarchical formation control", ""]
     lines += [f"All {c['n_runs']} comparison runs (4 ranges x {len(protos)} protocols x {len(presets)} presets, "
               f"deterministic sets, plus {c['draws']} Monte-Carlo draws per range and protocol for `repro`) were "
-              f"simulated in one batch in {c['t_cmp']:.1f} s; the whole section took {c['elapsed']:.1f} s.", ""]
+              f"simulated in one batch in {c['t_cmp']:.1f} s; the section's parts took {c['elapsed']:.1f} s together "
+              "(run side by side with the other sections' parts).", ""]
     lines += ["### Table 2: convergence time of the real formation (s)", "",
               "Settling time of the adjacent-distance error `max_pairs | ||p_i - p_j|| - d* |` at 0.05 m "
               "(docs/paper-000.md, \"Metrics\"), 15 s horizon; `> horizon` = not converged within 15 s. Each preset "
@@ -406,7 +439,7 @@ def _section000(c: dict) -> str:
     for pr in presets:
         for cc in c["crit"][pr] + ([c["c4"][pr]] if pr in c["c4"] else []):
             lines.append(f"| {pr} | {cc['criterion']} | {'PASS' if cc['passed'] else 'FAIL'} | {cc['detail']} |")
-    fm = feas["repro"][1]
+    fm = feas["repro"]
     nan = float("nan")
     res = c["residual"]
     lines += ["", "### Sec. 5.1 feasibility run (`repro`, dt = 2 ms)", "",

@@ -14,6 +14,7 @@ from pathlib import Path
 from .. import pipeline
 from ..analysis.certificates import certificate_text, certify, fly_gains, percent
 from ..io.results import atomic_write
+from .parts import Part, compose_whole
 
 __all__ = ["reproduce_paper002"]
 
@@ -204,3 +205,11 @@ def _section002(parts, ctext, out: Path, elapsed: float, *, flights: list[dict] 
               "flatness feed-forward jumps there (Assumption 2 asks for C^4); the MINCO plan is C^4 inside and "
               "rest-to-rest at its ends.", ""]
     return "\n".join(lines)
+
+
+def parts(out: Path, *, draws: int | None = None, progress: bool = True, quiet: bool = False) -> list[Part]:
+    """The section is one part (:mod:`quadswarm.reproduce.parts`; ``weight``: its seconds, warm cache)."""
+    return [Part("paper-002", "all", reproduce_paper002, {"out": out, "progress": progress, "quiet": quiet}, 16.0)]
+
+
+compose = compose_whole

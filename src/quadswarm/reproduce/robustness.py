@@ -17,8 +17,9 @@ from pathlib import Path
 import numpy as np
 
 from .. import pipeline
+from .parts import Part, run_here
 
-__all__ = ["reproduce_robustness", "cell_table", "predicted_lag"]
+__all__ = ["compose", "parts", "reproduce_robustness", "cell_table", "predicted_lag"]
 
 METHODS = ("fixed-time", "finite-time", "linear", "distributed")
 AXES = (("delay", "link delay"), ("loss", "packet loss"), ("wind", "mean wind + Dryden gusts"),
@@ -173,8 +174,9 @@ def _safety_study(root: Path, progress: bool) -> list[str]:
     return lines
 
 
-def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = False) -> str:
-    """Run the network robustness study into ``out/robustness`` and return the report section (Markdown)."""
+def _part_network(out: Path, progress: bool, quiet: bool) -> list[str]:
+    """The robustness batch (network, wind, sensor noise, rotor faults) into ``out/robustness/network``; its report
+    lines."""
     t0 = time.perf_counter()
     root = Path(out) / "robustness"
     s = pipeline.load("robustness")
@@ -296,7 +298,29 @@ def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = Fals
                           + " / ".join(_cell_outcome(rotor.get((meth, lab), {})) for lab in labels['rotor'][1:])
                           for meth in METHODS if (meth, "100 %") in rotor) + ".", "",
               "Data: `robustness/network/result.nc`, `robustness/network/metrics.json`.", ""]
+    return lines
+
+
+def _part_safety(out: Path, progress: bool, quiet: bool) -> list[str]:
+    """The safety filter on paper 000's Table-2 draws (:func:`_safety_study`); its report lines."""
     if not quiet:
         print("[robustness] the safety filter on paper 000's Table-2 draws", flush=True)
-    lines += _safety_study(root, progress)
-    return "\n".join(lines)
+    return _safety_study(Path(out) / "robustness", progress)
+
+
+def parts(out: Path, *, draws: int | None = None, progress: bool = True, quiet: bool = False) -> list[Part]:
+    """The section's independent parts (:mod:`quadswarm.reproduce.parts`; ``weight``: their seconds, warm cache)."""
+    kw = {"out": out, "progress": progress, "quiet": quiet}
+    return [Part("robustness", "network", _part_network, kw, 36.0),
+            Part("robustness", "safety", _part_safety, kw, 20.0)]
+
+
+def compose(out: Path, results: dict[str, list[str]], seconds: dict[str, float]) -> str:
+    """The report section: the robustness batch's lines, then the safety filter's."""
+    return "\n".join(results["network"] + results["safety"])
+
+
+def reproduce_robustness(out: Path, *, progress: bool = True, quiet: bool = False) -> str:
+    """Run the robustness studies into ``out/robustness`` in this process and return the report section
+    (Markdown)."""
+    return run_here(parts(out, progress=progress, quiet=quiet), lambda r, s: compose(out, r, s))

@@ -22,6 +22,7 @@ from ..tuning.results import report_section, write_outputs
 from ..tuning.space import load_space
 from ..tuning.studies import BUILTIN_SPACES
 from ..tuning.study import run_tuning
+from .parts import Part, compose_whole
 
 __all__ = ["STUDIES", "reproduce_tuning"]
 
@@ -95,3 +96,11 @@ def reproduce_tuning(out: Path, *, progress: bool = True, quiet: bool = False, s
         lines += [f"Study time {time.perf_counter() - t0:.1f} s ({res.computed} trials computed now, "
                   f"{res.resumed} resumed). Files: `tune/{name}/` (trials.csv, best.yaml, verify.json).", ""]
     return "\n".join(lines)
+
+
+def parts(out: Path, *, draws: int | None = None, progress: bool = True, quiet: bool = False) -> list[Part]:
+    """The section is one part (:mod:`quadswarm.reproduce.parts`; ``weight``: its seconds, warm cache)."""
+    return [Part("tune", "all", reproduce_tuning, {"out": out, "progress": progress, "quiet": quiet}, 600.0)]
+
+
+compose = compose_whole
