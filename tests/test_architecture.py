@@ -99,3 +99,16 @@ def test_no_paper_dispatch_outside_the_reproductions():
                 for n in names:
                     name = n.id if isinstance(n, ast.Name) else n.attr
                     assert name != "paper", f"{m}:{node.lineno} compares a 'paper' field"
+
+
+def test_reproduce_holds_no_compiled_code():
+    """The numba cache's directory hash leaves out ``reproduce/`` (quadswarm._jit._source_hash): sound only while no
+    module there compiles code or imports numba itself."""
+    for path in sorted((ROOT / "reproduce").glob("*.py")):
+        tree = ast.parse(path.read_text())
+        for node in ast.walk(tree):
+            names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                     else [node.module or ""] + [a.name for a in node.names] if isinstance(node, ast.ImportFrom)
+                     else [])
+            assert not any(n.split(".")[0] == "numba" or n.endswith("_jit") or n in ("njit", "njit_inline")
+                           for n in names), f"{path.name} imports {names}"
