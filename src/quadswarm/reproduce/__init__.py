@@ -57,6 +57,9 @@ def reproduce(out: Path, sections: list[str] | None = None, *, draws: int | None
     if n > 1:
         every = [replace(p, kwargs={**p.kwargs, "progress": False}) if "progress" in p.kwargs else p for p in every]
     results, seconds = run_parts(every, n)
+    if not quiet:
+        print(f"[reproduce] {len(every)} parts on {n} worker(s): " + ", ".join(
+            f"{sec}/{name} {t:.1f} s" for (sec, name), t in sorted(seconds.items(), key=lambda kv: -kv[1])), flush=True)
     texts = []
     for name in chosen:
         mine = [p.name for p in plan[name]]
