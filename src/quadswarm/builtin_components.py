@@ -5,4 +5,4 @@ from __future__ import annotations
 from .control import attitude_laws, position_laws  # noqa: F401
 from .coordination import components as _coordination  # noqa: F401
 from .planning import components as _plan  # noqa: F401
-from .vehicles import actuators, models  # noqa: F401
+from .vehicles import actuators, models, point_mass  # noqa: F401

@@ -14,7 +14,7 @@ from quadswarm.coordination.components import (
 )
 from quadswarm.graph import Topology
 from quadswarm.planning.polynomial import piecewise_constant_acceleration
-from quadswarm.sim.virtual_layer import bound_study, settling_times, simulate_virtual
+from quadswarm.sim.virtual_layer import settling_times, simulate_virtual
 
 RING = Topology.from_edges(4, [(1, 2), (2, 3), (3, 4), (4, 1)], [(1, 1.0)])
 OFFSETS = np.array([[0.5, 0.5, 0], [-0.5, 0.5, 0], [-0.5, -0.5, 0], [0.5, -0.5, 0.0]])
@@ -105,26 +105,3 @@ def test_paper_style_bound_15prime_is_exceeded_for_large_spreads():
     ts = settle(t, x)
     assert np.all(ts > paper.total_lemma2_s), (ts, paper.total_lemma2_s)
     assert np.all(ts < BOUND.total_tight_s)
-
-
-def test_bound_study_reports_every_draw_below_the_rigorous_bound():
-    row = consensus_row(FixedTimeCoordination())[:11]
-    res = bound_study(RING, row, OFFSETS, draws=6, spread_range=(1e-2, 1e2), seed=5)
-    assert res["spread"].shape == (6,) and np.all(np.isfinite(res["settling_s"]))
-    assert np.all(res["settling_s"] < BOUND.total_tight_s)
-    # larger spreads take longer (weakly): the largest spread is not the fastest to settle
-    assert res["settling_s"][np.argmax(res["spread"])] > res["settling_s"].min()
-
-
-def test_bound_study_spreads_are_spreads_of_the_initial_errors():
-    """The spread is the size of the initial error relative to the leader (not of the absolute states):
-    draws of spread below the 1e-2 settling threshold start already settled (settling time 0), and a
-    switching-acceleration leader leaves a small residual neighbourhood that the study reports."""
-    row = consensus_row(FixedTimeCoordination())[:11]
-    res = bound_study(RING, row, OFFSETS, draws=8, spread_range=(1e-4, 3e-3), seed=2, duration=3.0)
-    assert np.all(res["spread"] < 1e-2) and np.all(res["settling_s"] == 0.0)
-    from quadswarm.planning.polynomial import piecewise_constant_acceleration
-    accel = piecewise_constant_acceleration([0, 0, 0], [0.5, 0.5, 0], [0.0, 3.0], [[0.1, 0.1, 0.05], [-0.1, 0.1, 0]])
-    sw = bound_study(RING, row, OFFSETS, draws=4, spread_range=(1.0, 10.0), seed=3, duration=8.0, leader=accel)
-    assert 1e-5 < sw["residual_m"] < 1e-2                      # protocol (8) has no acceleration term
-    assert sw["threshold_m"] == max(1e-2, 2 * sw["residual_m"]) and np.all(np.isfinite(sw["settling_s"]))

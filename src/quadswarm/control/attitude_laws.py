@@ -19,6 +19,7 @@ import numpy as np
 from .._jit import njit, njit_inline
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
+from ..empty_stage import empty_lane, empty_t
 from ..rotations import wrap_select
 from ..signals import (
     ATT_ER,
@@ -39,7 +40,7 @@ from .flatness import YAW_EXACT, YAW_MELLINGER
 from .formation import se3_attitude_t
 from .pid import clamped_rate, thrust_angles_t, torques
 
-__all__ = ["EulerPidAttitude", "Se3Attitude"]
+__all__ = ["EulerPidAttitude", "NoAttitude", "Se3Attitude"]
 
 
 class EulerPidAttitude(Strict):
@@ -50,6 +51,12 @@ class EulerPidAttitude(Strict):
     ki: NonNegFloat = 300.0
     kd: NonNegFloat = 30.0
     integrator_clamp: PositiveFloat | None = None
+
+
+class NoAttitude(Strict):
+    """No attitude stage (a vehicle without attitude, e.g. the point mass: ``quadswarm.vehicles.point_mass``)."""
+
+    law: Literal["none"] = "none"
 
 
 class Se3Attitude(Strict):
@@ -163,3 +170,7 @@ register(Component(
                                    "reference.snap", "plan.yaw", "plan.yaw_trig", "vpar", "par"),
                  outputs=("command.thrust", "command.torque", "command.thrust_accel", "attitude.error",
                           "attitude.rate_error", "attitude.psi", "attitude.guard"))))
+
+register(Component(
+    stage="attitude", name="none", config=NoAttitude, row=lambda cfg, ctx: np.zeros(1), fn=empty_lane,
+    equations="no attitude stage (point mass)", lane=LaneLaw(fn=empty_t, inputs=(), outputs=())))

@@ -344,13 +344,9 @@ def _part_bounds(out: Path, quiet: bool) -> dict[str, Any]:
     btxt = format_bounds(bounds)
     atomic_write(root / "bounds.txt", lambda p: p.write_text(btxt + "\n"))
     _log("[paper-000] virtual layer alone vs the Theorem 1-2 bounds (2 x 120 random error spreads)", quiet)
-    from ..coordination.components import consensus_row
-    from ..sim.virtual_layer import bound_study
-    row = consensus_row(feas_base.coordination)[:11]
-    offs = np.asarray(feas_base.formation.offsets, float)
-    lead = pipeline.build(feas_base).groups[0].leader
-    studies = {"constant-velocity leader": bound_study(topo, row, offs, draws=120),
-               "the paper's switching-acceleration leader": bound_study(topo, row, offs, draws=120, leader=lead,
+    from ..analysis.bound_study import bound_study
+    studies = {"constant-velocity leader": bound_study(feas_base, draws=120),
+               "the paper's switching-acceleration leader": bound_study(feas_base, draws=120, constant_leader=False,
                                                                         seed=1)}
     atomic_write(root / "virtual_layer_bounds.csv", lambda p: p.write_text(
         "leader,spread,settling_s\n" + "".join(f"{n.split()[1] if 'switching' in n else 'constant'},{a:.6g},{b:.4f}\n"

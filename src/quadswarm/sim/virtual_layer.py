@@ -1,10 +1,11 @@
 """The coordinating layer alone: virtual agents of paper 000 without vehicles.
 
 Per-agent state (``S = 6``): virtual position ``p_hat`` (m) and velocity ``v_hat`` (m/s).
-Agent 0 carries the prescribed leader.  Composed from the same compiled
-:func:`~quadswarm.coordination.protocols.coordinate_agent` as the full closed loop and
-integrated by the same engine, so settling times of (7)/(8)/(34) can be studied and tested
-against the bounds of Theorems 1-2 in isolation.
+Agent 0 carries the prescribed leader.  Composed from the per-agent reference law
+:func:`~quadswarm.coordination.protocols.coordinate_agent` and integrated run by run by the reference
+engine (:mod:`quadswarm.sim.engine`): the tests' oracle for the settling times of (7)/(8)/(34) against the
+bounds of Theorems 1-2.  The report's bound study runs the same layer on the fast backend, as a composition
+with point masses (:mod:`quadswarm.analysis.bound_study`), and is tested against this.
 """
 
 from __future__ import annotations
@@ -129,46 +130,3 @@ def settling_times(t: np.ndarray, rec: np.ndarray, offsets: np.ndarray, threshol
     eps = np.abs(rec[:, :, 1:, 0:3] - offsets - rec[:, :, :1, 0:3]).max(axis=(2, 3))
     ev = np.abs(rec[:, :, 1:, 3:6] - rec[:, :, :1, 3:6]).max(axis=(2, 3))
     return settling_time(t, np.maximum(eps, ev), threshold)
-
-
-def bound_study(topology: Topology, coord_row: np.ndarray, offsets: np.ndarray, *, draws: int = 120,
-                spread_range: tuple[float, float] = (1e-3, 1e3), seed: int = 0, dt: float = 1e-3,
-                duration: float = 25.0, threshold: float = 1e-2,
-                leader: PiecewisePolynomial | None = None) -> dict[str, np.ndarray | float]:
-    """Settling times of the virtual layer from random initial *errors* of log-uniform spread.
-
-    Draw ``k`` starts every follower at ``p_hat_i = p_0(0) + r_i + e_i``, ``v_hat_i = v_0(0) + w_i``
-    with ``e_i, w_i`` uniform in ``[-s_k, s_k]^3`` and ``s_k`` log-uniform in ``spread_range`` (m, m/s):
-    the spread is the size of the initial error, as the theorems count it.  ``leader`` defaults to a
-    constant velocity ``v_0 = (0.5, 0.5, 0)`` m/s (the theorems' setting, ``a_0 = 0``), where the
-    layer converges exactly; with an accelerating leader (paper 000's (30)-(32)) it converges to a
-    residual neighbourhood (protocol (8) has no leader-acceleration term): ``residual_m`` is the
-    largest error after 5 s (after half the run if it is shorter than 10 s) of the run that starts
-    exactly on the leader, and settling is counted
-    against ``max(threshold, 2 residual)``.  ``dt = 1 ms`` and ``threshold = 1e-2`` sit above the RK4
-    chatter floor of the fixed-time law (~5e-4 at 1 ms).
-
-    Returns ``{"spread": (draws,), "settling_s": (draws,), "residual_m": float, "threshold_m": float}``.
-    """
-    from ..planning.polynomial import piecewise_constant_acceleration
-
-    rng = np.random.default_rng(seed)
-    lo, hi = np.log10(spread_range[0]), np.log10(spread_range[1])
-    spread = 10.0 ** rng.uniform(lo, hi, draws)
-    n = topology.n_followers
-    if leader is None:
-        leader = piecewise_constant_acceleration([0, 0, 0], [0.5, 0.5, 0], [0.0], [[0, 0, 0]])
-    lead0 = leader(0.0, order=1)
-    off = np.asarray(offsets, float)
-    e = rng.uniform(-1, 1, (draws, n, 3)) * spread[:, None, None]
-    w = rng.uniform(-1, 1, (draws, n, 3)) * spread[:, None, None]
-    p = lead0[0] + off + np.concatenate([np.zeros((1, n, 3)), e])       # run 0: exactly on the leader
-    v = lead0[1] + np.concatenate([np.zeros((1, n, 3)), w])
-    t, rec, _ = simulate_virtual(topology, leader, np.tile(coord_row, (draws + 1, 1)), p, v, off, dt=dt,
-                                 duration=duration, record_every=10)
-    eps = np.abs(rec[:, :, 1:, 0:3] - off - rec[:, :, :1, 0:3]).max(axis=(2, 3))
-    ev = np.abs(rec[:, :, 1:, 3:6] - rec[:, :, :1, 3:6]).max(axis=(2, 3))
-    residual = float(np.max(np.maximum(eps, ev)[t >= min(5.0, 0.5 * duration), 0]))
-    thr = max(threshold, 2.0 * residual)
-    ts = settling_times(t, rec[:, 1:], off, thr)
-    return {"spread": spread, "settling_s": ts, "residual_m": residual, "threshold_m": thr}

@@ -19,6 +19,7 @@ from pydantic import model_validator
 from .._jit import njit, njit_inline
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
+from ..empty_stage import empty_lane, empty_t
 from ..signals import ACT_FORCE, ACT_ROTOR_RAW, ACT_THRUST, ACT_TORQUE, CMD_THRUST, CMD_TORQUE, PLAN_WIND
 from .motors import (
     DRIVEN,
@@ -33,7 +34,7 @@ from .motors import (
     rotor_wrench_faulty,
 )
 
-__all__ = ["IdealActuation", "RotorActuation", "RotorDrag", "rotor_params"]
+__all__ = ["IdealActuation", "NoActuation", "RotorActuation", "RotorDrag", "rotor_params"]
 
 
 class RotorDrag(Strict):
@@ -52,6 +53,12 @@ class IdealActuation(Strict):
     """The commanded thrust and torque act on the body directly."""
 
     model: Literal["ideal"] = "ideal"
+
+
+class NoActuation(Strict):
+    """No actuators (a vehicle that takes no wrench, e.g. the point mass: ``quadswarm.vehicles.point_mass``)."""
+
+    model: Literal["none"] = "none"
 
 
 class RotorActuation(Strict):
@@ -181,6 +188,10 @@ register(Component(
     equations="ideal actuation",
     lane=LaneLaw(fn=ideal_t, inputs=("command.thrust", "command.torque"),
                  outputs=("actuator.thrust", "actuator.torque", "actuator.force"))))
+
+register(Component(
+    stage="actuate", name="none", config=NoActuation, row=lambda cfg, ctx: np.zeros(1), fn=empty_lane,
+    equations="no actuators (point mass)", lane=LaneLaw(fn=empty_t, inputs=(), outputs=())))
 
 register(Component(
     stage="actuate", name="rotors", config=RotorActuation, row=_rotor_row, fn=rotors_lane,
