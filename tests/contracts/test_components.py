@@ -29,7 +29,9 @@ LANE = [(st, name) for st, name in ALL if st != "plan"]
 def _bases():
     rigid = qs.load("methods-on-rigid-body", {"batch": None, "simulation.duration": 1.0})
     euler = qs.load("paper-000-feasibility", {"simulation.duration": 1.0})
-    return euler, rigid
+    point = qs.load(euler, {"vehicle": {"model": "point-mass"}, "position_law": {"law": "se3-tracking"},
+                            "attitude_law": {"law": "none"}, "actuation": {"model": "none"}})
+    return euler, rigid, point
 
 
 def _scenario_with(stage: str, name: str):
