@@ -366,7 +366,7 @@ def build_parser() -> argparse.ArgumentParser:
     sp.add_argument("--out", default="out", help="output directory (default: out)")
     sp.add_argument("--draws", type=int, default=None, help="Monte-Carlo draws per range (default 100)")
     sp.add_argument("--workers", type=int, default=None,
-                    help="processes running sections side by side (default: one per CPU, at most one per section)")
+                    help="processes running the sections' parts side by side, heaviest first (default: one per CPU)")
     sp.add_argument("--quiet", action="store_true")
     sp.set_defaults(fn=_cmd_reproduce)
     sp = sub.add_parser("sweep", help="resumable Monte-Carlo / parameter sweep in chunks (local, processes, Dask)")
