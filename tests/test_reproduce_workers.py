@@ -51,3 +51,32 @@ def test_bad_workers_and_sections_are_config_errors(tmp_path):
         reproduce(tmp_path, ["methods"], workers=0)
     with pytest.raises(ConfigError, match="SECTION"):
         reproduce(tmp_path, ["paper-001"], workers=2)
+
+
+_RAN: list[str] = []
+
+
+def _record(name: str) -> str:
+    _RAN.append(name)
+    return name.upper()
+
+
+def test_parts_are_handed_out_heaviest_first_and_come_back_by_key():
+    from quadswarm.reproduce.parts import Part, run_parts
+    _RAN.clear()
+    parts = [Part("s1", "light", _record, {"name": "light"}, 1.0), Part("s1", "heavy", _record, {"name": "heavy"}, 5.0),
+             Part("s2", "mid", _record, {"name": "mid"}, 3.0)]
+    results, seconds = run_parts(parts, 1)
+    assert _RAN == ["heavy", "mid", "light"]
+    assert results == {("s1", "light"): "LIGHT", ("s1", "heavy"): "HEAVY", ("s2", "mid"): "MID"}
+    assert set(seconds) == set(results) and all(v >= 0.0 for v in seconds.values())
+    with pytest.raises(ValueError, match="share"):
+        run_parts([parts[0], parts[0]], 1)
+
+
+def test_parts_run_in_two_processes(tmp_path):
+    from quadswarm.reproduce.parts import Part, run_parts
+    parts = [Part("x", n, _part, {"name": n, "meet": str(tmp_path)}, w) for n, w in (("a", 2.0), ("b", 1.0))]
+    results, _ = run_parts(parts, 2)
+    assert {k: v.split(":")[0] for k, v in results.items()} == {("x", "a"): "a", ("x", "b"): "b"}
+    assert len({v.split(":")[1] for v in results.values()}) == 2

@@ -360,9 +360,9 @@ def parts(out: Path, *, draws: int | None = None, progress: bool = True, quiet: 
 
     ``draws`` overrides the number of Monte-Carlo draws per range (default: the scenario's, 100)."""
     kw = {"out": out, "quiet": quiet}
-    return [Part("paper-000", "runs", _part_runs, {**kw, "draws": draws, "progress": progress}, 75.0),
-            Part("paper-000", "step-study", _part_step_study, kw, 19.0),
-            Part("paper-000", "bounds", _part_bounds, kw, 20.0),
+    return [Part("paper-000", "runs", _part_runs, {**kw, "draws": draws, "progress": progress}, 80.0),
+            Part("paper-000", "step-study", _part_step_study, kw, 21.0),
+            Part("paper-000", "bounds", _part_bounds, kw, 6.0),
             Part("paper-000", "sampled", _part_sampled, kw, 2.0)]
 
 

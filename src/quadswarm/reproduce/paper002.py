@@ -209,7 +209,7 @@ def _section002(parts, ctext, out: Path, elapsed: float, *, flights: list[dict] 
 
 def parts(out: Path, *, draws: int | None = None, progress: bool = True, quiet: bool = False) -> list[Part]:
     """The section is one part (:mod:`quadswarm.reproduce.parts`; ``weight``: its seconds, warm cache)."""
-    return [Part("paper-002", "all", reproduce_paper002, {"out": out, "progress": progress, "quiet": quiet}, 16.0)]
+    return [Part("paper-002", "all", reproduce_paper002, {"out": out, "progress": progress, "quiet": quiet}, 12.0)]
 
 
 compose = compose_whole

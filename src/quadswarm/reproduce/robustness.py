@@ -311,7 +311,7 @@ def _part_safety(out: Path, progress: bool, quiet: bool) -> list[str]:
 def parts(out: Path, *, draws: int | None = None, progress: bool = True, quiet: bool = False) -> list[Part]:
     """The section's independent parts (:mod:`quadswarm.reproduce.parts`; ``weight``: their seconds, warm cache)."""
     kw = {"out": out, "progress": progress, "quiet": quiet}
-    return [Part("robustness", "network", _part_network, kw, 36.0),
+    return [Part("robustness", "network", _part_network, kw, 57.0),
             Part("robustness", "safety", _part_safety, kw, 20.0)]
 
 
