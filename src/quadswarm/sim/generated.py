@@ -693,6 +693,9 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         LEADBUS = np.zeros(m * N_BUS)
         lead = np.empty((5, 3))
         hbuf = np.empty((15, n1))
+        h_static = offsets_static(HT)         # a constant formation: its offsets' rows once (plan_lanes)
+        if h_static:
+            offsets_eval(h_b, HT, 0.0, hbuf)
         x1 = np.zeros((1, S))
         bus1 = np.zeros((1, N_BUS))
         wk = np.zeros(N_WORK)
@@ -799,7 +802,7 @@ _STEPS_CONTINUOUS = '''
             # stages 2-4
             stage_rows(XS, Z, K1, h2, nv)
             if not (t + h2) == t_plan:
-                plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                plan_lanes(t + h2, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf, h_static)
                 t_plan = t + h2
             prescribe(t + h2, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec{pargs})
             if not fixed_pairs:
@@ -816,7 +819,7 @@ _STEPS_CONTINUOUS = '''
             derivs(t + h2, XS, K3, PL, NB, HELD, DG, LEADF, LIVE, NZ, PX, SAF, RF, m2, nv{pargs})
             stage_rows(XS, Z, K3, dt, nv)
             if not (t + dt) == t_plan:
-                plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                plan_lanes(t + dt, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf, h_static)
                 t_plan = t + dt
             prescribe(t + dt, XS, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec{pargs})
             if not fixed_pairs:
@@ -867,7 +870,7 @@ _STEP_START = '''
                 drop_lanes(PH_DROP[ph], m, n1, LIVE, CHECKED)
                 fault_lanes(PH_ROT[ph], m, n1, n, RF)
             if not t == t_plan:
-                plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf, h_static)
                 t_plan = t
             if noisy:
                 if s == 0:
@@ -894,7 +897,7 @@ _STEP_END = '''
         if s1 == n_total and n_total % rec_every == 0:
             t = t0 + n_total * dt
             if not t == t_plan:
-                plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf)
+                plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, hbuf, h_static)
             prescribe(t, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, not no_rec{pargs})
 '''
 
@@ -1069,8 +1072,8 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
             f' (leader {comp.leader_mode}).  Do not edit: regenerated from the components."""',
             "import numpy as np",
             "from quadswarm._jit import njit, njit_nogil",
-            "from quadswarm.sim.lane_support import N_PLAN, edge_pass_applies, edge_slots, pack, plan_lanes,"
-            " plan_static, record_group, unpack",
+            "from quadswarm.sim.lane_support import N_PLAN, edge_pass_applies, edge_slots, offsets_eval,"
+            " offsets_static, pack, plan_lanes, plan_static, record_group, unpack",
             "from quadswarm.sim.engine import control_modes",
             "from quadswarm.network import NT_ON, NT_SAME, net_offsets, network_init, network_lanes, network_step",
             "from quadswarm.wind import T_ON as T_ON_TURB, turbulence_init, turbulence_step",

@@ -36,7 +36,8 @@ from ..signals import (
 )
 from .status import RUNNING
 
-__all__ = ["N_PLAN", "ROW_QUANTUM", "ROW_PAD", "row_length", "plan_static", "offsets_eval", "plan_lanes", "pack",
+__all__ = ["N_PLAN", "ROW_QUANTUM", "ROW_PAD", "row_length", "plan_static", "offsets_eval", "offsets_static",
+           "plan_lanes", "pack",
            "unpack", "record_group", "groups", "edge_slots", "edge_pass_applies", "EDGE_MIN_RUNS"]
 
 #: the plan signals are the first N_PLAN bus columns (plan.position .. plan.leader_accel)
@@ -149,12 +150,31 @@ def offsets_eval(h_b, HT, t, H):
 
 
 @njit
-def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H):
+def offsets_static(HT):
+    """Whether every agent's formation plan ``HT (K, 3, D+1, N+1)`` is constant in time: its pieces equal and every
+    coefficient of order >= 1 zero.  :func:`offsets_eval` then gives the same ``H`` bit for bit at every ``t``
+    (``tau >= 0``, so each zero term adds ``+0``: the derivative rows are ``+0``, as a held plan's, and the
+    position rows the constant), and :func:`plan_lanes` need not evaluate it at every stage."""
+    for k in range(HT.shape[0]):
+        for a in range(3):
+            for nn in range(HT.shape[2]):
+                for i in range(HT.shape[3]):
+                    c = HT[k, a, nn, i]
+                    if (nn > 0 and c != 0.0) or c != HT[0, a, nn, i]:
+                        return False
+    return True
+
+
+@njit
+def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H, h_static):
     """The time-dependent plan signals of every lane at ``t`` into the rows of ``PL (N_PLAN * n)``:
     ``p0*(t) + h_i*(t)`` and derivatives, the offsets and the leader velocity (the yaw rows:
-    :func:`plan_static`).  ``lead (5, 3)`` and ``H (15, N+1)`` are scratch."""
+    :func:`plan_static`).  ``lead (5, 3)`` is scratch; ``H (15, N+1)`` the offsets' rows, evaluated here
+    unless ``h_static`` (:func:`offsets_static`: then ``H`` holds them already; one run of paper 000's
+    sampled loop spent 12 % of its kernel time re-evaluating its constant square)."""
     pp_eval(lead_b, lead_c, t, 4, lead)
-    offsets_eval(h_b, HT, t, H)
+    if not h_static:
+        offsets_eval(h_b, HT, t, H)
     # one pass over the lanes with all rows in its body (rows of tiny per-run loops cost ~10 ns per loop)
     l00, l01, l02, l10, l11, l12 = lead[0, 0], lead[0, 1], lead[0, 2], lead[1, 0], lead[1, 1], lead[1, 2]
     l20, l21, l22, l30, l31, l32 = lead[2, 0], lead[2, 1], lead[2, 2], lead[3, 0], lead[3, 1], lead[3, 2]
