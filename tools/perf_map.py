@@ -85,8 +85,14 @@ def main() -> None:
         update={"duration": args.steps * dt, "record_rate_hz": 1.0 / (args.steps * dt)}))
     simulate(rs, chunks=1)                       # compile (or load) and warm up
     t0 = time.perf_counter()
-    simulate(rs, chunks=1)
-    print(f"{(time.perf_counter() - t0) / args.steps * 1e6:.1f} us per step; "
+    ds = simulate(rs, chunks=1)
+    elapsed = time.perf_counter() - t0
+    stopped = ds.status_time.values[ds.status.values != 0]
+    # a run that stops early (paper 000's leader leaves the 1e4 m position bound after ~400 s) does fewer steps
+    steps = args.steps if stopped.size == 0 else int(round(float(stopped.max()) / dt))
+    note = "" if stopped.size == 0 else (f" (runs stopped: {stopped.size}, the last at {float(stopped.max()):.3g} s; "
+                                         "the time per step counts the steps done up to then)")
+    print(f"{elapsed / max(steps, 1) * 1e6:.1f} us per step{note}; "
           f"{write_perf_map()} functions in /tmp/perf-{os.getpid()}.map")
 
 
