@@ -80,3 +80,22 @@ def test_parts_run_in_two_processes(tmp_path):
     results, _ = run_parts(parts, 2)
     assert {k: v.split(":")[0] for k, v in results.items()} == {("x", "a"): "a", ("x", "b"): "b"}
     assert len({v.split(":")[1] for v in results.values()}) == 2
+
+
+def test_a_section_named_twice_runs_once(monkeypatch, tmp_path):
+    import quadswarm.reproduce as R
+    calls = []
+
+    class Fake:
+        @staticmethod
+        def parts(out, *, draws, progress, quiet):
+            calls.append("parts")
+            return [R.Part("methods", "all", _record, {"name": "m"}, 1.0)]
+
+        @staticmethod
+        def compose(out, results, seconds):
+            return results["all"]
+
+    monkeypatch.setattr(R, "_module", lambda name: Fake)
+    R.reproduce(tmp_path, ["methods", "methods"], quiet=True, workers=1)
+    assert calls == ["parts"] and "M" in (tmp_path / "report.md").read_text()

@@ -68,3 +68,9 @@ def test_bad_initial_errors_are_refused():
         simulate_errors(FEAS, np.zeros((2, 3, 3)), np.zeros((2, 3, 3)))
     with pytest.raises(ValueError, match="finite"):
         simulate_errors(FEAS, np.full((1, 4, 3), np.nan), np.zeros((1, 4, 3)))
+    with pytest.raises(ValueError, match="virtual states"):
+        simulate_errors(pipeline.load(FEAS, {"coordination": {"protocol": "none"}}), np.zeros((1, 4, 3)),
+                        np.zeros((1, 4, 3)))
+    moving = pipeline.load(FEAS, {"formation.transition": {"start": 1.0, "end": 2.0, "to": (OFFSETS * 2).tolist()}})
+    with pytest.raises(ValueError, match="formation.transition"):
+        simulate_errors(moving, np.zeros((1, 4, 3)), np.zeros((1, 4, 3)))

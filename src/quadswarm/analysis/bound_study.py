@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from ..scenarios.build import build_run_set
+from ..scenarios.build import build_run_set, composition_of
 from ..scenarios.loader import with_overrides
 from ..sim.runner import simulate
 from .metrics import settling_time
@@ -56,6 +56,13 @@ def simulate_errors(scenario, e: np.ndarray, w: np.ndarray, *, dt: float = 1e-3,
 
     Returns ``t (T,) s``, ``rec (T, R, N+1, 6)`` the virtual states ``[p_hat, v_hat]`` (agent 0: the leader) and
     ``status (R,)`` run status codes."""
+    names = [b.name for b in composition_of(scenario).components["coordinate"].state]
+    if names != ["virtual_position", "virtual_velocity"]:
+        raise ValueError(f"coordination.protocol: {scenario.coordination.protocol!r} has no virtual states; the study "
+                         "needs a consensus layer (fixed-time, finite-time or linear)")
+    if scenario.formation.transition is not None:
+        raise ValueError("formation.transition: the study measures the errors against constant offsets; "
+                         "use a scenario without a formation change")
     n = scenario.topology.followers
     e, w = np.asarray(e, float), np.asarray(w, float)
     if e.ndim != 3 or e.shape[1:] != (n, 3) or w.shape != e.shape or e.shape[0] < 1:

@@ -45,7 +45,7 @@ def reproduce(out: Path, sections: list[str] | None = None, *, draws: int | None
     the results are the same bits with any number of workers.  With more than one worker the progress bars are
     off (the log lines stay): two processes' bars would overwrite each other."""
     from ..errors import ConfigError
-    chosen = sections or list(SECTIONS)
+    chosen = list(dict.fromkeys(sections or SECTIONS))          # a section named twice runs once
     for p in chosen:
         if p not in SECTIONS + ON_REQUEST:
             raise ConfigError("SECTION", f"unknown section {p!r}; choose from {list(SECTIONS + ON_REQUEST)}")
