@@ -8,6 +8,8 @@
   ``M = -kR e_R - kw e_omega + omega x J omega - J (hat(omega) R^T R* omega* - R^T R* omega_dot*)``
   with the flatness feed-forward ``omega*, omega_dot*`` of the reference's acceleration, jerk
   and snap (eqs. 10-11).  Needs a vehicle with a rotation matrix and a body wrench input.
+* ``none`` -- no attitude stage (:mod:`quadswarm.empty_stage`), for a vehicle without attitude: the point mass
+  (:mod:`quadswarm.vehicles.point_mass`) flies the position law's acceleration.
 """
 
 from __future__ import annotations

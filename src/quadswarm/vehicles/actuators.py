@@ -7,6 +7,8 @@
   actual speeds.  Needs a vehicle whose input is a body wrench in N, N m (the rigid body).
   Optional rotor aerodynamics (``rotor_drag``: H-force, induced inflow, translational lift, flapping, as
   RotorPy's multirotor; :mod:`quadswarm.vehicles.motors`) and rotor faults (``faults.rotors``).
+* ``none`` -- no actuators (:mod:`quadswarm.empty_stage`), for a vehicle that takes no wrench: the point mass
+  (:mod:`quadswarm.vehicles.point_mass`).
 """
 
 from __future__ import annotations
