@@ -90,23 +90,26 @@ def flat_agent_t(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode):
     exact = yaw_mode == YAW_EXACT
     cx, cy, cz = acc[0], acc[1], acc[2] + g
     c = math.sqrt(cx * cx + cy * cy + cz * cz)
-    zx, zy, zz = cx / c, cy / c, cz / c
+    ic = 1.0 / c                       # one division, multiplications after (docs/architecture.md)
+    zx, zy, zz = cx * ic, cy * ic, cz * ic
     # y_B = z_B x x_C / |.|, x_C = (cps, sps, 0)
     yx, yy, yz = -zz * sps, zz * cps, zx * sps - zy * cps
     ny = math.sqrt(yx * yx + yy * yy + yz * yz)
     bad = (c == 0.0) | (ny < 1e-12)
-    yx, yy, yz = yx / ny, yy / ny, yz / ny
+    iny = 1.0 / ny
+    yx, yy, yz = yx * iny, yy * iny, yz * iny
     # x_B = y_B x z_B
     xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
     jx, jy, jz = jerk[0], jerk[1], jerk[2]
     zj = zx * jx + zy * jy + zz * jz
-    hx, hy, hz = (jx - zj * zx) / c, (jy - zj * zy) / c, (jz - zj * zz) / c
+    hx, hy, hz = (jx - zj * zx) * ic, (jy - zj * zy) * ic, (jz - zj * zz) * ic
     p = -(hx * yx + hy * yy + hz * yz)
     q = hx * xx + hy * xy + hz * xz
     zxc = zx * cps + zy * sps          # z_B . x_C
     xxc = xx * cps + xy * sps          # x_B . x_C
     yyc = -yx * sps + yy * cps         # y_B . y_C
-    r = (p * zxc + dpsi * yyc) / xxc if exact else dpsi * zz
+    ixxc = 1.0 / xxc
+    r = (p * zxc + dpsi * yyc) * ixxc if exact else dpsi * zz
     # w_W = p x_B + q y_B + r z_B
     wx = p * xx + q * yx + r * zx
     wy = p * xy + q * yy + r * zy
@@ -118,9 +121,9 @@ def flat_agent_t(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode):
     wz_dot = wx * zx + wy * zy + wz * zz
     ww = wx * wx + wy * wy + wz * wz
     k1 = zs + c * hh
-    dhx = (sx - k1 * zx - 2.0 * zj * hx) / c - (wx * wz_dot - zx * ww)
-    dhy = (sy - k1 * zy - 2.0 * zj * hy) / c - (wy * wz_dot - zy * ww)
-    dhz = (sz - k1 * zz - 2.0 * zj * hz) / c - (wz * wz_dot - zz * ww)
+    dhx = (sx - k1 * zx - 2.0 * zj * hx) * ic - (wx * wz_dot - zx * ww)
+    dhy = (sy - k1 * zy - 2.0 * zj * hy) * ic - (wy * wz_dot - zy * ww)
+    dhz = (sz - k1 * zz - 2.0 * zj * hz) * ic - (wz * wz_dot - zz * ww)
     dp = -(dhx * yx + dhy * yy + dhz * yz)
     dq = dhx * xx + dhy * xy + dhz * xz
     # exact yaw rate: x_B_dot = w_W x x_B etc.; x_C_dot = dpsi y_C; y_C_dot = -dpsi x_C
@@ -131,7 +134,7 @@ def flat_agent_t(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode):
     dzxc = dzx * cps + dzy * sps + dpsi * (-zx * sps + zy * cps)      # d/dt (z_B . x_C)
     dyyc = -dyx * sps + dyy * cps - dpsi * (yx * cps + yy * sps)      # d/dt (y_B . y_C)
     dxxc = dxx * cps + dxy * sps + dpsi * (-xx * sps + xy * cps)      # d/dt (x_B . x_C)
-    dr = (dp * zxc + p * dzxc + ddpsi * yyc + dpsi * dyyc - r * dxxc) / xxc if exact else ddpsi * zz
+    dr = (dp * zxc + p * dzxc + ddpsi * yyc + dpsi * dyyc - r * dxxc) * ixxc if exact else ddpsi * zz
     jw0 = jm[0] * p + jm[1] * q + jm[2] * r
     jw1 = jm[3] * p + jm[4] * q + jm[5] * r
     jw2 = jm[6] * p + jm[7] * q + jm[8] * r

@@ -35,16 +35,20 @@ def desired_attitude_t(ax, ay, az, cps, sps, fbx, fby, fbz, g):
     ax, ay, az = (fbx if small else ax), (fby if small else ay), (fbz if small else az)
     nb = math.sqrt(ax * ax + ay * ay + az * az)
     na = nb if small else na
-    zx, zy, zz = ax / na, ay / na, az / na
+    # one division per normalisation, three multiplications (a division costs ~10 multiplications' time)
+    ina = 1.0 / na
+    zx, zy, zz = ax * ina, ay * ina, az * ina
     yx, yy, yz = -zz * sps, zz * cps, zx * sps - zy * cps   # z x x_C
     ny = math.sqrt(yx * yx + yy * yy + yz * yz)
     normal = ny >= 1e-3
-    yx, yy, yz = yx / ny, yy / ny, yz / ny
+    iny = 1.0 / ny
+    yx, yy, yz = yx * iny, yy * iny, yz * iny
     xx, xy, xz = yy * zz - yz * zy, yz * zx - yx * zz, yx * zy - yy * zx
     # y_C construction: x_B = y_C x z_B / |.|, y_C = (-sps, cps, 0); y_B = z_B x x_B
     ux, uy, uz = cps * zz, sps * zz, -sps * zy - cps * zx
     nx = math.sqrt(ux * ux + uy * uy + uz * uz)
-    ux, uy, uz = ux / nx, uy / nx, uz / nx
+    inx = 1.0 / nx
+    ux, uy, uz = ux * inx, uy * inx, uz * inx
     vx, vy, vz = zy * uz - zz * uy, zz * ux - zx * uz, zx * uy - zy * ux
     xx, xy, xz = (xx if normal else ux), (xy if normal else uy), (xz if normal else uz)
     yx, yy, yz = (yx if normal else vx), (yy if normal else vy), (yz if normal else vz)

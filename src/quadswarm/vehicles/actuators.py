@@ -123,7 +123,7 @@ def rotors_t(w, x, thrust, tq, wind, fault, par):
     w1, r1 = command_speed(q1, par)
     w2, r2 = command_speed(q2, par)
     w3, r3 = command_speed(q3, par)
-    tau = par[M_TAU]
+    itau = 1.0 / par[M_TAU]       # parameter only: hoisted out of a lane loop
     g0 = fault[8] if fault[4] == DRIVEN else w0
     g1 = fault[9] if fault[5] == DRIVEN else w1
     g2 = fault[10] if fault[6] == DRIVEN else w2
@@ -134,8 +134,8 @@ def rotors_t(w, x, thrust, tq, wind, fault, par):
     ub = (x[6] * ux + x[9] * uy + x[12] * uz, x[7] * ux + x[10] * uy + x[13] * uz,
           x[8] * ux + x[11] * uy + x[14] * uz)
     ae = rotor_aero(w[0], w[1], w[2], w[3], ub, (x[15], x[16], x[17]), par)
-    return (0.0 if fault[4] == HOLD else (g0 - w[0]) / tau, 0.0 if fault[5] == HOLD else (g1 - w[1]) / tau,
-            0.0 if fault[6] == HOLD else (g2 - w[2]) / tau, 0.0 if fault[7] == HOLD else (g3 - w[3]) / tau,
+    return (0.0 if fault[4] == HOLD else (g0 - w[0]) * itau, 0.0 if fault[5] == HOLD else (g1 - w[1]) * itau,
+            0.0 if fault[6] == HOLD else (g2 - w[2]) * itau, 0.0 if fault[7] == HOLD else (g3 - w[3]) * itau,
             ft + ae[0], tx + ae[1], ty + ae[2], tz + ae[3], ae[4], ae[5], ae[6], r0, r1, r2, r3)
 
 

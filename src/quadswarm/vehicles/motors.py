@@ -128,10 +128,12 @@ def rotor_aero(w0, w1, w2, w3, ub, om, rp):
 def mixer_squared(f, mx, my, mz, rp):
     """Inverse of :func:`rotor_wrench`: squared rotor speeds (rpm^2), before any clipping."""
     kf, km, d = rp[M_KF], rp[M_KM], rp[M_ARM]
-    a = f / (4.0 * kf)
-    bx = mx / (2.0 * d * kf)
-    by = my / (2.0 * d * kf)
-    c = mz / (4.0 * km)
+    # the reciprocals depend on the parameters only: hoisted out of a lane loop
+    a = f * (1.0 / (4.0 * kf))
+    ib = 1.0 / (2.0 * d * kf)
+    bx = mx * ib
+    by = my * ib
+    c = mz * (1.0 / (4.0 * km))
     return a - by + c, a + by + c, a + bx - c, a - bx - c
 
 

@@ -113,7 +113,8 @@ def body_derivative_aero_t(x, ft, tx, ty, tz, fb, wind, d, bp):
         Time derivative of p (m/s), v (m/s^2), R (row-major, 1/s) and omega (rad/s^2).
     """
     m = bp[B_MASS]
-    a = ft / m
+    im = 1.0 / m                  # loop-invariant in a lane loop: hoisted, no division per lane
+    a = ft * im
     vx, vy, vz = x[3], x[4], x[5]
     ux, uy, uz = vx - wind[0], vy - wind[1], vz - wind[2]
     r00, r01, r02 = x[S_ROT], x[S_ROT + 1], x[S_ROT + 2]
@@ -124,18 +125,18 @@ def body_derivative_aero_t(x, ft, tx, ty, tz, fb, wind, d, bp):
     ay = a * x[S_ROT + 5]
     az = a * x[S_ROT + 8] - bp[B_G]
     sp = math.sqrt(ux * ux + uy * uy + uz * uz)
-    k = (-0.1 * math.pi * d * d * sp / m) if bp[B_DRAG] != 0.0 else 0.0
+    k = (-0.1 * math.pi * d * d * sp * im) if bp[B_DRAG] != 0.0 else 0.0
     ax = ax + k * ux if bp[B_DRAG] != 0.0 else ax
     ay = ay + k * uy if bp[B_DRAG] != 0.0 else ay
     az = az + k * uz if bp[B_DRAG] != 0.0 else az
     # parasitic drag in body axes: D_b = -|u| diag(c_D) R^T u, acting as R D_b
-    q0 = -sp * bp[B_CD] * (r00 * ux + r10 * uy + r20 * uz) / m
-    q1 = -sp * bp[B_CD + 1] * (r01 * ux + r11 * uy + r21 * uz) / m
-    q2 = -sp * bp[B_CD + 2] * (r02 * ux + r12 * uy + r22 * uz) / m
+    q0 = -sp * bp[B_CD] * (r00 * ux + r10 * uy + r20 * uz) * im
+    q1 = -sp * bp[B_CD + 1] * (r01 * ux + r11 * uy + r21 * uz) * im
+    q2 = -sp * bp[B_CD + 2] * (r02 * ux + r12 * uy + r22 * uz) * im
     ax = ax + (r00 * q0 + r01 * q1 + r02 * q2)
     ay = ay + (r10 * q0 + r11 * q1 + r12 * q2)
     az = az + (r20 * q0 + r21 * q1 + r22 * q2)
-    f0, f1, f2 = fb[0] / m, fb[1] / m, fb[2] / m
+    f0, f1, f2 = fb[0] * im, fb[1] * im, fb[2] * im
     ax = ax + (r00 * f0 + r01 * f1 + r02 * f2)
     ay = ay + (r10 * f0 + r11 * f1 + r12 * f2)
     az = az + (r20 * f0 + r21 * f1 + r22 * f2)
