@@ -5,9 +5,17 @@ The work (every simulator, the same for all): ``N`` quadrotors on a 1 m grid, ea
 geometric controller with rotor dynamics, for ``steps`` steps of ``dt = 2 ms`` (500 Hz), float64:
 
 * **quadswarm**: rigid body on SO(3) + rotors (mixer, motor lag, rpm limits) + SE(3) attitude
-  law + single-agent SE(3) position law (``position_law: se3-tracking``) on a hover plan, the
-  controller at every RK4 stage, one thread (``numba.set_num_threads(1)``), the composed engine
-  (``simulation.backend: auto`` picks it for this composition);
+  law + single-agent SE(3) position law (``position_law: se3-tracking``) on a hover plan, one
+  thread (``numba.set_num_threads(1)``), the generated kernel, in two modes:
+
+  - ``quadswarm``: the controller once per step, its thrust and torque held over the RK4 stages
+    (``simulation.controller: sampled`` at the step rate).  This is the peers' work: crazyflow's
+    step runs its controllers, then integrates the dynamics under the held rotor command, and
+    RotorPy's loop calls ``SE3Control`` once per step before ``solve_ivp``.  The peers' ``ratio``
+    is against this row.
+  - ``quadswarm-continuous``: the controller at every RK4 stage (the papers' continuous-time
+    loop, the default), four controller evaluations per step: more work than the peers do;
+    its ``ratio`` is the sampled row's rate over its own;
 * **crazyflow** (JAX): ``Sim(dynamics=first_principles, control=state, integrator=rk4)``, as one
   world of N drones (``crazyflow``) and as N worlds of one drone (``crazyflow-worlds``), the
   Mellinger state and attitude controllers at the step rate, ``jax_enable_x64``, XLA on one thread;
@@ -17,7 +25,7 @@ geometric controller with rotor dynamics, for ``steps`` steps of ``dt = 2 ms`` (
   It is ~10^4 times slower, so it is timed on ``min(N, 4)`` vehicles and ``min(steps, 50)`` steps;
   its rate is per vehicle-step all the same.
 
-Each line gives a peer's vehicle-steps per second and ``ratio`` = quadswarm's rate / the peer's,
+Each line gives a peer's vehicle-steps per second and ``ratio`` = quadswarm's rate (the same work) / the peer's,
 both measured in this run; compilation (numba cache load, JAX tracing and XLA compile) is timed
 apart (``compile_s``) and excluded from the rates (best of ``--repeat`` calls).  The position
 error at the end (``final_error_m``, max over vehicles) shows that every simulator flew the task.
@@ -69,8 +77,9 @@ def _emit(row: dict, as_json: bool) -> None:
 
 
 # --------------------------------------------------------------------------- quadswarm
-def quadswarm_case(n: int, steps: int, repeat: int) -> dict:
-    """quadswarm's vehicle-steps/s on the work (the hover leader is prescribed, not counted)."""
+def quadswarm_case(n: int, steps: int, repeat: int, controller: str = "sampled") -> dict:
+    """quadswarm's vehicle-steps/s on the work (the hover leader is prescribed, not counted); ``controller``
+    ``"sampled"`` (once per step, held: the peers' work) or ``"continuous"`` (at every RK4 stage)."""
     from quadswarm.scenarios import build_run_set
     from quadswarm.scenarios.loader import load_scenario, with_overrides
     from quadswarm.sim.runner import kernel_of, simulate
@@ -83,7 +92,7 @@ def quadswarm_case(n: int, steps: int, repeat: int) -> dict:
             "formation.offsets": (sp - [0.0, 0.0, 1.0]).tolist(), "formation.transition": None,
             "initial.leader_position": [0.0, 0.0, 1.0], "initial.positions": (sp + START_OFFSET).tolist(),
             "simulation.dt": DT, "simulation.duration": steps * DT, "simulation.record": ["position"],
-            "simulation.record_rate_hz": 1.0 / (steps * DT), "batch": None}
+            "simulation.record_rate_hz": 1.0 / (steps * DT), "simulation.controller": controller, "batch": None}
     s = with_overrides(load_scenario("paper-002-open"), over)
     rs = build_run_set(s).groups[0]
     t0 = time.perf_counter()
@@ -91,9 +100,11 @@ def quadswarm_case(n: int, steps: int, repeat: int) -> dict:
     first = time.perf_counter() - t0
     best = min(_timed(lambda: simulate(rs, chunks=1)) for _ in range(repeat))
     err = np.linalg.norm(ds.position.values[-1, 0, 1:] - sp, axis=-1).max()
-    return {"peer": "quadswarm", "agents": n, "steps": steps, "vehicle_steps_per_s": n * steps / best, "ratio": 1.0,
+    peer = "quadswarm" if controller == "sampled" else f"quadswarm-{controller}"
+    return {"peer": peer, "agents": n, "steps": steps, "vehicle_steps_per_s": n * steps / best, "ratio": 1.0,
             "dt": DT, "seconds": best, "compile_s": max(first - best, 0.0), "final_error_m": float(err),
-            "integrator": "rk4", "kernel": kernel_of(rs), "status_ok": bool((ds.status.values == 0).all())}
+            "integrator": "rk4", "controller": controller, "kernel": kernel_of(rs),
+            "status_ok": bool((ds.status.values == 0).all())}
 
 
 def _timed(fn) -> float:
@@ -211,6 +222,9 @@ def main() -> None:
     for n in args.agents:
         ours = quadswarm_case(n, args.steps, args.repeat)
         _emit(ours, args.json)
+        cont = quadswarm_case(n, args.steps, args.repeat, controller="continuous")
+        cont["ratio"] = ours["vehicle_steps_per_s"] / cont["vehicle_steps_per_s"]
+        _emit(cont, args.json)
         for p in args.peers:
             if missing[p]:
                 continue

@@ -26,7 +26,9 @@ Cases (paper 000 closed loop, fixed-time protocol (8) + PID tracking + model (3)
 * ``paper-002-formation``: paper 002 closed loop (flatness feed-forward, distributed law
   (17)-(18), mixer, motor lag, rigid body on SO(3), RK4 at 1 kHz), one run with N agents
   (leader + N - 1 followers on a 1 m lattice, every follower hears the leader, chain among
-  followers), N = 1, 10, 100, 1000, 10000, against the numpy reference in the same run.
+  followers), N = 1, 10, 100, 1000, 10000, against the numpy reference in the same run; and again with
+  the sampled controller at the step rate (``controller: sampled``: the laws once per step, the thrust
+  and torque held over the RK4 stages, as crazyflow's step runs its controllers).
 
 Each line is printed (and flushed) as soon as its case finishes, so a piped run shows progress.
 ``--quick`` is a smoke test of a few minutes at most (under 2 on this machine with the compiled
@@ -87,13 +89,17 @@ def _formation_002(n_agents: int):
     return restrict(with_overrides(s, over), preset=["hummingbird"])
 
 
-def _time_002(n_agents: int, steps: int, with_ref: bool, repeat: int = 5) -> dict:
+def _time_002(n_agents: int, steps: int, with_ref: bool, repeat: int = 5, controller: str = "continuous") -> dict:
+    """Paper 002's formation of ``n_agents``; ``controller`` ``"continuous"`` (the laws at every RK4 stage) or
+    ``"sampled"`` (once per step, the thrust and torque held over the stages: what crazyflow's step does)."""
     s = _formation_002(n_agents)
     dt = s.simulation.dt
-    s = with_overrides(s, {"simulation.duration": steps * dt, "simulation.record_rate_hz": 1.0 / (steps * dt)})
+    s = with_overrides(s, {"simulation.duration": steps * dt, "simulation.record_rate_hz": 1.0 / (steps * dt),
+                           "simulation.controller": controller})
     rs = build_run_set(s).groups[0]
     first, best = _first_and_best(lambda: simulate(rs, chunks=1), repeat)
-    row = {"scenario": "paper-002-formation", "agents": rs.n_agents, "runs": 1, "steps": steps,
+    row = {"scenario": "paper-002-formation", "controller": controller, "agents": rs.n_agents, "runs": 1,
+           "steps": steps,
            "agent_steps_per_s": rs.n_agents * steps / best, "closed_loop_steps_per_s": steps / best,
            "seconds": best, "first_call_s": first, **_tags(rs)}
     if with_ref:
@@ -304,6 +310,10 @@ def main() -> None:
         row = _time_002(n_eff, steps, with_ref=True, repeat=repeat)
         row["threads"] = args.threads
         _emit(row, args.json)
+        row_s = _time_002(n_eff, steps, with_ref=False, repeat=repeat, controller="sampled")
+        row_s["threads"] = args.threads
+        row_s["speedup_vs_continuous"] = row_s["agent_steps_per_s"] / row["agent_steps_per_s"]
+        _emit(row_s, args.json)
 
 
 def _rigid_runs(n_agents: int, over: dict):

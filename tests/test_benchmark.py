@@ -78,7 +78,7 @@ def test_each_line_is_flushed_before_the_next_case_is_timed(bench, monkeypatch):
     for k in writes:                              # every line is flushed before anything else happens
         assert kinds[k + 1] == "flush", events[k:k + 3]
     rows = [json.loads(e[1]) for e in events if e[0] == "write"]
-    assert len(rows) == 2 * 3 + 5                 # ring: 3 sizes x 2 controllers; paper 002: 5 sizes
+    assert len(rows) == 2 * 3 + 2 * 5             # ring, 3 sizes, and paper 002, 5 sizes: x 2 controllers each
 
 
 def test_quick_runs_the_small_cases_only_with_fewer_steps(bench, monkeypatch):
@@ -115,7 +115,8 @@ PEERS = Path(__file__).resolve().parents[1] / "benchmarks" / "peers.py"
 
 def test_peers_runs_quadswarm_and_names_every_peer_it_skips():
     """Without the ``peers`` extra (as in CI) each peer is reported as skipped, never silently left out;
-    quadswarm's own row has the keys and flew the task (error at the end well below the 0.37 m start)."""
+    quadswarm's own rows (the controller once per step, as the peers run theirs, and at every RK4 stage) have the
+    keys and flew the task (error at the end well below the 0.37 m start)."""
     r = subprocess.run([sys.executable, str(PEERS), "--agents", "3", "--steps", "1500", "--repeat", "1", "--json"],
                        capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
@@ -124,6 +125,11 @@ def test_peers_runs_quadswarm_and_names_every_peer_it_skips():
     assert len(ours) == 1 and ours[0]["agents"] == 3 and ours[0]["steps"] == 1500
     assert {"peer", "agents", "steps", "vehicle_steps_per_s", "ratio"} <= set(ours[0]) and ours[0]["status_ok"]
     assert ours[0]["final_error_m"] < 0.05          # 3 s of SE(3) tracking from 0.37 m
+    assert ours[0]["controller"] == "sampled" and ours[0]["ratio"] == 1.0
+    cont = [x for x in rows if x["peer"] == "quadswarm-continuous"]
+    assert len(cont) == 1 and cont[0]["controller"] == "continuous" and cont[0]["status_ok"]
+    assert cont[0]["final_error_m"] < 0.05
+    assert cont[0]["ratio"] == ours[0]["vehicle_steps_per_s"] / cont[0]["vehicle_steps_per_s"]
     for peer in ("crazyflow", "rotorpy"):
         mine = [x for x in rows if x["peer"] == peer]
         assert len(mine) >= 1
