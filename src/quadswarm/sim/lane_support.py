@@ -179,6 +179,9 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H, h_static
     l00, l01, l02, l10, l11, l12 = lead[0, 0], lead[0, 1], lead[0, 2], lead[1, 0], lead[1, 1], lead[1, 2]
     l20, l21, l22, l30, l31, l32 = lead[2, 0], lead[2, 1], lead[2, 2], lead[3, 0], lead[3, 1], lead[3, 2]
     l40, l41, l42 = lead[4, 0], lead[4, 1], lead[4, 2]
+    if m == 1:        # one run (a large formation): the same rows in a loop over agents, which LLVM vectorises
+        _plan_rows_one_run(n1, n, PL, H, l00, l01, l02, l10, l11, l12, l20, l21, l22, l30, l31, l32, l40, l41, l42)
+        return
     for i in range(n1):
         h00, h01, h02, h10, h11, h12 = H[0, i], H[1, i], H[2, i], H[3, i], H[4, i], H[5, i]
         h20, h21, h22 = H[6, i], H[7, i], H[8, i]
@@ -215,6 +218,45 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H, h_static
             PL[PLAN_LEAD_ACC * n + q] = l20
             PL[(PLAN_LEAD_ACC + 1) * n + q] = l21
             PL[(PLAN_LEAD_ACC + 2) * n + q] = l22
+
+
+@njit
+def _plan_rows_one_run(n1, n, PL, H, l00, l01, l02, l10, l11, l12, l20, l21, l22, l30, l31, l32, l40, l41, l42):
+    """:func:`plan_lanes`'s rows for one run (lane ``q`` = agent ``q``): the same values, unit-stride rows."""
+    for q in range(n1):
+        h00, h01, h02 = H[0, q], H[1, q], H[2, q]
+        h10, h11, h12 = H[3, q], H[4, q], H[5, q]
+        h20, h21, h22 = H[6, q], H[7, q], H[8, q]
+        PL[PLAN_POS * n + q] = l00 + h00
+        PL[(PLAN_POS + 1) * n + q] = l01 + h01
+        PL[(PLAN_POS + 2) * n + q] = l02 + h02
+        PL[(PLAN_POS + 3) * n + q] = l10 + h10
+        PL[(PLAN_POS + 4) * n + q] = l11 + h11
+        PL[(PLAN_POS + 5) * n + q] = l12 + h12
+        PL[(PLAN_POS + 6) * n + q] = l20 + h20
+        PL[(PLAN_POS + 7) * n + q] = l21 + h21
+        PL[(PLAN_POS + 8) * n + q] = l22 + h22
+        PL[(PLAN_POS + 9) * n + q] = l30 + H[9, q]
+        PL[(PLAN_POS + 10) * n + q] = l31 + H[10, q]
+        PL[(PLAN_POS + 11) * n + q] = l32 + H[11, q]
+        PL[(PLAN_POS + 12) * n + q] = l40 + H[12, q]
+        PL[(PLAN_POS + 13) * n + q] = l41 + H[13, q]
+        PL[(PLAN_POS + 14) * n + q] = l42 + H[14, q]
+        PL[PLAN_OFF * n + q] = h00
+        PL[(PLAN_OFF + 1) * n + q] = h01
+        PL[(PLAN_OFF + 2) * n + q] = h02
+        PL[PLAN_OFF_VEL * n + q] = h10
+        PL[(PLAN_OFF_VEL + 1) * n + q] = h11
+        PL[(PLAN_OFF_VEL + 2) * n + q] = h12
+        PL[PLAN_OFF_ACC * n + q] = h20
+        PL[(PLAN_OFF_ACC + 1) * n + q] = h21
+        PL[(PLAN_OFF_ACC + 2) * n + q] = h22
+        PL[PLAN_LEAD_VEL * n + q] = l10
+        PL[(PLAN_LEAD_VEL + 1) * n + q] = l11
+        PL[(PLAN_LEAD_VEL + 2) * n + q] = l12
+        PL[PLAN_LEAD_ACC * n + q] = l20
+        PL[(PLAN_LEAD_ACC + 1) * n + q] = l21
+        PL[(PLAN_LEAD_ACC + 2) * n + q] = l22
 
 
 @njit
