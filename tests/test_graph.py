@@ -114,3 +114,24 @@ def test_a_weight_whose_products_overflow_is_refused_naming_the_link():
         Topology.from_edges(2, [(1, 2, 2 * MAX_WEIGHT)], [(1, 1.0)])
     assert e.value.field == "topology.edges[0]"
     assert Topology.from_edges(2, [(1, 2, MAX_WEIGHT)], [(1, MAX_WEIGHT)]).H()[0, 0] == 2 * MAX_WEIGHT
+
+
+def test_reachability_from_the_csr_is_the_dense_search():
+    """``unreachable_followers_csr`` (the phases of a run without events) finds what the dense search finds,
+    and ``csr()`` (computed once per topology) hands out copies a caller cannot spoil."""
+    from quadswarm.graph import unreachable_followers, unreachable_followers_csr
+    cases = [Topology.from_edges(3, [(1, 2), (3, 2)], [(1,)], directed=True),
+             Topology.from_edges(3, [(2, 1), (3, 2)], [(1,)], directed=True),
+             Topology.from_edges(3, [(1, 2)], [(1,)]), ring()]
+    found = []
+    for t in cases:
+        indptr, idx, _ = t.csr()
+        found.append(unreachable_followers_csr(indptr, idx))
+        assert found[-1] == unreachable_followers(t.adjacency) == t.unreachable_followers()
+    assert found[:3] == [[2, 3], [], [3]]
+    t = ring()
+    indptr, idx, w = t.csr()
+    w[:] = -1.0
+    idx[:] = 0
+    again = t.csr()
+    assert np.all(again[2] == 1.0) and again[1].tolist() != idx.tolist()

@@ -30,7 +30,7 @@ from pydantic import Field
 
 from .config import FiniteFloat, NonNegFloat, Strict
 from .errors import ConfigError
-from .graph import Topology, unreachable_followers
+from .graph import Topology, unreachable_followers, unreachable_followers_csr
 from .vehicles.motors import DRIVEN, FREE, HOLD, NO_FAULT
 
 __all__ = ["TopologySwitch", "Dropout", "RotorFault", "FaultsConfig", "Phases", "phases_of"]
@@ -142,8 +142,8 @@ def phases_of(s, dt: float, duration: float, topology: Topology | None = None) -
         except ConfigError as e:
             raise ConfigError(f"topology.switches[{k}].{e.field.split('.', 1)[-1]}", e.message) from None
     starts = [0] + sorted(k for k in events if 0 < k < n_steps)
-    if 0 in events:
-        pass
+    if len(starts) == 1 and 0 not in events and topology is not None:
+        return _one_phase(topology, n1, n_steps * dt)
     mats, drops, info, rotors = [], [], [], []
     current = base
     dropped = np.zeros(n1)
@@ -189,6 +189,18 @@ def phases_of(s, dt: float, duration: float, topology: Topology | None = None) -
     return Phases(steps=np.asarray(starts, np.int64), indptr=np.asarray(indptr, np.int64),
                   indices=np.asarray(indices, np.int64), weights=np.ascontiguousarray(w),
                   dropped=np.asarray(drops, float), info=info, rotor=np.ascontiguousarray(np.asarray(rotors, float)))
+
+
+def _one_phase(topology: Topology, n1: int, end_s: float) -> Phases:
+    """The phases of a run without switches, drop-outs or rotor faults: the topology's own CSR (:meth:`Topology.csr`,
+    the order and weights of :func:`phases_of`'s general path) and a search of its edges, without the general
+    path's scans of dense ``(N+1)^2`` matrices (2 x 0.3 s at 10 001 agents)."""
+    indptr, indices, weights = topology.csr()
+    reach = unreachable_followers_csr(indptr, indices)
+    info = [{"start_s": 0.0, "end_s": end_s, "dropped": [], "unreachable": reach, "rotor_faults": []}]
+    return Phases(steps=np.zeros(1, np.int64), indptr=indptr, indices=indices, weights=weights.reshape(1, -1).copy(),
+                  dropped=np.zeros((1, n1)), info=info,
+                  rotor=np.ascontiguousarray(np.tile(np.asarray(NO_FAULT, float), (1, n1, 1))))
 
 
 def check_rotor_faults(s, faults) -> None:

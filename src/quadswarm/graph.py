@@ -255,10 +255,15 @@ class Topology:
         weights : (nnz,) float64
             ``a_ij``.
         """
-        a = self.adjacency
-        rows, cols = np.nonzero(a > 0)               # row-major: each agent's neighbours ascending
-        indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=self.n_agents))])
-        return (indptr.astype(np.int64), cols.astype(np.int64), np.ascontiguousarray(a[rows, cols], dtype=np.float64))
+        got = self.__dict__.get("_csr")              # computed once per topology (a dense scan: 0.3 s at 10 001
+        if got is None:                              # agents); the callers get copies
+            a = self.adjacency
+            rows, cols = np.nonzero(a > 0)           # row-major: each agent's neighbours ascending
+            indptr = np.concatenate([[0], np.cumsum(np.bincount(rows, minlength=self.n_agents))])
+            got = (indptr.astype(np.int64), cols.astype(np.int64),
+                   np.ascontiguousarray(a[rows, cols], dtype=np.float64))
+            self.__dict__["_csr"] = got              # frozen dataclass: a cache beside the fields, not a field
+        return tuple(x.copy() for x in got)
 
 
 def unreachable_followers(adjacency: np.ndarray) -> list[int]:
@@ -266,9 +271,25 @@ def unreachable_followers(adjacency: np.ndarray) -> list[int]:
     weighted adjacency, along the edges ``j -> i`` with ``a_ij > 0``: a breadth-first search on its sparse
     transpose (scipy.sparse.csgraph), O(N^2) for the dense scan and O(edges) for the search."""
     from scipy.sparse import csr_matrix
-    from scipy.sparse.csgraph import breadth_first_order
 
     a = np.asarray(adjacency)
-    reached = np.zeros(a.shape[0], bool)
-    reached[breadth_first_order(csr_matrix((a > 0).T), 0, directed=True, return_predecessors=False)] = True
+    return _unreachable(csr_matrix((a > 0).T))
+
+
+def unreachable_followers_csr(indptr: np.ndarray, indices: np.ndarray) -> list[int]:
+    """:func:`unreachable_followers` of the graph in CSR form (:meth:`Topology.csr`: agent ``i``'s neighbours
+    ``j`` are ``indices[indptr[i]:indptr[i+1]]``), O(edges): no dense scan."""
+    from scipy.sparse import csr_matrix
+
+    n1 = indptr.size - 1
+    a = csr_matrix((np.ones(indices.size, bool), indices, indptr), shape=(n1, n1))
+    return _unreachable(a.T)
+
+
+def _unreachable(edges_from_to) -> list[int]:
+    """Nodes 1..N that a breadth-first search from node 0 along the sparse matrix's entries ``(j, i)`` misses."""
+    from scipy.sparse.csgraph import breadth_first_order
+
+    reached = np.zeros(edges_from_to.shape[0], bool)
+    reached[breadth_first_order(edges_from_to, 0, directed=True, return_predecessors=False)] = True
     return [int(i) for i in np.flatnonzero(~reached[1:]) + 1]

@@ -90,3 +90,20 @@ def test_bad_faults_name_the_field(over, field):
     with pytest.raises(ConfigError) as e:
         run(base(**over))
     assert e.value.field.startswith(field), e.value.field
+
+
+def test_a_run_without_events_has_the_phase_of_the_general_path():
+    """Without switches, drop-outs or rotor faults the phases come from the topology's CSR (no dense scans):
+    every array and the connectivity record equal the general path's (``phases_of`` without the built
+    topology), for the ring and for a chain (unreachable followers are refused earlier; tests/test_graph.py
+    checks the search)."""
+    from quadswarm.faults import phases_of
+    for s in (base(), base(**{"topology.edges": [[1, 2], [2, 3], [3, 4]]})):
+        rs = build_run_set(s).groups[0]
+        sc, dt, dur = rs.runs[0].scenario, rs.simulation.dt, rs.simulation.duration
+        fast, general = phases_of(sc, dt, dur, rs.topology), phases_of(sc, dt, dur, None)
+        for f in ("steps", "indptr", "indices", "weights", "dropped", "rotor"):
+            a, b = getattr(fast, f), getattr(general, f)
+            assert a.dtype == b.dtype and a.shape == b.shape, f
+            np.testing.assert_array_equal(a, b, err_msg=f)
+        assert fast.info == general.info and fast.info[0]["unreachable"] == []
