@@ -194,7 +194,7 @@ def phases_of(s, dt: float, duration: float, topology: Topology | None = None) -
 def _one_phase(topology: Topology, n1: int, end_s: float) -> Phases:
     """The phases of a run without switches, drop-outs or rotor faults: the topology's own CSR (:meth:`Topology.csr`,
     the order and weights of :func:`phases_of`'s general path) and a search of its edges, without the general
-    path's scans of dense ``(N+1)^2`` matrices (2 x 0.3 s at 10 001 agents)."""
+    path's scans of dense ``(N+1)^2`` matrices (0.7 s of every ``simulate`` call at 10 001 agents, cProfile)."""
     indptr, indices, weights = topology.csr()
     reach = unreachable_followers_csr(indptr, indices)
     info = [{"start_s": 0.0, "end_s": end_s, "dropped": [], "unreachable": reach, "rotor_faults": []}]

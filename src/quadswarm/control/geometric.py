@@ -35,7 +35,7 @@ def desired_attitude_t(ax, ay, az, cps, sps, fbx, fby, fbz, g):
     ax, ay, az = (fbx if small else ax), (fby if small else ay), (fbz if small else az)
     nb = math.sqrt(ax * ax + ay * ay + az * az)
     na = nb if small else na
-    # one division per normalisation, three multiplications (a division costs ~10 multiplications' time)
+    # one division per normalisation, then multiplications (docs/architecture.md, "One division per normalisation")
     ina = 1.0 / na
     zx, zy, zz = ax * ina, ay * ina, az * ina
     yx, yy, yz = -zz * sps, zz * cps, zx * sps - zy * cps   # z x x_C

@@ -222,7 +222,9 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H, h_static
 
 @njit
 def _plan_rows_one_run(n1, n, PL, H, l00, l01, l02, l10, l11, l12, l20, l21, l22, l30, l31, l32, l40, l41, l42):
-    """:func:`plan_lanes`'s rows for one run (lane ``q`` = agent ``q``): the same values, unit-stride rows."""
+    """:func:`plan_lanes`'s 30 rows for one run (lane ``q`` = agent ``q``), the same sums in a loop over agents that
+    LLVM vectorises: ``PL (N_PLAN * n)`` the rows, ``H (15, N+1)`` the offsets ``h_i*`` and derivatives 0..4 (m,
+    m/s, ...), ``l00 .. l42`` the leader's plan ``p0*`` and derivatives 0..4 at the same time (row-major (5, 3))."""
     for q in range(n1):
         h00, h01, h02 = H[0, q], H[1, q], H[2, q]
         h10, h11, h12 = H[3, q], H[4, q], H[5, q]
