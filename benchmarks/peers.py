@@ -31,7 +31,7 @@ apart (``compile_s``) and excluded from the rates (best of ``--repeat`` calls). 
 error at the end (``final_error_m``, max over vehicles) shows that every simulator flew the task.
 A peer that is not installed is reported as skipped (``pip install '.[peers]'``).
 
-    python benchmarks/peers.py [--agents 1 10 100 1000] [--steps 1000] [--json]
+    python benchmarks/peers.py [--agents 1 10 100 1000] [--steps 1000] [--no-continuous] [--json]
 
 With ``--json`` one object per peer and case: ``peer, agents, steps, vehicle_steps_per_s, ratio``
 (plus ``dt, seconds, compile_s, final_error_m, integrator``).  Never used as a test.
@@ -212,6 +212,8 @@ def main() -> None:
     ap.add_argument("--steps", type=int, default=1000, help="steps of 2 ms per timed call (default 1000 = 2 s)")
     ap.add_argument("--repeat", type=int, default=3, help="timed calls per case, best reported (default 3)")
     ap.add_argument("--peers", nargs="+", choices=sorted(PEERS), default=sorted(PEERS))
+    ap.add_argument("--continuous", action=argparse.BooleanOptionalAction, default=True,
+                    help="also time quadswarm with the controller at every RK4 stage (default: yes)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     numba.set_num_threads(1)
@@ -222,9 +224,10 @@ def main() -> None:
     for n in args.agents:
         ours = quadswarm_case(n, args.steps, args.repeat)
         _emit(ours, args.json)
-        cont = quadswarm_case(n, args.steps, args.repeat, controller="continuous")
-        cont["ratio"] = ours["vehicle_steps_per_s"] / cont["vehicle_steps_per_s"]
-        _emit(cont, args.json)
+        if args.continuous:
+            cont = quadswarm_case(n, args.steps, args.repeat, controller="continuous")
+            cont["ratio"] = ours["vehicle_steps_per_s"] / cont["vehicle_steps_per_s"]
+            _emit(cont, args.json)
         for p in args.peers:
             if missing[p]:
                 continue

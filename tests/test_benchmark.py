@@ -115,10 +115,11 @@ PEERS = Path(__file__).resolve().parents[1] / "benchmarks" / "peers.py"
 
 def test_peers_runs_quadswarm_and_names_every_peer_it_skips():
     """Without the ``peers`` extra (as in CI) each peer is reported as skipped, never silently left out;
-    quadswarm's own rows (the controller once per step, as the peers run theirs, and at every RK4 stage) have the
-    keys and flew the task (error at the end well below the 0.37 m start)."""
-    r = subprocess.run([sys.executable, str(PEERS), "--agents", "3", "--steps", "1500", "--repeat", "1", "--json"],
-                       capture_output=True, text=True, timeout=600)
+    quadswarm's row (the controller once per step, as the peers run theirs) has the keys and flew the task (error at
+    the end well below the 0.37 m start).  (``--no-continuous``: the continuous row's kernel is one more cold
+    compile; the rows' bookkeeping is the next test's.)"""
+    r = subprocess.run([sys.executable, str(PEERS), "--agents", "3", "--steps", "1500", "--repeat", "1", "--json",
+                        "--no-continuous"], capture_output=True, text=True, timeout=600)
     assert r.returncode == 0, r.stderr[-2000:]
     rows = [json.loads(ln) for ln in r.stdout.splitlines() if ln.strip()]
     ours = [x for x in rows if x["peer"] == "quadswarm"]
@@ -126,10 +127,7 @@ def test_peers_runs_quadswarm_and_names_every_peer_it_skips():
     assert {"peer", "agents", "steps", "vehicle_steps_per_s", "ratio"} <= set(ours[0]) and ours[0]["status_ok"]
     assert ours[0]["final_error_m"] < 0.05          # 3 s of SE(3) tracking from 0.37 m
     assert ours[0]["controller"] == "sampled" and ours[0]["ratio"] == 1.0
-    cont = [x for x in rows if x["peer"] == "quadswarm-continuous"]
-    assert len(cont) == 1 and cont[0]["controller"] == "continuous" and cont[0]["status_ok"]
-    assert cont[0]["final_error_m"] < 0.05
-    assert cont[0]["ratio"] == ours[0]["vehicle_steps_per_s"] / cont[0]["vehicle_steps_per_s"]
+    assert not [x for x in rows if x["peer"] == "quadswarm-continuous"]
     for peer in ("crazyflow", "rotorpy"):
         mine = [x for x in rows if x["peer"] == peer]
         assert len(mine) >= 1
@@ -138,3 +136,28 @@ def test_peers_runs_quadswarm_and_names_every_peer_it_skips():
                 "skipped"]
         else:
             assert mine[0]["ratio"] > 0
+
+
+def test_peers_rows_compare_the_same_work(monkeypatch, capsys):
+    """Each size prints quadswarm's sampled row (ratio 1), then its continuous row (ratio = sampled / continuous),
+    then each installed peer with ratio = quadswarm's sampled rate / the peer's; the rates here are fakes."""
+    spec = importlib.util.spec_from_file_location("peers_bench", PEERS)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    rates = {"sampled": 8.0, "continuous": 2.0}
+
+    def fake_ours(n, steps, repeat, controller="sampled"):
+        peer = "quadswarm" if controller == "sampled" else "quadswarm-continuous"
+        return {"peer": peer, "agents": n, "steps": steps, "vehicle_steps_per_s": rates[controller], "ratio": 1.0,
+                "controller": controller}
+
+    monkeypatch.setattr(mod, "quadswarm_case", fake_ours)
+    monkeypatch.setattr(mod, "PEERS", {"crazyflow": lambda n, steps, repeat, worlds=False: {
+        "peer": "crazyflow-worlds" if worlds else "crazyflow", "agents": n, "steps": steps,
+        "vehicle_steps_per_s": 0.5}})
+    monkeypatch.setattr(mod, "_installed", lambda peer: "")
+    monkeypatch.setattr(sys, "argv", ["peers.py", "--agents", "2", "--peers", "crazyflow", "--json"])
+    mod.main()
+    rows = [json.loads(ln) for ln in capsys.readouterr().out.splitlines() if ln.strip()]
+    assert [r["peer"] for r in rows] == ["quadswarm", "quadswarm-continuous", "crazyflow", "crazyflow-worlds"]
+    assert [r["ratio"] for r in rows] == [1.0, 8.0 / 2.0, 8.0 / 0.5, 8.0 / 0.5]
