@@ -20,10 +20,16 @@ def _rows(rs, t: float, m: int) -> np.ndarray:
     return PL.reshape(N_PLAN, n1, m)
 
 
-@pytest.mark.parametrize("name", ["paper-002-open", "paper-000-feasibility", "distributed-law-piecewise-leader"])
-def test_one_run_writes_the_bits_of_the_batch_loop(name):
-    rs = pipeline.build(pipeline.load(name, {})).groups[0]
-    for t in (0.0, 0.37, 0.5 * rs.simulation.duration, rs.simulation.duration + 3.0):
+MOVING = {"formation.transition": {"start": 1.0, "end": 3.0, "to": [[-1, 0, 0], [0.5, 0.8, 0], [0.5, -0.8, 0]]}}
+
+
+@pytest.mark.parametrize("name,over", [("paper-002-open", {}), ("paper-002-open", MOVING),
+                                       ("paper-000-feasibility", {}), ("distributed-law-piecewise-leader", {})])
+def test_one_run_writes_the_bits_of_the_batch_loop(name, over):
+    """Constant formations and one that changes shape between 1 and 3 s (Cor. 1: every offset row and derivative
+    moves, so a row written from the wrong column shows), before, inside and after the change and past the plan."""
+    rs = pipeline.build(pipeline.load(name, over)).groups[0]
+    for t in (0.0, 0.37, 1.37, 2.5, 0.5 * rs.simulation.duration, rs.simulation.duration + 3.0):
         one = _rows(rs, t, 1)[:, :, 0]
         batch = _rows(rs, t, 3)
         for k in range(3):               # every run of the batch has the single run's rows, bit for bit
