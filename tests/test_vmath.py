@@ -1,8 +1,17 @@
 """Branch-free elementary functions of the vectorised kernel against numpy."""
 
-import numpy as np
-from numba import njit
+import importlib
+import pkgutil
 
+import numpy as np
+import pytest
+from numba import njit
+from numba.core import compiler
+from numba.core.analysis import compute_cfg_from_blocks
+from numba.core.errors import TypingError
+from numba.core.registry import CPUDispatcher
+
+import quadswarm
 from quadswarm import _vmath as vm
 
 
@@ -112,3 +121,55 @@ def test_polynomial_kernels_are_the_economised_series():
     for name, (coef, bound) in mod.kernels().items():
         assert getattr(vm, name) == tuple(coef), name
         assert bound < 5e-16 * abs(coef[0]), name      # below the rounding of the leading term
+
+
+@njit
+def _select_and_conditional(c, a, b):
+    return vm.select(c, a, b), (a if c else b)
+
+
+def test_select_is_the_conditional_expression_bit_for_bit():
+    # signed zeros, infinities, NaN and a subnormal: the select must pick the same bits as `a if c else b`
+    vals = [0.0, -0.0, 1.5, -2.25, np.inf, -np.inf, np.nan, 5e-324]
+    for c in (True, False):
+        for a in vals:
+            for b in vals:
+                s, t = _select_and_conditional(c, a, b)
+                assert np.float64(s).tobytes() == np.float64(t).tobytes(), (c, a, b)
+    s, t = _select_and_conditional(True, 2, 3)          # integers stay integers
+    assert (s, t) == (2, 2) and isinstance(s, int)
+
+
+def test_select_refuses_a_condition_that_is_not_a_boolean():
+    @njit
+    def f(q):
+        return vm.select(q & 1, 1.0, 2.0)     # an integer condition: must be written (q & 1) != 0
+
+    with pytest.raises(TypingError, match="must be a boolean"):
+        f(3)
+
+
+def test_every_inlined_law_without_a_loop_is_one_basic_block():
+    """The compile-time property of `select` (docs/architecture.md, "Selects without basic blocks"): numba's IR
+    inliner copies a callee block by block with its whole scope, so a conditional expression (three blocks) in a
+    law inlined at many sites costs compile time.  A law with a loop has blocks of its own; the two listed
+    functions branch on purpose."""
+    branchy = {"quadswarm.counter_rng.normal",      # the ziggurat's rare slow path is a call, not inlined
+               "quadswarm.coordination.protocols.sig"}  # scalar reference form (libm power), not a lane law
+    seen, offenders = 0, []
+    for info in pkgutil.walk_packages(quadswarm.__path__, "quadswarm."):
+        if ".reproduce" in info.name or info.name.endswith("__main__"):
+            continue
+        mod = importlib.import_module(info.name)
+        for name, obj in vars(mod).items():
+            if not (isinstance(obj, CPUDispatcher) and obj.py_func.__module__ == mod.__name__
+                    and obj.targetoptions.get("inline") == "always"):
+                continue
+            fir = compiler.run_frontend(obj.py_func)
+            seen += 1
+            if len(fir.blocks) > 1 and not compute_cfg_from_blocks(fir.blocks).loops() \
+                    and f"{mod.__name__}.{name}" not in branchy:
+                offenders.append(f"{mod.__name__}.{name} ({len(fir.blocks)} blocks)")
+    assert seen > 50, "the package's inlined laws were found"
+    assert not offenders, "conditional expressions or and/or in inlined laws (use _vmath.select, &, |): " + \
+        ", ".join(offenders)

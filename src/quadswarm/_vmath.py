@@ -27,7 +27,7 @@ from numba.extending import intrinsic
 
 from ._jit import FASTMATH
 
-__all__ = ["exp", "log", "pow_pos", "sincos", "sincos_shift", "atan", "atan2", "asin", "sign"]
+__all__ = ["select", "exp", "log", "pow_pos", "sincos", "sincos_shift", "atan", "atan2", "asin", "sign"]
 
 _inl = numba.njit(cache=True, fastmath=FASTMATH, error_model="numpy", inline="always")
 
@@ -48,6 +48,31 @@ def _i2f(typingctx, x):
 
     def codegen(context, builder, signature, args):
         return builder.bitcast(args[0], ir.DoubleType())
+
+    return sig, codegen
+
+
+@intrinsic
+def select(typingctx, cond, a, b):
+    """``a if cond else b`` as one LLVM ``select`` of the already computed ``a`` and ``b`` (compiled code only).
+
+    Same value as the conditional expression (both operands are pure arithmetic here, so computing both
+    changes nothing), without its three basic blocks.  numba's IR inliner (``inline="always"``, which the
+    lane laws need, :func:`quadswarm._jit.njit_inline`) deep-copies the callee once per block with the whole
+    variable scope, so a law's inlining cost grows with blocks x variables; ``flat_agent_t``'s twenty
+    selects were 60 of its 67 blocks (docs/architecture.md, "Selects without basic blocks").  ``cond`` must
+    be a boolean; ``a`` and ``b`` are unified to one numeric type.
+    """
+    if not isinstance(cond, types.Boolean):
+        raise numba.core.errors.TypingError(f"select: the condition must be a boolean, got {cond}")
+    ty = typingctx.unify_pairs(a, b)
+    if ty is None:
+        raise numba.core.errors.TypingError(f"select: no common type of {a} and {b}")
+    ty = types.unliteral(ty)
+    sig = ty(types.boolean, ty, ty)
+
+    def codegen(context, builder, signature, args):
+        return builder.select(args[0], args[1], args[2])
 
     return sig, codegen
 
@@ -121,8 +146,8 @@ def _log_reduce(x):
     e = ((b >> 52) & 0x7FF) - 1023
     m = _i2f((b & 0x000FFFFFFFFFFFFF) | 0x3FF0000000000000)  # [1, 2)
     big = m > 1.4142135623730951
-    m = m * 0.5 if big else m
-    return float(e + 1 if big else e), (m - 1.0) / (m + 1.0)
+    m = select(big, m * 0.5, m)
+    return float(select(big, e + 1, e)), (m - 1.0) / (m + 1.0)
 
 
 @_inl
@@ -184,10 +209,11 @@ def sincos(x):
     sn = r - r * r2 * _horner(r2, SIN_S)
     cs = (1.0 - 0.5 * r2) + r2 * r2 * _horner(r2, COS_C)
     q = numba.int64(k) & 3
-    sa = cs if (q & 1) else sn      # sin(x) = sin r, cos r, -sin r, -cos r for q = 0..3
-    ca = sn if (q & 1) else cs      # cos(x) = cos r, -sin r, -cos r, sin r
-    sgs = -1.0 if (q & 2) else 1.0
-    sgc = -1.0 if ((q + 1) & 2) else 1.0
+    odd = (q & 1) != 0
+    sa = select(odd, cs, sn)        # sin(x) = sin r, cos r, -sin r, -cos r for q = 0..3
+    ca = select(odd, sn, cs)        # cos(x) = cos r, -sin r, -cos r, sin r
+    sgs = select((q & 2) != 0, -1.0, 1.0)
+    sgc = select(((q + 1) & 2) != 0, -1.0, 1.0)
     return sgs * sa, sgc * ca
 
 
@@ -226,29 +252,29 @@ PI_2 = 1.57079632679489661923
 def _atan_unit(t):
     """atan on [0, 1]."""
     big = t > TAN_PI_8
-    return _atan_poly((t - 1.0) / (t + 1.0) if big else t, big)
+    return _atan_poly(select(big, (t - 1.0) / (t + 1.0), t), big)
 
 
 @_inl
 def _atan_poly(u, big):
     """``atan(u) (+ pi/4 when big)`` for ``|u| <= tan(pi/8)``: ``u P(u^2)``, :data:`ATAN_P`."""
     p = _horner(u * u, ATAN_P)
-    return (PI_4 if big else 0.0) + u * p
+    return select(big, PI_4, 0.0) + u * p
 
 
 @_inl
 def sign(x):
     """+1 for x >= 0, -1 otherwise (a select: ``math.copysign`` is a libm call that stops vectorisation)."""
-    return 1.0 if x >= 0.0 else -1.0
+    return select(x >= 0.0, 1.0, -1.0)
 
 
 @_inl
 def atan(x):
     ax = abs(x)
     inv = ax > 1.0
-    t = 1.0 / ax if inv else ax
+    t = select(inv, 1.0 / ax, ax)
     a = _atan_unit(t)
-    a = PI_2 - a if inv else a
+    a = select(inv, PI_2 - a, a)
     return sign(x) * a
 
 
@@ -257,14 +283,14 @@ def atan2(y, x):
     """``atan2(y, x)`` for finite arguments, not both zero."""
     ax, ay = abs(x), abs(y)
     swap = ay > ax
-    num = ax if swap else ay
-    den = ay if swap else ax
+    num = select(swap, ax, ay)
+    den = select(swap, ay, ax)
     # reduced argument of _atan_unit with a single division: t = num/den, u = (t - 1)/(t + 1)
     big = num > TAN_PI_8 * den
-    u = (num - den if big else num) / (num + den if big else den)
+    u = select(big, num - den, num) / select(big, num + den, den)
     a = _atan_poly(u, big)
-    a = PI_2 - a if swap else a
-    a = math.pi - a if x < 0.0 else a
+    a = select(swap, PI_2 - a, a)
+    a = select(x < 0.0, math.pi - a, a)
     return sign(y) * a
 
 

@@ -23,6 +23,7 @@ import math
 import numpy as np
 
 from ._jit import njit, njit_inline
+from ._vmath import select
 
 __all__ = [
     "hat",
@@ -220,7 +221,7 @@ def wrap(a: float) -> float:
 def wrap_select(a: float) -> float:
     """Wrap an angle to (-pi, pi] with a floor and a select (branch-free form of :func:`wrap`)."""
     a = a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
-    return a + 2.0 * math.pi if a <= -math.pi else a
+    return select(a <= -math.pi, a + 2.0 * math.pi, a)
 
 
 @njit_inline

@@ -32,6 +32,7 @@ import numpy as np
 from pydantic import Field
 
 from ._jit import njit, njit_inline
+from ._vmath import select
 from .config import PositiveFloat, Strict
 
 __all__ = ["SafetyConfig", "safety_row", "N_SAFETY", "SLOTS", "proximity", "cbf_filter_t"]
@@ -114,7 +115,7 @@ def _project(u0, u1, u2, p0, p1, p2, v0, v1, v2, share, saf):
     hd = 2.0 * (p0 * v0 + p1 * v1 + p2 * v2)
     c = -(2.0 * (v0 * v0 + v1 * v1 + v2 * v2) + (k1 + k2) * hd + k1 * k2 * h) / 4.0 * share
     pp = max(p0 * p0 + p1 * p1 + p2 * p2, 1e-12)
-    lam = max(c - (p0 * u0 + p1 * u1 + p2 * u2), 0.0) / pp * (1.0 if share > 0.0 else 0.0)
+    lam = max(c - (p0 * u0 + p1 * u1 + p2 * u2), 0.0) / pp * select(share > 0.0, 1.0, 0.0)
     return u0 + lam * p0, u1 + lam * p1, u2 + lam * p2
 
 

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .._jit import njit, njit_inline
+from .._vmath import select
 
 YAW_EXACT = 0
 YAW_MELLINGER = 1
@@ -109,7 +110,7 @@ def flat_agent_t(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode):
     xxc = xx * cps + xy * sps          # x_B . x_C
     yyc = -yx * sps + yy * cps         # y_B . y_C
     ixxc = 1.0 / xxc
-    r = (p * zxc + dpsi * yyc) * ixxc if exact else dpsi * zz
+    r = select(exact, (p * zxc + dpsi * yyc) * ixxc, dpsi * zz)
     # w_W = p x_B + q y_B + r z_B
     wx = p * xx + q * yx + r * zx
     wy = p * xy + q * yy + r * zy
@@ -134,7 +135,7 @@ def flat_agent_t(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode):
     dzxc = dzx * cps + dzy * sps + dpsi * (-zx * sps + zy * cps)      # d/dt (z_B . x_C)
     dyyc = -dyx * sps + dyy * cps - dpsi * (yx * cps + yy * sps)      # d/dt (y_B . y_C)
     dxxc = dxx * cps + dxy * sps + dpsi * (-xx * sps + xy * cps)      # d/dt (x_B . x_C)
-    dr = (dp * zxc + p * dzxc + ddpsi * yyc + dpsi * dyyc - r * dxxc) * ixxc if exact else ddpsi * zz
+    dr = select(exact, (dp * zxc + p * dzxc + ddpsi * yyc + dpsi * dyyc - r * dxxc) * ixxc, ddpsi * zz)
     jw0 = jm[0] * p + jm[1] * q + jm[2] * r
     jw1 = jm[3] * p + jm[4] * q + jm[5] * r
     jw2 = jm[6] * p + jm[7] * q + jm[8] * r
@@ -143,13 +144,12 @@ def flat_agent_t(acc, jerk, snap, cps, sps, dpsi, ddpsi, g, jm, yaw_mode):
     m2 = jm[6] * dp + jm[7] * dq + jm[8] * dr + (p * jw1 - q * jw0)
     nan = np.nan
     # R = [x_B y_B z_B] (columns), row-major
-    return ((0.0 if bad else 1.0),
-            (nan if bad else xx), (nan if bad else yx), (nan if bad else zx),
-            (nan if bad else xy), (nan if bad else yy), (nan if bad else zy),
-            (nan if bad else xz), (nan if bad else yz), (nan if bad else zz),
-            (nan if bad else p), (nan if bad else q), (nan if bad else r),
-            (nan if bad else dp), (nan if bad else dq), (nan if bad else dr),
-            (nan if bad else c), (nan if bad else m0), (nan if bad else m1), (nan if bad else m2))
+    return (select(bad, 0.0, 1.0),
+            select(bad, nan, xx), select(bad, nan, yx), select(bad, nan, zx), select(bad, nan, xy),
+            select(bad, nan, yy), select(bad, nan, zy), select(bad, nan, xz), select(bad, nan, yz),
+            select(bad, nan, zz), select(bad, nan, p), select(bad, nan, q), select(bad, nan, r),
+            select(bad, nan, dp), select(bad, nan, dq), select(bad, nan, dr), select(bad, nan, c),
+            select(bad, nan, m0), select(bad, nan, m1), select(bad, nan, m2))
 
 
 @njit

@@ -13,6 +13,7 @@ from __future__ import annotations
 import math
 
 from .._jit import njit, njit_inline
+from .._vmath import select
 from ..rotations import mat3_tn9
 
 
@@ -32,9 +33,9 @@ def desired_attitude_t(ax, ay, az, cps, sps, fbx, fby, fbz, g):
     """
     na = math.sqrt(ax * ax + ay * ay + az * az)
     small = na < 0.05 * g
-    ax, ay, az = (fbx if small else ax), (fby if small else ay), (fbz if small else az)
+    ax, ay, az = select(small, fbx, ax), select(small, fby, ay), select(small, fbz, az)
     nb = math.sqrt(ax * ax + ay * ay + az * az)
-    na = nb if small else na
+    na = select(small, nb, na)
     # one division per normalisation, then multiplications (docs/architecture.md, "One division per normalisation")
     ina = 1.0 / na
     zx, zy, zz = ax * ina, ay * ina, az * ina
@@ -50,9 +51,9 @@ def desired_attitude_t(ax, ay, az, cps, sps, fbx, fby, fbz, g):
     inx = 1.0 / nx
     ux, uy, uz = ux * inx, uy * inx, uz * inx
     vx, vy, vz = zy * uz - zz * uy, zz * ux - zx * uz, zx * uy - zy * ux
-    xx, xy, xz = (xx if normal else ux), (xy if normal else uy), (xz if normal else uz)
-    yx, yy, yz = (yx if normal else vx), (yy if normal else vy), (yz if normal else vz)
-    flag = 2.0 if not normal else (1.0 if small else 0.0)
+    xx, xy, xz = select(normal, xx, ux), select(normal, xy, uy), select(normal, xz, uz)
+    yx, yy, yz = select(normal, yx, vx), select(normal, yy, vy), select(normal, yz, vz)
+    flag = select(normal, select(small, 1.0, 0.0), 2.0)
     return flag, xx, yx, zx, xy, yy, zy, xz, yz, zz
 
 

@@ -83,7 +83,7 @@ class TrackingGains:
 @njit_inline
 def clamped_rate(integral: float, error: float, clamp: float) -> float:
     """Conditional integration: stop integrating outward once ``|integral| >= clamp`` (a select)."""
-    return 0.0 if (abs(integral) >= clamp and integral * error > 0.0) else error
+    return vm.select((abs(integral) >= clamp) & (integral * error > 0.0), 0.0, error)
 
 
 @njit_inline
@@ -119,10 +119,10 @@ def pid_thrust_vector_t(ux, uy, uz, vx, vy, vz, k1d, k2d, k3d, g, uz_min, tilt_o
     bx = ux + k1d * vx
     by = uy + k2d * vy
     bz = max(uz + g + k3d * vz, uz_min)
-    bz = max(bz, 1e-6) if tilt_on else bz    # the cone needs an upward component (thrust floor off)
+    bz = vm.select(tilt_on, max(bz, 1e-6), bz)    # the cone needs an upward component (thrust floor off)
     h2 = bx * bx + by * by
     hmax = tan_tilt * bz
-    sc = hmax / math.sqrt(max(h2, 1e-300)) if (tilt_on and h2 > hmax * hmax) else 1.0
+    sc = vm.select(tilt_on & (h2 > hmax * hmax), hmax / math.sqrt(max(h2, 1e-300)), 1.0)
     return bx * sc, by * sc, bz
 
 

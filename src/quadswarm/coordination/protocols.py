@@ -84,8 +84,8 @@ def consensus_terms(dp, dv, proto, cp):
     protocol uses.
     """
     fixed, fin, finb = proto == FIXED_TIME, proto == FINITE_TIME, proto == FINITE_TIME_B
-    ep = cp[C_MU] if fixed else (cp[C_GAMMA1] if (fin or finb) else 1.0)
-    ev = cp[C_MU] if fixed else (cp[C_GAMMA2] if fin else (cp[C_GAMMA1] if finb else 1.0))
+    ep = vm.select(fixed, cp[C_MU], vm.select(fin | finb, cp[C_GAMMA1], 1.0))
+    ev = vm.select(fixed, cp[C_MU], vm.select(fin, cp[C_GAMMA2], vm.select(finb, cp[C_GAMMA1], 1.0)))
     a1, a2 = sig_pair_select(dp, ep)
     b1, b2 = sig_pair_select(dv, ev)
     return a1, a2, b1, b2
@@ -104,9 +104,9 @@ def consensus_rates(vh, sp, sp2, sv, sv2, a0, off_acc, proto, cp):
     v_lin = -cp[C_GV_MU] * sv
     p_lin = vh - cp[C_GP_MU] * sp
     fixed, fin, finb = proto == FIXED_TIME, proto == FINITE_TIME, proto == FINITE_TIME_B
-    vdot = v_fixed if fixed else (v_fin if fin else (v_finb if finb else v_lin))
-    pdot = p_fixed if fixed else (vh if fin else (p_finb if finb else p_lin))
-    vdot = vdot + a0 if cp[C_LEADER_FF] != 0.0 else vdot
+    vdot = vm.select(fixed, v_fixed, vm.select(fin, v_fin, vm.select(finb, v_finb, v_lin)))
+    pdot = vm.select(fixed, p_fixed, vm.select(fin, vh, vm.select(finb, p_finb, p_lin)))
+    vdot = vm.select(cp[C_LEADER_FF] != 0.0, vdot + a0, vdot)
     return pdot, vdot + off_acc
 
 

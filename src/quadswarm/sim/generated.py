@@ -187,7 +187,7 @@ class _Body:
             leader = {tgt: expr.replace(f"r_{stage}", f"l_{stage}") for tgt, expr in outs}
         for tgt, expr in outs:
             if leader is not None:
-                L.append(f"        {tgt} = {leader[tgt]} if lead else {expr}")
+                L.append(f"        {tgt} = select(lead, {leader[tgt]}, {expr})")
             else:
                 L.append(f"        {tgt} = {expr}")
         self._bind(stage)
@@ -199,8 +199,8 @@ class _Body:
         for name in _HELD:
             for v in self.sig.get(name, []):
                 L.append(f"        hv = HELD[{h * self.NL} + q]")
-                L.append(f"        HELD[{h * self.NL} + q] = {v} if mode == 1 else hv")
-                L.append(f"        {v} = hv if mode == 2 else {v}")
+                L.append(f"        HELD[{h * self.NL} + q] = select(mode == 1, {v}, hv)")
+                L.append(f"        {v} = select(mode == 2, hv, {v})")
                 h += 1
 
     def safety(self) -> None:
@@ -281,7 +281,7 @@ class _Body:
             self.law("vehicle")
             for k in range(self.S):
                 d = self.dstate.get(k)
-                L.append(f"        k{st + 1}_{k} = {d if d else 0.0} if live else 0.0")
+                L.append(f"        k{st + 1}_{k} = select(live, {d if d else 0.0}, 0.0)")
         for k in range(self.S):
             L.append(f"        Z[{k * self.NL} + q] = z{k} + dt / 6.0 * (k1_{k} + 2.0 * (k2_{k} + k3_{k}) + k4_{k})")
         pre += [f"        pl{b} = PL[{b * self.NL} + q]" for b in sorted(self.plan_used)]
@@ -324,7 +324,7 @@ class _Body:
         else:
             for k in range(self.S):
                 d = self.dstate.get(k)
-                L.append(f"        K[{k * self.NL} + q] = {d if d else 0.0} if live else 0.0")
+                L.append(f"        K[{k * self.NL} + q] = select(live, {d if d else 0.0}, 0.0)")
         if record:
             # the signals a result can record (the composition's bus channels; the plan ones come from PL)
             cols = {c for _, kind, c0, w, _, _ in self.comp.channels() if kind == "bus" for c in range(c0, c0 + w)}
@@ -463,10 +463,17 @@ def _gather_source(comp) -> str:
     src += ["        elif n_slots > 0 and SNEX[k] >= 0:",
             "            d = SOFF[k]", "            lo = max(0, -d)", "            hi = min(nl, nl - d)",
             "            if hi > lo:"]
-    for g, (arr, c) in enumerate(ncols):
-        src += [ind + f"dst = GB[{g} * ROW + lo:{g} * ROW + hi]",
-                ind + f"src = {arr}[{c} * ROW + lo + d:{c} * ROW + hi + d]",
-                ind + "for u in range(hi - lo):", ind + "    dst[u] = src[u]"]
+    # one loop over the columns of each source array, as in the edge pass (one slice pair per array, not per column)
+    for arr in ("XS", "PL"):
+        pairs = [(g, c) for g, (a, c) in enumerate(ncols) if a == arr]
+        if not pairs:
+            continue
+        src += [ind + f"for jg in range({len(pairs)}):",
+                ind + "    g = (" + ", ".join(str(g) for g, _ in pairs) + ",)[jg]",
+                ind + "    c = (" + ", ".join(str(c) for _, c in pairs) + ",)[jg]",
+                ind + "    dst = GB[g * ROW + lo:g * ROW + hi]",
+                ind + f"    src = {arr}[c * ROW + lo + d:c * ROW + hi + d]",
+                ind + "    for u in range(hi - lo):", ind + "        dst[u] = src[u]"]
     src += ["            for e in range(SNEX[k]):", "                q = SEXC[k * ROW + e]",
             "                j = NBR[k * ROW + q]"]
     src += ["                " + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
@@ -479,10 +486,10 @@ def _gather_source(comp) -> str:
     # One copy of the loop for the slots and the edges (it inlines the pair law: a second copy doubled the
     # gather's compile time); an edge's term is 0 + 1 * d = d (a -0 becomes +0, which adds the same to a sum).
     src += ["        for q in range(cnt):",
-            "            w = 1.0 if edge_mode else (WS[k * ROW + q] if n_slots > 0 else 0.0)"]
+            "            w = select(edge_mode, 1.0, select(n_slots > 0, WS[k * ROW + q], 0.0))"]
     src += ["            " + x for x in own_l + nbr_l]
     src += ["            " + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
-    src += ["            " + f"OUT[{c} * ROW + q] = (OUT[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]"
+    src += ["            " + f"OUT[{c} * ROW + q] = select(k > 0, OUT[{c} * ROW + q], 0.0) + w * dd[{c}]"
             for c in range(W)]
     # the edge pass's sums: agent by agent and slot by slot in CSR order, the slot pass's expression with
     # d = +/- the edge's term (ES_S), so the same bits; a lane without neighbours gets 0 (as 0 + 0 pair(i, i))
@@ -503,7 +510,7 @@ def _gather_source(comp) -> str:
             "                    dst = NB[c * ROW + q0:c * ROW + q0 + m]",
             "                    src = EV[c * ROW + b0:c * ROW + b0 + m]",
             "                    for u in range(m):",
-            "                        dst[u] = (dst[u] if sl > 0 else 0.0) + w * (sgn * src[u])"]
+            "                        dst[u] = select(sl > 0, dst[u], 0.0) + w * (sgn * src[u])"]
     return "\n".join(src) + "\n"
 
 
@@ -595,19 +602,19 @@ def _prescribe_source(comp) -> str:
             if name == "state":
                 for q in range(ns):
                     cell = f"XS[{o0 + q} * ROW + k]"
-                    L.append(f"        {cell} = y_{st}[{j + q}] if ok else {cell}")
+                    L.append(f"        {cell} = select(ok, y_{st}[{j + q}], {cell})")
                 j += ns
             else:
                 w = SIGNALS[name].width
                 local[name] = [f"y_{st}[{j + q}]" for q in range(w)]
                 j += w
     L += ["        if rec:", "            for b in range(N_PLAN):",
-          "                LEADBUS[k * N_BUS + b] = PL[b * ROW + k] if ok else LEADBUS[k * N_BUS + b]"]
+          "                LEADBUS[k * N_BUS + b] = select(ok, PL[b * ROW + k], LEADBUS[k * N_BUS + b])"]
     for name, vals in local.items():
         off = SIGNALS[name].offset
         for q, v in enumerate(vals):
             cell = f"LEADBUS[k * N_BUS + {off + q}]"
-            L.append(f"            {cell} = {v} if ok else {cell}")
+            L.append(f"            {cell} = select(ok, {v}, {cell})")
     return "\n".join(L) + "\n"
 
 
@@ -627,17 +634,17 @@ def _post_source(comp, row: int) -> str:
         args = ", ".join(state if a == "state" else "P_vehicle" for a in lane.post_inputs)
         L.append(f"        y = POST({args})")
         for k in range(nv):
-            L.append(f"        x{k} = y[{k}] if live else x{k}")
+            L.append(f"        x{k} = select(live, y[{k}], x{k})")
             L.append(f"        Z[{k * row} + q] = x{k}")
     new_state = "(" + ", ".join(f"x{k}" for k in range(nv)) + ",)"
     L.append(f"        code = CHECK({new_state}, P_vehicle, LIM)" if lane.check is not None else "        code = 0.0")
     tot = " + ".join(f"x{k}" for k in range(S))
     L += [f"        tot = {tot}",
           "        finite = abs(tot) <= 1.7976931348623157e308",
-          "        f = code if finite else -1.0",
+          "        f = select(finite, code, -1.0)",
           "        FLAG[q] = f",
           "        hit = (f != 0.0) & live & (CHECKED[q] > 0.5)",
-          "        bad = max(bad, 1 if hit else 0)",
+          "        bad = max(bad, select(hit, 1, 0))",
           "    return bad"]
     return "\n".join(L) + "\n"
 
@@ -1072,6 +1079,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
             f' (leader {comp.leader_mode}).  Do not edit: regenerated from the components."""',
             "import numpy as np",
             "from quadswarm._jit import njit, njit_nogil",
+            "from quadswarm._vmath import select",
             "from quadswarm.sim.lane_support import N_PLAN, edge_pass_applies, edge_slots, offsets_eval,"
             " offsets_static, pack, plan_lanes, plan_static, record_group, unpack",
             "from quadswarm.sim.engine import control_modes",

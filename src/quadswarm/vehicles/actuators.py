@@ -19,6 +19,7 @@ import numpy as np
 from pydantic import model_validator
 
 from .._jit import njit, njit_inline
+from .._vmath import select
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import NonNegFloat, PositiveFloat, Strict
 from ..empty_stage import empty_lane, empty_t
@@ -124,18 +125,18 @@ def rotors_t(w, x, thrust, tq, wind, fault, par):
     w2, r2 = command_speed(q2, par)
     w3, r3 = command_speed(q3, par)
     itau = 1.0 / par[M_TAU]       # parameter only: hoisted out of a lane loop
-    g0 = fault[8] if fault[4] == DRIVEN else w0
-    g1 = fault[9] if fault[5] == DRIVEN else w1
-    g2 = fault[10] if fault[6] == DRIVEN else w2
-    g3 = fault[11] if fault[7] == DRIVEN else w3
+    g0 = select(fault[4] == DRIVEN, fault[8], w0)
+    g1 = select(fault[5] == DRIVEN, fault[9], w1)
+    g2 = select(fault[6] == DRIVEN, fault[10], w2)
+    g3 = select(fault[7] == DRIVEN, fault[11], w3)
     ft, tx, ty, tz = rotor_wrench_faulty(w[0], w[1], w[2], w[3], fault, par)
     # the air velocity in body axes, u_B = R^T (v - wind)
     ux, uy, uz = x[3] - wind[0], x[4] - wind[1], x[5] - wind[2]
     ub = (x[6] * ux + x[9] * uy + x[12] * uz, x[7] * ux + x[10] * uy + x[13] * uz,
           x[8] * ux + x[11] * uy + x[14] * uz)
     ae = rotor_aero(w[0], w[1], w[2], w[3], ub, (x[15], x[16], x[17]), par)
-    return (0.0 if fault[4] == HOLD else (g0 - w[0]) * itau, 0.0 if fault[5] == HOLD else (g1 - w[1]) * itau,
-            0.0 if fault[6] == HOLD else (g2 - w[2]) * itau, 0.0 if fault[7] == HOLD else (g3 - w[3]) * itau,
+    return (select(fault[4] == HOLD, 0.0, (g0 - w[0]) * itau), select(fault[5] == HOLD, 0.0, (g1 - w[1]) * itau),
+            select(fault[6] == HOLD, 0.0, (g2 - w[2]) * itau), select(fault[7] == HOLD, 0.0, (g3 - w[3]) * itau),
             ft + ae[0], tx + ae[1], ty + ae[2], tz + ae[3], ae[4], ae[5], ae[6], r0, r1, r2, r3)
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from pydantic import field_validator
 
 from .._jit import njit, njit_inline
+from .._vmath import select
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import FiniteFloat, NonNegFloat, PositiveFloat, Strict
 from ..control.flatness import F_C, F_M, F_OMEGA, F_R, YAW_EXACT, YAW_MELLINGER, flat_agent_t
@@ -161,7 +162,7 @@ def euler_check_t(x, ep, lim):
     a = lim[L_ATTITUDE]
     tilted = (abs(x[6]) > a) | (abs(x[7]) > a)
     far = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > lim[L_POSITION]
-    return float(DIVERGED_ATTITUDE) if tilted else (float(DIVERGED_BOUND) if far else float(RUNNING))
+    return select(tilted, float(DIVERGED_ATTITUDE), select(far, float(DIVERGED_BOUND), float(RUNNING)))
 
 
 @njit_inline
@@ -215,7 +216,7 @@ def rigid_post_t(x, bp):
     with the floor option, ``z = v_z = 0`` where the vehicle is below z = 0 and descending; the new 18 columns."""
     r = orthonormalize9_t(x[6:15])    # R (literal slice: static on a tuple)
     below = (bp[B.B_FLOOR] != 0.0) & (x[2] < 0.0) & (x[5] < 0.0)
-    return (x[0], x[1], 0.0 if below else x[2], x[3], x[4], 0.0 if below else x[5],
+    return (x[0], x[1], select(below, 0.0, x[2]), x[3], x[4], select(below, 0.0, x[5]),
             r[0], r[1], r[2], r[3], r[4], r[5], r[6], r[7], r[8], x[15], x[16], x[17])
 
 
@@ -240,7 +241,7 @@ def rigid_check_t(x, bp, lim):
     ``lim[L_POSITION]``, else ``RUNNING`` (as a float)."""
     flipped = x[14] < math.cos(lim[L_ATTITUDE])
     far = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > lim[L_POSITION]
-    return float(DIVERGED_ATTITUDE) if flipped else (float(DIVERGED_BOUND) if far else float(RUNNING))
+    return select(flipped, float(DIVERGED_ATTITUDE), select(far, float(DIVERGED_BOUND), float(RUNNING)))
 
 
 @njit

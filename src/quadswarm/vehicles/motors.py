@@ -35,6 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import njit_inline
+from .._vmath import select
 
 # columns of a rotor parameter row
 M_KF = 0      # thrust constant, N / rpm^2
@@ -144,7 +145,7 @@ def command_speed(w2, rp):
     Returns ``(w_cmd, w_raw)`` where ``w_raw = sqrt(max(w2, 0))`` is the unclamped command
     (used for the saturation statistics).
     """
-    raw = math.sqrt(w2 if w2 > 0.0 else 0.0)   # the select first: branch-free (sqrt speculated)
+    raw = math.sqrt(select(w2 > 0.0, w2, 0.0))   # the select first: branch-free (sqrt speculated)
     return min(max(raw, rp[M_WMIN]), rp[M_WMAX]), raw
 
 

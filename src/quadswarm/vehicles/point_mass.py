@@ -21,6 +21,7 @@ from typing import Literal
 import numpy as np
 
 from .._jit import njit, njit_inline
+from .._vmath import select
 from ..components import Component, LaneLaw, StateBlock, register
 from ..config import PositiveFloat, Strict
 from ..signals import CMD_ACC, PLAN_POS, PLAN_VEL
@@ -69,7 +70,7 @@ def point_mass_measure_t(x, e):
 def point_mass_check_t(x, par, lim):
     """Run status (lane form): ``DIVERGED_BOUND`` when ``|p|`` exceeds ``lim[L_POSITION]``, else ``RUNNING``."""
     far = math.sqrt(x[0] ** 2 + x[1] ** 2 + x[2] ** 2) > lim[L_POSITION]
-    return float(DIVERGED_BOUND) if far else float(RUNNING)
+    return select(far, float(DIVERGED_BOUND), float(RUNNING))
 
 
 @njit

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .._jit import njit, njit_inline
+from .._vmath import select
 from ..rotations import orthonormalize9
 from .motors import M_ARM, M_TAU, RotorParams, rotor_wrench
 
@@ -125,10 +126,11 @@ def body_derivative_aero_t(x, ft, tx, ty, tz, fb, wind, d, bp):
     ay = a * x[S_ROT + 5]
     az = a * x[S_ROT + 8] - bp[B_G]
     sp = math.sqrt(ux * ux + uy * uy + uz * uz)
-    k = (-0.1 * math.pi * d * d * sp * im) if bp[B_DRAG] != 0.0 else 0.0
-    ax = ax + k * ux if bp[B_DRAG] != 0.0 else ax
-    ay = ay + k * uy if bp[B_DRAG] != 0.0 else ay
-    az = az + k * uz if bp[B_DRAG] != 0.0 else az
+    drag = bp[B_DRAG] != 0.0
+    k = select(drag, -0.1 * math.pi * d * d * sp * im, 0.0)
+    ax = select(drag, ax + k * ux, ax)
+    ay = select(drag, ay + k * uy, ay)
+    az = select(drag, az + k * uz, az)
     # parasitic drag in body axes: D_b = -|u| diag(c_D) R^T u, acting as R D_b
     q0 = -sp * bp[B_CD] * (r00 * ux + r10 * uy + r20 * uz) * im
     q1 = -sp * bp[B_CD + 1] * (r01 * ux + r11 * uy + r21 * uz) * im
