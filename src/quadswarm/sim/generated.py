@@ -463,17 +463,10 @@ def _gather_source(comp) -> str:
     src += ["        elif n_slots > 0 and SNEX[k] >= 0:",
             "            d = SOFF[k]", "            lo = max(0, -d)", "            hi = min(nl, nl - d)",
             "            if hi > lo:"]
-    # one loop over the columns of each source array, as in the edge pass (one slice pair per array, not per column)
-    for arr in ("XS", "PL"):
-        pairs = [(g, c) for g, (a, c) in enumerate(ncols) if a == arr]
-        if not pairs:
-            continue
-        src += [ind + f"for jg in range({len(pairs)}):",
-                ind + "    g = (" + ", ".join(str(g) for g, _ in pairs) + ",)[jg]",
-                ind + "    c = (" + ", ".join(str(c) for _, c in pairs) + ",)[jg]",
-                ind + "    dst = GB[g * ROW + lo:g * ROW + hi]",
-                ind + f"    src = {arr}[c * ROW + lo + d:c * ROW + hi + d]",
-                ind + "    for u in range(hi - lo):", ind + "        dst[u] = src[u]"]
+    for g, (arr, c) in enumerate(ncols):
+        src += [ind + f"dst = GB[{g} * ROW + lo:{g} * ROW + hi]",
+                ind + f"src = {arr}[{c} * ROW + lo + d:{c} * ROW + hi + d]",
+                ind + "for u in range(hi - lo):", ind + "    dst[u] = src[u]"]
     src += ["            for e in range(SNEX[k]):", "                q = SEXC[k * ROW + e]",
             "                j = NBR[k * ROW + q]"]
     src += ["                " + f"GB[{g} * ROW + q] = {arr}[{c} * ROW + j]" for g, (arr, c) in enumerate(ncols)]
@@ -485,11 +478,14 @@ def _gather_source(comp) -> str:
     # read zeros or an earlier group's columns, and only their own (not live) derivatives read their sums.
     # One copy of the loop for the slots and the edges (it inlines the pair law: a second copy doubled the
     # gather's compile time); an edge's term is 0 + 1 * d = d (a -0 becomes +0, which adds the same to a sum).
+    # the conditions of the pair loop (k > 0, edge_mode, n_slots > 0) are loop-invariant: conditional expressions,
+    # not selects, so that LLVM unswitches the loop and its loads of OUT and WS go where they are not needed (with
+    # selects the 101-agent ring ran 8-16 % slower, interleaved runs; docs/architecture.md)
     src += ["        for q in range(cnt):",
-            "            w = select(edge_mode, 1.0, select(n_slots > 0, WS[k * ROW + q], 0.0))"]
+            "            w = 1.0 if edge_mode else (WS[k * ROW + q] if n_slots > 0 else 0.0)"]
     src += ["            " + x for x in own_l + nbr_l]
     src += ["            " + f"dd = PAIR({', '.join(own + nbr)}, P_{st})"]
-    src += ["            " + f"OUT[{c} * ROW + q] = select(k > 0, OUT[{c} * ROW + q], 0.0) + w * dd[{c}]"
+    src += ["            " + f"OUT[{c} * ROW + q] = (OUT[{c} * ROW + q] if k > 0 else 0.0) + w * dd[{c}]"
             for c in range(W)]
     # the edge pass's sums: agent by agent and slot by slot in CSR order, the slot pass's expression with
     # d = +/- the edge's term (ES_S), so the same bits; a lane without neighbours gets 0 (as 0 + 0 pair(i, i))
@@ -510,7 +506,7 @@ def _gather_source(comp) -> str:
             "                    dst = NB[c * ROW + q0:c * ROW + q0 + m]",
             "                    src = EV[c * ROW + b0:c * ROW + b0 + m]",
             "                    for u in range(m):",
-            "                        dst[u] = select(sl > 0, dst[u], 0.0) + w * (sgn * src[u])"]
+            "                        dst[u] = (dst[u] if sl > 0 else 0.0) + w * (sgn * src[u])"]
     return "\n".join(src) + "\n"
 
 
