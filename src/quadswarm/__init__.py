@@ -25,8 +25,9 @@ except PackageNotFoundError:  # pragma: no cover - running from a source tree wi
     __version__ = "0.0.0+unknown"
 
 from ._jit import njit  # noqa: E402
+from ._vmath import select  # noqa: E402
 from .components import Component, StateBlock, register  # noqa: E402
 from .pipeline import analyse, build, load, present, run, save, simulate  # noqa: E402
 
 __all__ = ["__version__", "load", "build", "simulate", "analyse", "save", "present", "run", "register", "Component",
-           "StateBlock", "njit"]
+           "StateBlock", "njit", "select"]

@@ -108,8 +108,10 @@ class LaneLaw:
     (``Component.fn``) calls the same law on array rows (one law, two layouts).
 
     ``fn(*inputs) -> tuple`` is compiled with ``quadswarm.njit_inline`` and is branch-free (choices
-    as ``a if c else b``, which compile to selects): it reads its inputs by index, so it accepts
-    array rows (the reference engine) and tuples of lane values (the generated kernel) alike.
+    as ``quadswarm.select(c, a, b)``, one LLVM select; ``a if c else b`` gives the same values but three
+    basic blocks, which numba's inliner copies at every call site: docs/architecture.md, "Selects without
+    basic blocks"): it reads its inputs by index, so it accepts array rows (the reference engine) and
+    tuples of lane values (the generated kernel) alike.
 
     Input names (``inputs``, the arguments in order):
 
