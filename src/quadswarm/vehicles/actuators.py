@@ -204,4 +204,6 @@ register(Component(
     requires=("wrench", "rotation"), equations="paper 002 Sec. 5 rotor chain (mixer, motor lag, rpm limits)",
     init=_rotor_init, prescribe=rotors_prescribe,
     lane=LaneLaw(fn=rotors_t, inputs=("state", "x", "command.thrust", "command.torque", "plan.wind", "fault", "par"),
-                 outputs=("dstate", "actuator.thrust", "actuator.torque", "actuator.force", "actuator.rotor_raw"))))
+                 outputs=("dstate", "actuator.thrust", "actuator.torque", "actuator.force", "actuator.rotor_raw"),
+                 prescribe=rotors_prescribe_t, prescribe_inputs=("actuator.thrust", "actuator.torque", "par"),
+                 prescribe_outputs=("state",))))

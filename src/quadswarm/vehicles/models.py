@@ -318,7 +318,8 @@ register(Component(
     post=rigid_post, check=rigid_check,
     lane=LaneLaw(fn=rigid_lane_t, inputs=("x", "actuator.thrust", "actuator.torque", "actuator.force", "plan.wind",
                                           "par"),
-                 # rigid_prescribe_t is not declared as the lane prescribe law: inlined into the kernel's leader loop
-                 # it made the first call of methods-on-rigid-body's composition 97 s against 74 s (cold, one
-                 # process each, 2026-12-21); the per-run hook calls it instead (quadswarm.sim.generated)
-                 outputs=("dstate",), post=rigid_post_t, check=rigid_check_t, measure=rigid_measure_t)))
+                 outputs=("dstate",), post=rigid_post_t, check=rigid_check_t, measure=rigid_measure_t,
+                 prescribe=rigid_prescribe_t,
+                 prescribe_inputs=("plan.position", "plan.velocity", "plan.acceleration", "plan.jerk", "plan.snap",
+                                   "plan.yaw", "plan.yaw_trig", "par"),
+                 prescribe_outputs=("state", "actuator.thrust", "actuator.torque"))))
