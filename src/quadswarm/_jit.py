@@ -209,6 +209,14 @@ def njit_nogil(fn, *, cache: bool = True):
     return _compile(fn, cache=cache, nogil=True)
 
 
+def njit_borrowed(fn, *, cache: bool = True):
+    """Compile a loop that allocates nothing and only reads and writes the arrays it is given, without numba's
+    reference counting (``_nrt=False``): numba increfs an array argument on entry and every view it takes,
+    and decrefs them at exit, atomic operations that cost ~5 ns each.  A function compiled so may not create
+    an array (numba refuses to compile it)."""
+    return _compile(fn, cache=cache, _nrt=False)
+
+
 def njit_parallel(fn, *, cache: bool = True):
     """Compile a kernel that loops over runs with ``numba.prange``."""
     return _compile(fn, cache=cache, parallel=True)

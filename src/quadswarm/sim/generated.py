@@ -725,7 +725,9 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         # each edge evaluated once (lane_support.edge_pass_applies), otherwise every lane and neighbour slot
         edge_mode = edge_pass_applies(EDGE_PAIRS, net, m, n_slots, n_edges, n)
         EV = np.zeros((N_PAIR if edge_mode else 1) * n)
-        NS = np.zeros(W_NS * n)
+        # the packet buffers: only the group's lanes are read (network_init / pack fill them), so not zeroed --
+        # with a 200 ms delay they are ~3000 rows of ROW lanes, and zeroing them was 10 % of the robustness batch
+        NS = np.empty(W_NS * n)
         WEFF = np.zeros(max(n_slots, 1) * n)
         GA = np.zeros(max(N_PAIR_IN, 1) * n)   # zeros: the padding lanes' pair terms are finite
         rx0 = 0
@@ -1074,7 +1076,7 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
             " ".join(f"{st}={comp.components[st].name}" for st in _ORDER) +
             f' (leader {comp.leader_mode}).  Do not edit: regenerated from the components."""',
             "import numpy as np",
-            "from quadswarm._jit import njit, njit_nogil",
+            "from quadswarm._jit import njit, njit_borrowed, njit_nogil",
             "from quadswarm._vmath import select",
             "from quadswarm.sim.lane_support import N_PLAN, edge_pass_applies, edge_slots, offsets_eval,"
             " offsets_static, pack, plan_lanes, plan_static, record_group, unpack",
@@ -1132,8 +1134,16 @@ def source(comp, widths: dict[str, int], n_limits: int, row: int, sampled: bool 
     steps = steps.replace("{tick}", _TICK.lstrip("\n"))
     driver = (_DRIVER.replace("{steps}", steps) + _HELPERS).replace("{params}", "\n".join(par_lines))
     driver = driver.replace("{gargs}", ", " + _GATHER_ARGS).replace("{pargs}", ", " + ", ".join(pnames))
-    return ("\n".join(head + body) + "\n\n" + _gather_source(comp) + "\n\n" + _post_source(comp, row) + "\n\n"
-            + _prescribe_source(comp).replace("{pargs}", ", " + ", ".join(pnames)) + driver)
+    src = ("\n".join(head + body) + "\n\n" + _gather_source(comp) + "\n\n" + _post_source(comp, row) + "\n\n"
+           + _prescribe_source(comp).replace("{pargs}", ", " + ", ".join(pnames)) + driver)
+    for fn in _BORROWED:
+        src = src.replace(f"@njit\ndef {fn}(", f"@njit_borrowed\ndef {fn}(")
+    return src
+
+
+#: the generated loops that allocate nothing: compiled without reference counting (:func:`quadswarm._jit.njit_borrowed`)
+_BORROWED = ("derivs_rec", "derivs", "control", "plant", "plant_step", "gather", "post_check", "prescribe",
+             "stage_rows", "rk4_rows", "pad_lanes", "leader_signals")
 
 
 _KERNELS: dict[str, object] = {}
