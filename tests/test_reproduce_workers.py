@@ -99,3 +99,13 @@ def test_a_section_named_twice_runs_once(monkeypatch, tmp_path):
     monkeypatch.setattr(R, "_module", lambda name: Fake)
     R.reproduce(tmp_path, ["methods", "methods"], quiet=True, workers=1)
     assert calls == ["parts"] and "M" in (tmp_path / "report.md").read_text()
+
+
+def test_workers_use_one_blas_thread_unless_the_user_says_otherwise(monkeypatch):
+    """The workers start with one BLAS thread (quadswarm._workers: OpenBLAS's spinning threads took CPU from the
+    other worker), a user's own setting wins, and this process's environment is left as it was."""
+    monkeypatch.delenv("OPENBLAS_NUM_THREADS", raising=False)
+    monkeypatch.setenv("MKL_NUM_THREADS", "3")
+    got = run_side_by_side(os.getenv, [("OPENBLAS_NUM_THREADS",), ("MKL_NUM_THREADS",)], 2)
+    assert got == ["1", "3"]
+    assert "OPENBLAS_NUM_THREADS" not in os.environ and os.environ["MKL_NUM_THREADS"] == "3"

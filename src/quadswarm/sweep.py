@@ -144,9 +144,11 @@ def run_sweep(s, out: str | Path, *, chunk_runs: int = 200, executor: str = "loc
         elif executor == "processes":
             import multiprocessing
             from concurrent.futures import ProcessPoolExecutor, as_completed
+
+            from ._workers import one_blas_thread
             # spawn, not fork: the compiled kernels use an OpenMP/TBB thread pool, unsafe across fork()
             ctx = multiprocessing.get_context("spawn")
-            with ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
+            with one_blas_thread(), ProcessPoolExecutor(max_workers=max(1, workers), mp_context=ctx) as pool:
                 futs = {pool.submit(run_chunk, sj, chunks[k]): k for k in todo}
                 for f in as_completed(futs):
                     finish(futs[f], f.result())

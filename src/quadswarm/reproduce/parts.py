@@ -74,6 +74,9 @@ def run_side_by_side(fn, args: list[tuple], workers: int) -> list:
         return [fn(*a) for a in args]
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
-    with ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
+
+    from .._workers import one_blas_thread
+    with one_blas_thread(), ProcessPoolExecutor(max_workers=workers,
+                                                mp_context=multiprocessing.get_context("spawn")) as pool:
         futures = [pool.submit(fn, *a) for a in args]
         return [f.result() for f in futures]
