@@ -80,3 +80,35 @@ def test_reference_backend_keeps_the_composed_engine():
     s = with_overrides(load_scenario("paper-002-open"), {"simulation.duration": 0.1, "simulation.backend": "reference"})
     g = build_run_set(s).groups[0]
     assert kernel_of(g) == "composed"
+
+
+def test_leaders_per_run_hooks_and_lane_prescribe_laws_give_the_same_bits():
+    """A composition with a hook that has no lane form runs its prescribed leaders run by run through the hooks
+    (``_PRESCRIBE_PER_RUN``); the built-in rigid body and rotors run them as one lane loop.  Both call the same
+    laws (``rigid_prescribe_t``, ``rotors_prescribe_t``), so every recorded channel has the same bits."""
+    from dataclasses import replace
+    from typing import Literal
+
+    from quadswarm import components as C
+    from quadswarm.vehicles.actuators import RotorActuation
+
+    class PerRunRotors(RotorActuation):
+        model: Literal["rotors-per-run"] = "rotors-per-run"
+
+    base = C.components("actuate")["rotors"]
+    C.register(replace(base, name="rotors-per-run", config=PerRunRotors,
+                       lane=replace(base.lane, prescribe=None, prescribe_inputs=(), prescribe_outputs=())),
+               replace=True)
+    try:
+        over = {"batch": None, "simulation.duration": 0.3, "simulation.record": "all"}
+        lane = with_overrides(load_scenario("methods-on-rigid-body"), over)
+        per_run = with_overrides(lane, {"actuation.model": "rotors-per-run"})
+        a, b = (simulate(build_run_set(s).groups[0]) for s in (lane, per_run))
+        assert a.kernel.values[0] == b.kernel.values[0] == "generated"
+        floats = [v for v in a.data_vars if a[v].dtype.kind == "f"]
+        assert "rotor_speed" in floats and "position" in floats
+        for v in floats:
+            np.testing.assert_array_equal(a[v].values, b[v].values, err_msg=v)
+    finally:                                                           # leave the registry as it was
+        del C._REGISTRY["actuate"]["rotors-per-run"]
+        C._VERSION[0] += 1
