@@ -112,3 +112,23 @@ def test_leaders_per_run_hooks_and_lane_prescribe_laws_give_the_same_bits():
     finally:                                                           # leave the registry as it was
         del C._REGISTRY["actuate"]["rotors-per-run"]
         C._VERSION[0] += 1
+
+
+@pytest.mark.parametrize("name", ["paper-000-feasibility", "methods-on-rigid-body"])
+@pytest.mark.parametrize("sampled", [False, True])
+def test_the_loops_that_allocate_nothing_compile_without_reference_counting(name, sampled):
+    """Every generated loop named in ``_BORROWED`` carries ``njit_borrowed`` (``_nrt=False``: numba's atomic
+    increfs of each array argument and view were 7 % of a small-group batch): the decorator is swapped by name in
+    the generated source, and a loop whose decorator line changed would silently count references again."""
+    import re
+
+    from quadswarm.sim.generated import _BORROWED, source
+    g = build_run_set(with_overrides(load_scenario(name), {"batch": None})).groups[0]
+    widths = {st: g.params[st].shape[1] for st in ("coordinate", "position", "attitude", "actuate", "vehicle")}
+    src = source(g.composition, widths, g.limits.shape[1], 1032, sampled)
+    defined = set(re.findall(r"^def (\w+)\(", src, flags=re.M))
+    present = [fn for fn in _BORROWED if fn in defined]
+    assert {"gather", "prescribe", "post_check", "stage_rows" if not sampled else "plant_step"} <= set(present)
+    for fn in present:
+        assert f"@njit_borrowed\ndef {fn}(" in src, fn
+    assert "@njit_nogil\ndef integrate(" in src          # the driver allocates the group's rows: counted
