@@ -726,7 +726,7 @@ def integrate(model, x, held_all, n_diag, n_work, t0, dt, s0, s1, n_total, rec_e
         edge_mode = edge_pass_applies(EDGE_PAIRS, net, m, n_slots, n_edges, n)
         EV = np.zeros((N_PAIR if edge_mode else 1) * n)
         # the packet buffers: only the group's lanes are read (network_init / pack fill them), so not zeroed --
-        # with a 200 ms delay they are ~3000 rows of ROW lanes, and zeroing them was 10 % of the robustness batch
+        # with a 200 ms delay they are ~3000 rows of ROW lanes (memset: 10 % of the delayed runs' samples, perf)
         NS = np.empty(W_NS * n)
         WEFF = np.zeros(max(n_slots, 1) * n)
         GA = np.zeros(max(N_PAIR_IN, 1) * n)   # zeros: the padding lanes' pair terms are finite
