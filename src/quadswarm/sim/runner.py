@@ -378,6 +378,9 @@ def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
     """Datasets of several groups along ``run``, in batch order (a channel absent from a group is NaN there)."""
     if len(parts) == 1:
         return parts[0]
+    fast = _concat_same_layout(parts)
+    if fast is not None:
+        return fast
     ref: dict[str, xr.DataArray] = {}
     for ds in parts:
         for k in ds.data_vars:
@@ -396,6 +399,71 @@ def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
             ds[k].attrs.update(r.attrs)
         filled.append(ds)
     return xr.concat(filled, dim="run", join="outer").sortby("run")
+
+
+def _concat_same_layout(parts: list[xr.Dataset]) -> xr.Dataset | None:
+    """:func:`_concat` of groups with the same channels, dtypes, times and run-free coordinates, or ``None``.
+
+    The same dataset as ``xr.concat(parts, "run").sortby("run")`` (tested against it), written with one copy of
+    each variable into its batch-order place: xarray's concatenation and the sort copy every recorded channel
+    twice and were 5.6 s of paper 000's Table-2 batch (670 MB of float32 channels, 2026-12-22)."""
+    first = parts[0]
+    names = list(first.data_vars)
+    for ds in parts:
+        if list(ds.data_vars) != names or list(ds.coords) != list(first.coords):
+            return None
+        for k in names:
+            a, b = ds[k], first[k]
+            if "run" not in a.dims or a.dims != b.dims or a.dtype != b.dtype:
+                return None
+            if any(ds.sizes[d] != first.sizes[d] for d in a.dims if d != "run"):
+                return None
+        for k, c in ds.coords.items():
+            if c.dims != first[k].dims:
+                return None
+            if "run" not in c.dims and not np.array_equal(c.values, first[k].values):
+                return None
+    run = np.concatenate([ds["run"].values for ds in parts])
+    order = np.argsort(run, kind="stable")
+    dest = np.empty_like(order)
+    dest[order] = np.arange(order.size)
+    cuts = np.cumsum([0] + [ds.sizes["run"] for ds in parts])
+    n = int(cuts[-1])
+
+    # each group's runs as blocks of consecutive batch positions (a batch's groups are usually a few blocks each:
+    # slices copy whole blocks, where an index array copies one run's agents at a time)
+    blocks = []
+    for j in range(len(parts)):
+        d = dest[cuts[j]:cuts[j + 1]]
+        br = np.flatnonzero(np.diff(d) != 1) + 1
+        lo = np.concatenate([[0], br])
+        hi = np.concatenate([br, [d.size]])
+        blocks.append([(int(a), int(b), int(d[a])) for a, b in zip(lo, hi, strict=True)])
+
+    def placed(get, dims, dtype, shape_of) -> np.ndarray:
+        ax = dims.index("run")
+        shape = list(shape_of)
+        shape[ax] = n
+        out = np.empty(shape, dtype=dtype)
+        pre = (slice(None),) * ax
+        for j, ds in enumerate(parts):
+            v = get(ds)
+            for a, b, at in blocks[j]:
+                out[pre + (slice(at, at + b - a),)] = v[pre + (slice(a, b),)]
+        return out
+
+    data = {}
+    for k in names:
+        v = first[k]
+        data[k] = xr.Variable(v.dims, placed(lambda ds, k=k: ds[k].values, v.dims, v.dtype, v.shape), v.attrs)
+    coords = {}
+    for k, c in first.coords.items():
+        if "run" in c.dims:
+            dtype = np.result_type(*[ds[k].values for ds in parts])
+            coords[k] = xr.Variable(c.dims, placed(lambda ds, k=k: ds[k].values, c.dims, dtype, c.shape), c.attrs)
+        else:
+            coords[k] = c.variable
+    return xr.Dataset(data, coords=coords, attrs=first.attrs)
 
 
 def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | None = None,
