@@ -13,7 +13,7 @@ from matplotlib.figure import Figure
 
 __all__ = ["LEADER_COLOR", "FOLLOWER_COLORS", "PAIR_COLORS", "PROTOCOL_COLORS", "PROTOCOL_LABELS",
            "PRESET_ALPHA", "agent_color", "pair_color", "protocol_color", "protocol_label",
-           "new_figure", "save_figure", "finite_or_nan"]
+           "new_figure", "save_figure", "fix_layout", "finite_or_nan"]
 
 #: The virtual leader is always drawn in red.
 LEADER_COLOR = "#d62728"
@@ -57,11 +57,30 @@ def new_figure(width: float, height: float) -> Figure:
 
 
 def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
-    """Write ``fig`` as PNG to ``path`` (parent directories created) and return the path."""
+    """Write ``fig`` as PNG to ``path`` (parent directories created) and return the path.
+
+    The constrained layout is computed once, at the saving resolution, and then fixed: ``savefig`` of a figure
+    with a layout engine draws it twice (a layout pass without rendering, then the image), and the engine runs
+    in both.  The layout was about half of the figures' saving time (the tick and text extents of every axes)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
+    fix_layout(fig, dpi)
     fig.savefig(path, dpi=dpi, format="png")
     return path
+
+
+def fix_layout(fig: Figure, dpi: float) -> None:
+    """Run ``fig``'s layout engine once at ``dpi`` and remove it, so that later draws keep the positions."""
+    engine = fig.get_layout_engine()
+    if engine is None or not fig.axes:
+        return
+    keep = fig.dpi
+    fig.dpi = dpi
+    try:
+        engine.execute(fig)
+    finally:
+        fig.dpi = keep
+    fig.set_layout_engine(None)
 
 
 def finite_or_nan(a) -> np.ndarray:
