@@ -34,7 +34,7 @@ from typing import Annotated, Literal
 import numpy as np
 from pydantic import Field, model_validator
 
-from ._jit import njit, njit_inline
+from ._jit import njit, njit_borrowed, njit_inline
 from .config import PositiveFloat, Strict
 from .counter_rng import uniform
 from .errors import ConfigError
@@ -169,7 +169,7 @@ def _layout_k(NET, n_slots, nc):
     return 0, rx, rxo, rxk, ge, arr, arr + s * depth + 2
 
 
-@njit
+@njit_borrowed
 def network_init(XS, PL, NS, NBR, n_slots, nl, row, cols_arr, cols_row, NET):
     """Packet 0 (the initial states) sent and delivered on every link; the Gilbert-Elliott chains good."""
     nc = cols_arr.size
@@ -188,7 +188,7 @@ def network_init(XS, PL, NS, NBR, n_slots, nl, row, cols_arr, cols_row, NET):
                 NS[(rxo0 + sl * nc + g) * row + q] = NS[(h0 + g) * row + q]
 
 
-@njit
+@njit_borrowed
 def network_lanes(runs, seeds, m, n1, AG, SEED):
     """Per lane: its agent index ``AG`` and its run's network seed ``SEED`` (no divisions in the step)."""
     for i in range(n1):
@@ -197,7 +197,7 @@ def network_lanes(runs, seeds, m, n1, AG, SEED):
             SEED[i * m + k] = seeds[runs[k]]
 
 
-@njit
+@njit_borrowed
 def network_step(s, XS, PL, NS, NBR, NW, WEFF, n_slots, nl, row, AG, SEED, cols_arr, cols_row, NET):
     """The network at the start of global step ``s`` (module docstring): send, decide each packet's fate
     on each link (lost, or its arrival step), deliver the newest arrived packet of every link, and the

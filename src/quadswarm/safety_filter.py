@@ -31,7 +31,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
-from ._jit import njit, njit_inline
+from ._jit import njit_borrowed, njit_inline
 from ._vmath import select
 from .config import PositiveFloat, Strict
 
@@ -63,7 +63,7 @@ def safety_row(cfg: SafetyConfig | None) -> np.ndarray:
     return row
 
 
-@njit
+@njit_borrowed
 def proximity(XS, PX, nl, n1, row, SAF):
     """For every lane, its ``SLOTS`` nearest other agents of its run within the sensing range: rows of
     ``PX ((SLOTS * 7) * row)``, slot ``k``: ``p_ij`` (3), ``v_ij`` (3), and the agent's share of the pair's

@@ -23,7 +23,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field
 
-from ._jit import njit
+from ._jit import njit_borrowed
 from .config import NonNegFloat, Strict
 from .counter_rng import normal
 
@@ -65,7 +65,7 @@ def sensor_row(cfg: SensorConfig | None) -> np.ndarray:
     return row
 
 
-@njit
+@njit_borrowed
 def noise_init(BIAS, nl, row, AG, SEED, SR):
     """Each lane's constant biases ``BIAS (9 * row)`` (drawn once, step key -1)."""
     key = np.int64(-1 + (1 << 40))      # an int64, not a literal: the rare path of normal is compiled once
@@ -74,7 +74,7 @@ def noise_init(BIAS, nl, row, AG, SEED, SR):
             BIAS[c * row + q] = SR[S_BIAS + c // 3] * normal(SEED[q], AG[q], key, 64 + c)
 
 
-@njit
+@njit_borrowed
 def noise_step(s, NZ, BIAS, nl, row, AG, SEED, SR):
     """The measurement errors of global step ``s`` into ``NZ (9 * row)``: bias + a fresh noise sample (a
     quantity without noise, sigma 0, is its bias: its samples are not drawn)."""

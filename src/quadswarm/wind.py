@@ -35,7 +35,7 @@ from typing import Annotated
 import numpy as np
 from pydantic import Field, model_validator
 
-from ._jit import njit, njit_inline
+from ._jit import njit_borrowed, njit_inline
 from .config import NonNegFloat, PositiveFloat, Strict, Vec3
 from .counter_rng import normal
 
@@ -172,7 +172,7 @@ def _normal2(seed, lane_key, step, axis):
     return normal(seed, lane_key, step, 16 + 2 * axis), normal(seed, lane_key, step, 17 + 2 * axis)
 
 
-@njit
+@njit_borrowed
 def turbulence_init(GS, nl, row, AG, SEED, TB):
     """Each lane's filter states drawn from their stationary distribution (step index -1)."""
     for q in range(nl):
@@ -183,7 +183,7 @@ def turbulence_init(GS, nl, row, AG, SEED, TB):
             GS[(2 * a + 1) * row + q] = TB[o + 10] * n0 + TB[o + 11] * n1
 
 
-@njit
+@njit_borrowed
 def turbulence_step(s, PL, GS, nl, row, AG, SEED, TB, WIND0, plan_wind):
     """The gust of global step ``s`` into the ``plan.wind`` rows of ``PL``: ``constant + sum_a (C_a x_a) e_a``,
     then every filter advanced to step ``s + 1`` (``x <- Ad x + Ld n``).  ``GS (6 * row)`` the lanes' filter

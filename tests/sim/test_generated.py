@@ -132,3 +132,18 @@ def test_the_loops_that_allocate_nothing_compile_without_reference_counting(name
     for fn in present:
         assert f"@njit_borrowed\ndef {fn}(" in src, fn
     assert "@njit_nogil\ndef integrate(" in src          # the driver allocates the group's rows: counted
+
+
+def test_the_per_step_helpers_the_driver_calls_compile_without_reference_counting():
+    """The package's loops the generated driver calls at every step or stage (the plan rows, the network, sensor,
+    turbulence and proximity passes, the recording) allocate nothing: compiled with ``_nrt=False`` (at one run of
+    five agents numba's increfs and decrefs were 8 % of the samples, 7 % after these)."""
+    from quadswarm import network, safety_filter, sensors, wind
+    from quadswarm.planning import polynomial
+    from quadswarm.sim import lane_support
+    helpers = [lane_support.plan_lanes, lane_support._plan_rows_one_run, lane_support.offsets_eval,
+               lane_support.record_group, lane_support.pack, lane_support.unpack, polynomial.pp_eval,
+               network.network_step, network.network_init, sensors.noise_step, sensors.noise_init,
+               wind.turbulence_step, wind.turbulence_init, safety_filter.proximity]
+    for f in helpers:
+        assert f.targetoptions.get("_nrt") is False, f.py_func.__name__

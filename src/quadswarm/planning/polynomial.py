@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._jit import njit, njit_inline
+from .._jit import njit, njit_borrowed, njit_inline
 
 __all__ = ["PiecewisePolynomial", "pp_eval", "pp_eval_many", "piecewise_constant_acceleration"]
 
@@ -48,7 +48,7 @@ def falling_start(deg, d):
     return f0
 
 
-@njit
+@njit_borrowed
 def pp_eval(breaks, coeffs, t, order, out):
     """Evaluate derivatives 0..order of a piecewise polynomial at time ``t`` (compiled).
 

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._jit import njit
+from .._jit import njit, njit_borrowed
 from ..planning.polynomial import falling_start, pp_eval, pp_piece
 from ..signals import (
     PLAN_LEAD_ACC,
@@ -104,7 +104,7 @@ def edge_pass_applies(antisymmetric, net, m, n_slots, n_edges, n):
     return antisymmetric and (not net) and m >= EDGE_MIN_RUNS and n_slots > 0 and n_edges * m <= n
 
 
-@njit
+@njit_borrowed
 def plan_static(yaw, runs, m, n1, n, PL):
     """The plan rows that do not change in time (the yaw reference, its cosine and sine, the constant wind),
     once per group (:func:`quadswarm.sim.composed.yaw_rows`)."""
@@ -120,7 +120,7 @@ def plan_static(yaw, runs, m, n1, n, PL):
                 PL[(PLAN_WIND + a) * n + q] = yaw[r, i, 5 + a]
 
 
-@njit
+@njit_borrowed
 def offsets_eval(h_b, HT, t, H):
     """Derivatives 0..4 of every agent's formation plan at ``t``: ``H[3 d + a, i]`` (:func:`pp_eval`'s
     arithmetic, the pieces shared by the agents, vectorised over them); ``HT (K, 3, D+1, N+1)``."""
@@ -149,7 +149,7 @@ def offsets_eval(h_b, HT, t, H):
                     f = f * (nn - d) / nn
 
 
-@njit
+@njit_borrowed
 def offsets_static(HT):
     """Whether every agent's formation plan ``HT (K, 3, D+1, N+1)`` is constant in time: its pieces equal and every
     coefficient of order >= 1 zero.  :func:`offsets_eval` then gives the same ``H`` bit for bit at every ``t``
@@ -165,7 +165,7 @@ def offsets_static(HT):
     return True
 
 
-@njit
+@njit_borrowed
 def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H, h_static):
     """The time-dependent plan signals of every lane at ``t`` into the rows of ``PL (N_PLAN * n)``:
     ``p0*(t) + h_i*(t)`` and derivatives, the offsets and the leader velocity (the yaw rows:
@@ -220,7 +220,7 @@ def plan_lanes(t, lead_b, lead_c, h_b, HT, runs, m, n1, n, PL, lead, H, h_static
             PL[(PLAN_LEAD_ACC + 2) * n + q] = l22
 
 
-@njit
+@njit_borrowed
 def _plan_rows_one_run(n1, n, PL, H, l00, l01, l02, l10, l11, l12, l20, l21, l22, l30, l31, l32, l40, l41, l42):
     """:func:`plan_lanes`'s 30 rows for one run (lane ``q`` = agent ``q``), the same sums in a loop over agents that
     LLVM vectorises: ``PL (N_PLAN * n)`` the rows, ``H (15, N+1)`` the offsets ``h_i*`` and derivatives 0..4 (m,
@@ -261,7 +261,7 @@ def _plan_rows_one_run(n1, n, PL, H, l00, l01, l02, l10, l11, l12, l20, l21, l22
         PL[(PLAN_LEAD_ACC + 2) * n + q] = l22
 
 
-@njit
+@njit_borrowed
 def pack(A, x, runs, m, n1, n, width):
     """Rows of ``A (width * n)`` from ``x (R, N+1, width)`` of the group's runs."""
     for i in range(n1):
@@ -272,7 +272,7 @@ def pack(A, x, runs, m, n1, n, width):
                 A[c * n + q] = x[r, i, c]
 
 
-@njit
+@njit_borrowed
 def unpack(A, x, runs, m, n1, n, width):
     """The inverse of :func:`pack`."""
     for i in range(n1):
@@ -283,7 +283,7 @@ def unpack(A, x, runs, m, n1, n, width):
                 x[r, i, c] = A[c * n + q]
 
 
-@njit
+@njit_borrowed
 def record_group(rec, kk, Z, PL, DG, runs, m, n1, n, n_state, chan_idx, status):
     """Recorded sample ``kk`` of the group's running runs: state rows of ``Z``, plan rows of ``PL``, the other
     bus signals from ``DG`` (bus column ``b`` at row ``b``)."""
