@@ -12,7 +12,7 @@ import xarray as xr
 from quadswarm import pipeline
 from quadswarm.scenarios.batching import with_draws
 from quadswarm.scenarios.loader import with_overrides
-from quadswarm.sim.runner import _concat, _concat_same_layout, _simulate_group
+from quadswarm.sim.runner import _concat, _concat_same_layout, _simulate_group, with_every_channel
 
 
 def _parts(name: str, over: dict, draws: int | None = None) -> list[xr.Dataset]:
@@ -42,13 +42,19 @@ def test_groups_of_one_layout_concatenate_as_xarray_does():
     assert (fast.position.values.view(np.uint32) == oracle.position.values.view(np.uint32)).all()
 
 
-def test_groups_of_different_channels_take_xarrays_path():
-    # the methods batch: compositions record different channels; the NaN-filled outer concatenation is kept
-    parts = _parts("methods-on-rigid-body", {"simulation.duration": 0.05})
-    assert len({tuple(p.data_vars) for p in parts}) > 1      # the consensus groups record the virtual states
-    assert _concat_same_layout(parts) is None
+def test_groups_of_different_channels_concatenate_as_xarray_does():
+    # the methods batch: the consensus groups record the virtual states and have coordination parameters, the
+    # distributed-law group has neither: NaN-filled there, float32 channels promoted to float64 as xarray does
+    parts = _parts("methods-on-rigid-body", {"simulation.duration": 0.05, "simulation.record_dtype": "float32"})
+    assert len({tuple(p.data_vars) for p in parts}) > 1
+    assert _concat_same_layout(parts) is None                # the groups alone do not share their channels
+    filled = with_every_channel(parts)
     ds = _concat(parts)
-    assert np.array_equal(ds["run"].values, np.sort(np.concatenate([p["run"].values for p in parts])))
+    oracle = _oracle(filled)
+    xr.testing.assert_identical(ds, oracle)
+    for k in oracle.variables:
+        assert ds[k].dtype == oracle[k].dtype, k
+    assert ds["virtual_position"].dtype == np.float64 and parts[0]["virtual_position"].dtype == np.float32
     for p in parts:
         sel = ds.sel(run=p["run"].values)
         for k in p.data_vars:

@@ -378,19 +378,29 @@ def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
     """Datasets of several groups along ``run``, in batch order (a channel absent from a group is NaN there)."""
     if len(parts) == 1:
         return parts[0]
-    fast = _concat_same_layout(parts)
+    filled = with_every_channel(parts)
+    fast = _concat_same_layout(filled)
     if fast is not None:
         return fast
+    return xr.concat(filled, dim="run", join="outer").sortby("run")
+
+
+def with_every_channel(parts: list[xr.Dataset]) -> list[xr.Dataset]:
+    """The groups' datasets, each with every variable of any of them (NaN where a group has none) and the
+    coordinates those need."""
     ref: dict[str, xr.DataArray] = {}
     for ds in parts:
         for k in ds.data_vars:
             ref.setdefault(k, ds[k])
     filled = []
     for ds in parts:
+        missing = [k for k in ref if k not in ds.data_vars]
+        if not missing:
+            filled.append(ds)
+            continue
         ds = ds.copy()
-        for k, r in ref.items():
-            if k in ds.data_vars:
-                continue
+        for k in missing:
+            r = ref[k]
             for d in r.dims:
                 if d not in ds.dims and d in r.coords:
                     ds = ds.assign_coords({d: r[d].values})
@@ -398,23 +408,25 @@ def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
             ds[k] = (r.dims, np.full(shape, np.nan))
             ds[k].attrs.update(r.attrs)
         filled.append(ds)
-    return xr.concat(filled, dim="run", join="outer").sortby("run")
+    return filled
 
 
 def _concat_same_layout(parts: list[xr.Dataset]) -> xr.Dataset | None:
-    """:func:`_concat` of groups with the same channels, dtypes, times and run-free coordinates, or ``None``.
+    """:func:`_concat` of groups with the same channels (a missing one filled with NaN), times and run-free
+    coordinates, or ``None``.
 
-    The same dataset as ``xr.concat(parts, "run").sortby("run")`` (tested against it), written with one copy of
-    each variable into its batch-order place: xarray's concatenation and the sort copy every recorded channel
-    twice and were 5.6 s of paper 000's Table-2 batch (670 MB of float32 channels, 2026-12-22)."""
+    The same dataset as ``xr.concat(parts, "run").sortby("run")`` (tested against it; a variable of several
+    dtypes takes their numpy promotion, as there), written with one copy of each variable into its batch-order
+    place: xarray's concatenation and the sort copy every recorded channel twice and were 5.6 s of paper 000's
+    Table-2 batch (670 MB of float32 channels, 2026-12-22)."""
     first = parts[0]
     names = list(first.data_vars)
     for ds in parts:
-        if list(ds.data_vars) != names or list(ds.coords) != list(first.coords):
+        if set(ds.data_vars) != set(names) or set(ds.coords) != set(first.coords):
             return None
         for k in names:
             a, b = ds[k], first[k]
-            if "run" not in a.dims or a.dims != b.dims or a.dtype != b.dtype:
+            if "run" not in a.dims or a.dims != b.dims:
                 return None
             if any(ds.sizes[d] != first.sizes[d] for d in a.dims if d != "run"):
                 return None
@@ -455,7 +467,8 @@ def _concat_same_layout(parts: list[xr.Dataset]) -> xr.Dataset | None:
     data = {}
     for k in names:
         v = first[k]
-        data[k] = xr.Variable(v.dims, placed(lambda ds, k=k: ds[k].values, v.dims, v.dtype, v.shape), v.attrs)
+        dtype = np.result_type(*[ds[k].dtype for ds in parts])
+        data[k] = xr.Variable(v.dims, placed(lambda ds, k=k: ds[k].values, v.dims, dtype, v.shape), v.attrs)
     coords = {}
     for k, c in first.coords.items():
         if "run" in c.dims:
