@@ -12,7 +12,7 @@ import xarray as xr
 from quadswarm import pipeline
 from quadswarm.scenarios.batching import with_draws
 from quadswarm.scenarios.loader import with_overrides
-from quadswarm.sim.runner import _concat, _concat_same_layout, _simulate_group, with_every_channel
+from quadswarm.sim.runner import _concat, _concat_same_layout, _simulate_group, _with_every_channel
 
 
 def _parts(name: str, over: dict, draws: int | None = None) -> list[xr.Dataset]:
@@ -48,7 +48,7 @@ def test_groups_of_different_channels_concatenate_as_xarray_does():
     parts = _parts("methods-on-rigid-body", {"simulation.duration": 0.05, "simulation.record_dtype": "float32"})
     assert len({tuple(p.data_vars) for p in parts}) > 1
     assert _concat_same_layout(parts) is None                # the groups alone do not share their channels
-    filled = with_every_channel(parts)
+    filled = _with_every_channel(parts)
     ds = _concat(parts)
     oracle = _oracle(filled)
     xr.testing.assert_identical(ds, oracle)

@@ -378,14 +378,14 @@ def _concat(parts: list[xr.Dataset]) -> xr.Dataset:
     """Datasets of several groups along ``run``, in batch order (a channel absent from a group is NaN there)."""
     if len(parts) == 1:
         return parts[0]
-    filled = with_every_channel(parts)
+    filled = _with_every_channel(parts)
     fast = _concat_same_layout(filled)
     if fast is not None:
         return fast
     return xr.concat(filled, dim="run", join="outer").sortby("run")
 
 
-def with_every_channel(parts: list[xr.Dataset]) -> list[xr.Dataset]:
+def _with_every_channel(parts: list[xr.Dataset]) -> list[xr.Dataset]:
     """The groups' datasets, each with every variable of any of them (NaN where a group has none) and the
     coordinates those need."""
     ref: dict[str, xr.DataArray] = {}
@@ -468,15 +468,16 @@ def _concat_same_layout(parts: list[xr.Dataset]) -> xr.Dataset | None:
     for k in names:
         v = first[k]
         dtype = np.result_type(*[ds[k].dtype for ds in parts])
-        data[k] = xr.Variable(v.dims, placed(lambda ds, k=k: ds[k].values, v.dims, dtype, v.shape), v.attrs)
+        data[k] = xr.Variable(v.dims, placed(lambda ds, k=k: ds[k].values, v.dims, dtype, v.shape), dict(v.attrs))
     coords = {}
     for k, c in first.coords.items():
         if "run" in c.dims:
             dtype = np.result_type(*[ds[k].values for ds in parts])
-            coords[k] = xr.Variable(c.dims, placed(lambda ds, k=k: ds[k].values, c.dims, dtype, c.shape), c.attrs)
+            coords[k] = xr.Variable(c.dims, placed(lambda ds, k=k: ds[k].values, c.dims, dtype, c.shape),
+                                    dict(c.attrs))
         else:
             coords[k] = c.variable
-    return xr.Dataset(data, coords=coords, attrs=first.attrs)
+    return xr.Dataset(data, coords=coords, attrs=dict(first.attrs))
 
 
 def simulate(runs, *, progress: bool = False, chunks: int = 50, kernel: str | None = None,
