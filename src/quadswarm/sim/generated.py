@@ -892,9 +892,11 @@ _STEP_START = '''
                 network_step(s, Z, PL, NS, NBR, NW, WEFF, n_slots, nl, n, AG, SEED, pcol_arr, pcol_row, NET)
 '''
 
+# the prescribed leaders are set from their plans at the start of every step (and before each RK4 stage), so the
+# step ends without setting them: a call here was overwritten at the next step's start (and in the sampled loop
+# it read the plan rows of the step's start)
 _STEP_END = '''
             bad = post_check(Z, nl, P_vehicle, LIM, LIVE, CHECKED, FLAG)
-            prescribe(t + dt, Z, PL, runs, m, n1, n, S, x1, bus1, wk, pc, pu, pv, lay, LEADBUS, status, no_rec{pargs})
             if bad:
                 alive = run_status(FLAG, LIVE, CHECKED, runs, m, n1, t + dt, status, status_time, status_agent)
                 if alive == 0:
