@@ -61,7 +61,8 @@ def save_figure(fig: Figure, path: str | Path, dpi: int = 120) -> Path:
 
     The constrained layout is computed once, at the saving resolution, and then fixed: ``savefig`` of a figure
     with a layout engine draws it twice (a layout pass without rendering, then the image), and the engine runs
-    in both.  The layout was about half of the figures' saving time (the tick and text extents of every axes)."""
+    in both (the tick and text extents of every axes).  Once: paper 002's 19 figures 5.9 -> 5.0 s, the same
+    pixels."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fix_layout(fig, dpi)
